@@ -1,0 +1,223 @@
+# flapdyn -- flight dynamics of hovering flapping-wing insects.
+# Plain Makefile after fzy's and Lua's: PREFIX/DESTDIR, pkg-config, -MMD.
+#
+#   make            build ./flapdyn (and the Lua C module build/flapdyn/core.so)
+#   make deps       install missing Debian packages (as root), else say how
+#   make demo       deps + build + reproduce the paper's tables
+#   make check      deps + build + every test (unit, Lua, CLI, REPL, scripts,
+#                   man lint, sanitizers, fuzzer, valgrind)
+#   make install    PREFIX=/usr/local DESTDIR=
+#   make bench      benchmarks against numpy/scipy and Octave (bench/)
+
+PROG     = flapdyn
+VERSION  = 0.1.0
+PREFIX  ?= /usr/local
+BINDIR  ?= $(PREFIX)/bin
+MANDIR  ?= $(PREFIX)/share/man
+# Where Debian's stock lua5.4 looks for modules (see `lua5.4 -e 'print(package.path)'`).
+LUA_LMOD ?= $(PREFIX)/share/lua/5.4
+LUA_CMOD ?= $(PREFIX)/lib/$(shell dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)/lua/5.4
+
+BUILD   ?= build
+OUT     ?= $(PROG)
+CC      ?= cc
+CFLAGS  ?= -O2 -g
+LDFLAGS ?=
+PKG_CONFIG ?= pkg-config
+LUA_PC  ?= lua5.4
+LUA     ?= lua5.4
+
+WARN     = -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
+           -Wno-unused-parameter
+CPPFLAGS_ALL = -D_POSIX_C_SOURCE=200809L $(CPPFLAGS)
+ALL_CFLAGS = -std=c11 $(WARN) -fPIC $(CFLAGS) -MMD -MP
+
+# Recursive (=) on purpose: evaluated after `make deps` has installed them.
+LAPACK_CFLAGS = $(shell $(PKG_CONFIG) --cflags lapacke gsl)
+LAPACK_LIBS   = $(shell $(PKG_CONFIG) --libs lapacke gsl) -llapack -lpthread -lm
+LUA_CFLAGS    = $(shell $(PKG_CONFIG) --cflags $(LUA_PC))
+LUA_LIBS      = $(shell $(PKG_CONFIG) --libs $(LUA_PC))
+RL_LIBS       = $(shell $(PKG_CONFIG) --libs readline)
+CMOCKA_LIBS   = $(shell $(PKG_CONFIG) --libs cmocka)
+
+ENGINE_SRC := $(wildcard src/engine/*.c)
+BIND_SRC   := $(wildcard src/bind/*.c)
+LUA_SRC    := $(shell find lua -name '*.lua' | LC_ALL=C sort)
+UNIT_SRC   := $(wildcard tests/unit/test_*.c)
+MAN_FRAGS  := $(sort $(wildcard man/lua/*.man))
+
+ENGINE_OBJ := $(patsubst src/%.c,$(BUILD)/%.o,$(ENGINE_SRC))
+BIND_OBJ   := $(patsubst src/%.c,$(BUILD)/%.o,$(BIND_SRC))
+UNIT_BIN   := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
+CMOD       := $(BUILD)/flapdyn/core.so
+MANPAGES   := man/flapdyn.1 $(BUILD)/man/flapdyn-lua.7 man/flapdyn-species.5
+
+# Debian packages needed to build and test (bench peers: see bench-deps).
+DEB_PKGS = gcc make pkg-config lua5.4 liblua5.4-dev libreadline-dev \
+           liblapack-dev liblapacke-dev libgsl-dev gnuplot-nox libcmocka-dev \
+           groff-base expect valgrind
+BENCH_PKGS = python3 python3-numpy python3-scipy octave octave-control hyperfine
+
+.PHONY: all deps bench-deps demo check test test-unit test-lua test-cli test-repl \
+        test-doc lint check-sanitize check-valgrind fuzz bench \
+        install uninstall clean echo man
+
+all: $(OUT) $(CMOD) man
+
+$(OUT): $(BUILD)/main.o $(BUILD)/embed.o $(BIND_OBJ) $(ENGINE_OBJ)
+	$(CC) $(CFLAGS) $(LDFLAGS) -Wl,-E -o $@ $^ $(LUA_LIBS) $(RL_LIBS) $(LAPACK_LIBS)
+
+$(CMOD): $(BIND_OBJ) $(ENGINE_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(LDFLAGS) -shared -o $@ $^ $(LAPACK_LIBS)
+
+# The engine is compiled without Lua or readline flags, on purpose.
+$(BUILD)/engine/%.o: src/engine/%.c
+	@mkdir -p $(@D)
+	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) $(LAPACK_CFLAGS) -c -o $@ $<
+
+$(BUILD)/bind/%.o: src/bind/%.c
+	@mkdir -p $(@D)
+	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) -Isrc/engine $(LUA_CFLAGS) -c -o $@ $<
+
+$(BUILD)/main.o: src/main.c
+	@mkdir -p $(@D)
+	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) -Isrc/engine -Isrc/bind $(LUA_CFLAGS) \
+	  -DFLAPDYN_VERSION='"$(VERSION)"' -c -o $@ $<
+
+# The Lua library is compiled into the binary (mpv's builtin scripts), so
+# ./flapdyn works from the checkout and after install whatever PREFIX was.
+$(BUILD)/embed.c: tools/embed.lua $(LUA_SRC)
+	@mkdir -p $(@D)
+	$(LUA) tools/embed.lua $(LUA_SRC) > $@.tmp && mv $@.tmp $@
+
+$(BUILD)/embed.o: $(BUILD)/embed.c
+	$(CC) -std=c11 -O0 $(CFLAGS) -fPIC -c -o $@ $<
+
+$(BUILD)/tests/%: tests/unit/%.c $(ENGINE_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) -Isrc/engine $(LAPACK_CFLAGS) -o $@ $^ \
+	  $(CMOCKA_LIBS) $(LAPACK_LIBS)
+
+$(BUILD)/man/flapdyn-lua.7: $(MAN_FRAGS)
+	@mkdir -p $(@D)
+	cat $(MAN_FRAGS) > $@
+
+man: $(BUILD)/man/flapdyn-lua.7
+
+# ---------------------------------------------------------------- set-up
+deps:
+	@missing=$$(for p in $(DEB_PKGS); do \
+	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || printf '%s ' $$p; \
+	done); \
+	if [ -z "$$missing" ]; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ]; then \
+	  echo "flapdyn: installing $$missing"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	else \
+	  echo "flapdyn: missing Debian packages; as root run:"; \
+	  echo "  apt-get install $$missing"; exit 1; \
+	fi
+
+bench-deps: deps
+	@missing=$$(for p in $(BENCH_PKGS); do \
+	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || printf '%s ' $$p; \
+	done); \
+	if [ -z "$$missing" ]; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ]; then \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	else echo "as root run: apt-get install $$missing"; exit 1; fi
+
+demo: deps
+	$(MAKE) all
+	./$(OUT) scripts/paper/all.lua
+
+# ---------------------------------------------------------------- tests
+# `check` installs what is missing, then runs everything in a fresh make
+# (so pkg-config sees the packages deps just installed).
+check: deps
+	$(MAKE) all
+	$(MAKE) test
+	$(MAKE) check-sanitize
+	$(MAKE) check-valgrind
+	@echo "flapdyn: all checks passed"
+
+test: test-unit test-lua test-cli test-repl test-doc lint fuzz
+
+FLAPDYN_BIN ?= ./$(OUT)
+export FLAPDYN_BIN
+
+test-unit: $(UNIT_BIN)
+	@sh tests/run_unit.sh $(UNIT_BIN)
+
+test-lua: $(OUT)
+	$(FLAPDYN_BIN) tests/lua/run.lua
+
+test-cli: $(OUT)
+	sh tests/cli/run.sh
+
+test-repl: $(OUT)
+	sh tests/cli/repl.sh
+
+test-doc: $(OUT) man
+	$(FLAPDYN_BIN) tests/lua/doc_examples.lua $(BUILD)/man/flapdyn-lua.7 man/flapdyn.1 man/flapdyn-species.5
+
+FUZZ_ITER ?= 100000
+fuzz: $(OUT)
+	$(FLAPDYN_BIN) tests/fuzz/fuzz.lua $(FUZZ_ITER) 12345
+
+lint: man
+	@out=$$(for m in $(MANPAGES); do LC_ALL=C.UTF-8 groff -man -ww -z -t $$m 2>&1; done); \
+	if [ -n "$$out" ]; then echo "$$out"; echo "man lint failed"; exit 1; fi
+	@if grep -nE '#include *[<"](lua|lauxlib|lualib|readline)' src/engine/*.[ch]; then \
+	  echo "lint: the engine must not include Lua or readline"; exit 1; fi
+	@if grep -nE '\<(printf|fprintf|puts|putchar|exit|abort)\>[ ]*\(' src/engine/*.[ch]; then \
+	  echo "lint: the engine must not print, exit or abort"; exit 1; fi
+	@echo "lint: ok"
+
+SAN_FLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+check-sanitize:
+	$(MAKE) BUILD=build/asan OUT=build/asan/flapdyn CFLAGS="$(SAN_FLAGS)" LDFLAGS="$(SAN_FLAGS)" \
+	  build/asan/flapdyn
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	$(MAKE) BUILD=build/asan OUT=build/asan/flapdyn CFLAGS="$(SAN_FLAGS)" LDFLAGS="$(SAN_FLAGS)" \
+	  FLAPDYN_BIN=build/asan/flapdyn FUZZ_ITER=20000 test-unit test-lua test-cli fuzz
+
+check-valgrind: $(OUT)
+	sh tests/cli/valgrind.sh
+
+bench: all
+	sh bench/run.sh
+
+# ---------------------------------------------------------------- install
+INSTALL      ?= install
+INSTALL_EXEC  = $(INSTALL) -m 0755
+INSTALL_DATA  = $(INSTALL) -m 0644
+
+install: all
+	$(INSTALL) -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(MANDIR)/man1 $(DESTDIR)$(MANDIR)/man5 \
+	  $(DESTDIR)$(MANDIR)/man7 $(DESTDIR)$(LUA_LMOD)/flapdyn/species $(DESTDIR)$(LUA_CMOD)/flapdyn
+	$(INSTALL_EXEC) $(OUT) $(DESTDIR)$(BINDIR)/$(PROG)
+	$(INSTALL_DATA) man/flapdyn.1 $(DESTDIR)$(MANDIR)/man1/flapdyn.1
+	$(INSTALL_DATA) man/flapdyn-species.5 $(DESTDIR)$(MANDIR)/man5/flapdyn-species.5
+	$(INSTALL_DATA) $(BUILD)/man/flapdyn-lua.7 $(DESTDIR)$(MANDIR)/man7/flapdyn-lua.7
+	$(INSTALL_DATA) lua/flapdyn/*.lua $(DESTDIR)$(LUA_LMOD)/flapdyn/
+	$(INSTALL_DATA) lua/flapdyn/species/*.lua $(DESTDIR)$(LUA_LMOD)/flapdyn/species/
+	$(INSTALL_EXEC) $(CMOD) $(DESTDIR)$(LUA_CMOD)/flapdyn/core.so
+
+uninstall:
+	rm -f $(DESTDIR)$(BINDIR)/$(PROG) $(DESTDIR)$(MANDIR)/man1/flapdyn.1 \
+	  $(DESTDIR)$(MANDIR)/man5/flapdyn-species.5 $(DESTDIR)$(MANDIR)/man7/flapdyn-lua.7 \
+	  $(DESTDIR)$(LUA_CMOD)/flapdyn/core.so
+	rm -rf $(DESTDIR)$(LUA_LMOD)/flapdyn
+	-rmdir $(DESTDIR)$(LUA_CMOD)/flapdyn 2>/dev/null
+
+clean:
+	rm -rf build $(PROG)
+
+echo:
+	@echo "PROG=$(PROG) VERSION=$(VERSION) PREFIX=$(PREFIX) BUILD=$(BUILD)"
+	@echo "BINDIR=$(BINDIR) MANDIR=$(MANDIR) LUA_LMOD=$(LUA_LMOD) LUA_CMOD=$(LUA_CMOD)"
+	@echo "CC=$(CC) CFLAGS=$(CFLAGS) LDFLAGS=$(LDFLAGS)"
+
+-include $(ENGINE_OBJ:.o=.d) $(BIND_OBJ:.o=.d) $(BUILD)/main.d $(UNIT_BIN:=.d)

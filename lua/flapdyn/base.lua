@@ -1,0 +1,56 @@
+-- flapdyn.base: documentation of the C core, unit helpers, small utilities.
+return function(flapdyn)
+  local doc = flapdyn.doc
+
+  doc(flapdyn.matrix, "flapdyn.matrix", [[
+flapdyn.matrix(rows) | flapdyn.matrix(r, c [, fill]) | flapdyn.matrix(M)
+  A dense real matrix from a table of rows ({{1,2},{3,4}}), an r x c matrix
+  filled with `fill` (default 0), or a copy of a Matrix.  M[i][j] reads and
+  writes elements (1-based); #M is the row count; M:size() returns rows, cols.
+  Operators: + - (same size), * (matrix product or by a number), / (by a
+  number), unary -, ==.  Errors name the bad row/element.]])
+  doc(flapdyn.eye, "flapdyn.eye", "flapdyn.eye(n)\n  The n x n identity matrix.")
+  doc(flapdyn.zeros, "flapdyn.zeros", "flapdyn.zeros(r [, c])\n  An r x c (default r x r) zero matrix.")
+  doc(flapdyn.complex, "flapdyn.complex", [[
+flapdyn.complex(re [, im])
+  A complex number with fields .re and .im, methods :abs(), :arg() (radians),
+  :conj(), arithmetic with numbers and complex numbers, tostring -14.046+167.172i.]])
+  doc(flapdyn.eig, "flapdyn.eig", [[
+flapdyn.eig(M [, values_only]) -> values, vectors
+  Eigenvalues (an array of complex numbers) and right eigenvectors
+  (vectors[k][i]: component i of the eigenvector of values[k]) of a real
+  square matrix, by LAPACK dgeev.  Order: real part ascending, then imaginary
+  part descending (a conjugate pair is adjacent, +i first).  Each vector has
+  unit 2-norm and its largest-modulus component is real and positive.
+  Raises on a non-square, empty or non-finite matrix.]])
+  doc(flapdyn.interrupted, "flapdyn.interrupted",
+    "flapdyn.interrupted()\n  true while an interrupt (Ctrl-C) is pending; long Lua loops may poll it.")
+
+  local M = flapdyn.Matrix
+  doc(M.size, "Matrix:size", "M:size() -> rows, cols")
+  doc(M.get, "Matrix:get", "M:get(i, j) -> element (1-based)")
+  doc(M.set, "Matrix:set", "M:set(i, j, x) -> M   (x must be finite)")
+  doc(M.t, "Matrix:t", "M:t() -> the transpose (a new matrix)")
+  doc(M.copy, "Matrix:copy", "M:copy() -> a copy")
+  doc(M.totable, "Matrix:totable", "M:totable() -> a table of rows of numbers")
+  doc(M.row, "Matrix:row", "M:row(i) -> row i as a table of numbers")
+  doc(M.col, "Matrix:col", "M:col(j) -> column j as a table of numbers")
+  doc(M.norm, "Matrix:norm", "M:norm() -> the Frobenius norm")
+  local C = flapdyn.Complex
+  doc(C.abs, "Complex:abs", "z:abs() -> |z|")
+  doc(C.arg, "Complex:arg", "z:arg() -> the argument of z in radians, in (-pi, pi]")
+  doc(C.conj, "Complex:conj", "z:conj() -> the complex conjugate")
+
+  --- Units: SI and radians inside; conversions only at the edges.
+  local pi = math.pi
+  function flapdyn.rad(deg) return deg * pi / 180 end
+  function flapdyn.deg(rad) return rad * 180 / pi end
+  doc(flapdyn.rad, "flapdyn.rad", "flapdyn.rad(x)\n  x degrees in radians (flapdyn.rad(180) == math.pi).")
+  doc(flapdyn.deg, "flapdyn.deg", "flapdyn.deg(x)\n  x radians in degrees (flapdyn.deg(math.pi) == 180).")
+
+  --- flapdyn.check(cond, fmt, ...): raise a formatted error at the caller's caller.
+  function flapdyn._argerror(fname, argname, value, expected, level)
+    local v = type(value) == "string" and ("'" .. value .. "'") or tostring(value)
+    error(("%s: %s is %s, expected %s"):format(fname, argname, v, expected), (level or 2) + 1)
+  end
+end

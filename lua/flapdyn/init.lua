@@ -1,0 +1,42 @@
+-- flapdyn: the Lua library.  Wraps the C core (flapdyn.core) and adds the
+-- Lua-level API: defaults, units, state-space objects, pretty-printing.
+--
+-- Each part of the library is a module under lua/flapdyn/ that returns a
+-- function install(flapdyn); init.lua calls them in order.  Documentation of
+-- every public function is registered with flapdyn.doc(fn, name, text), so
+-- that help(fn) at the REPL prints it (and tests check that nothing public
+-- is undocumented).
+local core = require "flapdyn.core"
+
+local flapdyn = {}
+for k, v in pairs(core) do
+  if k:sub(1, 1) ~= "_" then flapdyn[k] = v end
+end
+flapdyn.core = core
+flapdyn.version = "0.1.0"
+
+-- documentation registry: docs[fn] = {name=, text=}; by_name[name] = entry
+local docs = setmetatable({}, {__mode = "k"})
+local by_name = {}
+flapdyn._docs, flapdyn._docs_by_name = docs, by_name
+
+--- flapdyn.doc(fn_or_nil, name, text): register documentation.
+function flapdyn.doc(fn, name, text)
+  local e = {name = name, text = text}
+  if fn ~= nil then docs[fn] = e end
+  by_name[name] = e
+  return fn
+end
+
+-- Method tables of C types, so Lua modules can add methods.
+flapdyn.Matrix = core._methods.Matrix
+flapdyn.Complex = core._methods.Complex
+
+package.loaded.flapdyn = flapdyn
+
+for _, part in ipairs {"base", "ss", "insect", "control", "sim", "batch", "repl"} do
+  local install = require("flapdyn." .. part)
+  install(flapdyn)
+end
+
+return flapdyn

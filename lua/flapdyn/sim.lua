@@ -1,0 +1,3 @@
+-- flapdyn.sim (placeholder): installs its functions into the flapdyn table.
+return function(flapdyn)
+end

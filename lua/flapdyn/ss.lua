@@ -1,0 +1,306 @@
+-- flapdyn.ss: state-space models with named states and inputs, closed loops,
+-- eigen-analysis and modes.
+--
+-- Conventions (flapdyn-lua(7), CONVENTIONS): dx/dt = A x + B c.  The control
+-- law is c = K x (the paper's sign, Eq. 9), so the closed loop is A + B K.
+return function(flapdyn)
+  local doc = flapdyn.doc
+  local matrix = flapdyn.matrix
+
+  local StateSpace = {}
+  StateSpace.__index = StateSpace
+  StateSpace.__name = "flapdyn.StateSpace"
+  flapdyn.StateSpace = StateSpace
+
+  local function names(list, n, what, default_prefix)
+    if list == nil then
+      local t = {}
+      for i = 1, n do t[i] = default_prefix .. i end
+      return t
+    end
+    if type(list) ~= "table" then
+      error(("flapdyn.ss: %s is a %s, expected a table of %d names"):format(what, type(list), n), 3)
+    end
+    if #list ~= n then
+      error(("flapdyn.ss: %s has %d names, expected %d"):format(what, #list, n), 3)
+    end
+    local seen = {}
+    for i = 1, n do
+      local s = list[i]
+      if type(s) ~= "string" or s == "" then
+        error(("flapdyn.ss: %s[%d] is %s, expected a non-empty string"):format(what, i, tostring(s)), 3)
+      end
+      if seen[s] then error(("flapdyn.ss: %s[%d] '%s' repeats a name"):format(what, i, s), 3) end
+      seen[s] = true
+    end
+    return {table.unpack(list)}
+  end
+
+  local function tomatrix(x, what)
+    if x == nil then return nil end
+    local ok, m = pcall(matrix, x)
+    if not ok then
+      error(("flapdyn.ss: %s: %s"):format(what, (tostring(m):gsub("^.-bad argument #1 to '%w+' %((.*)%)$", "%1"))), 3)
+    end
+    return m
+  end
+
+  --- flapdyn.ss{A=, B=, states=, inputs=, state_units=, input_units=, name=}
+  function flapdyn.ss(spec)
+    if type(spec) ~= "table" then
+      error(("flapdyn.ss: argument is a %s, expected a table {A = ..., B = ...}"):format(type(spec)), 2)
+    end
+    local A = tomatrix(spec.A, "A")
+    if A == nil then error("flapdyn.ss: field 'A' is missing, expected a square matrix", 2) end
+    local n, n2 = A:size()
+    if n ~= n2 then error(("flapdyn.ss: A is %dx%d, expected a square matrix"):format(n, n2), 2) end
+    local B = tomatrix(spec.B, "B")
+    local m = 0
+    if B ~= nil then
+      local r
+      r, m = B:size()
+      if r ~= n then error(("flapdyn.ss: B has %d rows, expected %d (the rows of A)"):format(r, n), 2) end
+    end
+    local sys = setmetatable({
+      n = n, m = m, _A = A, _B = B, name = spec.name,
+      states = names(spec.states, n, "states", "x"),
+      inputs = m > 0 and names(spec.inputs, m, "inputs", "u") or {},
+      state_units = spec.state_units, input_units = spec.input_units,
+      meta = spec.meta,
+    }, StateSpace)
+    sys.index = {}
+    for i, s in ipairs(sys.states) do sys.index[s] = i end
+    sys.input_index = {}
+    for i, s in ipairs(sys.inputs) do sys.input_index[s] = i end
+    return sys
+  end
+
+  local function checksys(sys, fname)
+    if getmetatable(sys) ~= StateSpace then
+      error(("%s: self is a %s, expected a StateSpace (use sys:%s(...))"):format(
+        fname, type(sys), fname:match("[%w_]+$")), 3)
+    end
+    return sys
+  end
+
+  function StateSpace.A(sys) return checksys(sys, "A")._A:copy() end
+  function StateSpace.B(sys)
+    checksys(sys, "B")
+    return sys._B and sys._B:copy() or nil
+  end
+
+  --- Paper gain layout (Eq. 9) for the attitude model: K is 3x6 with rows
+  --- (dPhi, dTheta, barPhi) and columns (p, q, r, phi, theta, psi).
+  function flapdyn.paper_gains(k)
+    if type(k) ~= "table" then
+      error(("flapdyn.paper_gains: argument is a %s, expected a table {k1=..., ..., k6=...}"):format(type(k)), 2)
+    end
+    for key, v in pairs(k) do
+      if not (type(key) == "string" and key:match("^k[1-6]$")) then
+        error(("flapdyn.paper_gains: unknown gain '%s', expected k1..k6"):format(tostring(key)), 2)
+      end
+      if type(v) ~= "number" or v ~= v or v == math.huge or v == -math.huge then
+        error(("flapdyn.paper_gains: %s is %s, expected a finite number"):format(key, tostring(v)), 2)
+      end
+    end
+    local g = function(name) return k[name] or 0 end
+    return matrix {
+      {g "k1", 0, 0, g "k2", 0, 0},
+      {0, 0, g "k5", 0, 0, g "k6"},
+      {0, g "k3", 0, 0, g "k4", 0},
+    }
+  end
+
+  --- sys:feedback(K): closed loop for c = K x (A_cl = A + B K).
+  function StateSpace.feedback(sys, K)
+    checksys(sys, "feedback")
+    if sys._B == nil then error("feedback: the system has no inputs (B is missing)", 2) end
+    local Km
+    if type(K) == "table" and getmetatable(K) == nil and K[1] == nil then
+      if sys.n ~= 6 or sys.m ~= 3 then
+        error(("feedback: a gain table {k1..k6} needs the 6-state, 3-input attitude model, got %d states and %d inputs"):format(sys.n, sys.m), 2)
+      end
+      Km = flapdyn.paper_gains(K)
+    else
+      local ok, r = pcall(matrix, K)
+      if not ok then error("feedback: K: " .. tostring(r):gsub("^.-%((.*)%)$", "%1"), 2) end
+      Km = r
+    end
+    local r, c = Km:size()
+    if r ~= sys.m or c ~= sys.n then
+      error(("feedback: K is %dx%d, expected %dx%d (inputs x states)"):format(r, c, sys.m, sys.n), 2)
+    end
+    local cl = flapdyn.ss {
+      A = sys._A + sys._B * Km, B = sys._B, states = sys.states, inputs = sys.inputs,
+      state_units = sys.state_units, input_units = sys.input_units,
+      name = (sys.name or "system") .. " (closed loop)", meta = sys.meta,
+    }
+    cl.K = Km
+    cl.open_loop = sys
+    return cl
+  end
+
+  function StateSpace.eig(sys, values_only)
+    checksys(sys, "eig")
+    return flapdyn.eig(sys._A, values_only)
+  end
+
+  ----------------------------------------------------------------- modes
+  local Modes = {}
+  Modes.__index = Modes
+  Modes.__name = "flapdyn.Modes"
+  flapdyn.Modes = Modes
+
+  local ln2 = math.log(2)
+
+  --- flapdyn.modes(A_or_sys [, opts]) -> Modes
+  function flapdyn.modes(A, opts)
+    opts = opts or {}
+    local states, A_m = nil, A
+    if getmetatable(A) == StateSpace then states, A_m = A.states, A._A end
+    states = states or opts.states
+    local thr = opts.threshold or 0.1
+    if type(thr) ~= "number" or not (thr >= 0 and thr <= 1) then
+      error(("modes: threshold is %s, expected a number in [0, 1]"):format(tostring(thr)), 2)
+    end
+    local vals, vecs = flapdyn.eig(A_m)
+    local n = #vals
+    if states == nil then
+      states = {}
+      for i = 1, n do states[i] = "x" .. i end
+    end
+    local list = setmetatable({states = states, threshold = thr}, Modes)
+    for k = 1, n do
+      local lam = vals[k]
+      local re, im = lam.re, lam.im
+      local wn = lam:abs()
+      local mode = {
+        index = k, lambda = lam, re = re, im = im, wn = wn,
+        zeta = wn > 0 and -re / wn or nil,
+        kind = im ~= 0 and "oscillatory" or "real",
+        stable = re < 0,
+        vector = {}, dominant = {},
+      }
+      if im ~= 0 then mode.period = 2 * math.pi / math.abs(im) end
+      if re < 0 then mode.t_half = ln2 / -re elseif re > 0 then mode.t_double = ln2 / re end
+      for i = 1, n do
+        local z = vecs[k][i]
+        mode.vector[i] = z
+        mode.vector[states[i]] = z
+        if z:abs() >= thr then mode.dominant[#mode.dominant + 1] = states[i] end
+      end
+      if flapdyn._classify_mode then mode.name = flapdyn._classify_mode(mode, states) end
+      list[k] = mode
+    end
+    return list
+  end
+
+  function StateSpace.modes(sys, opts)
+    checksys(sys, "modes")
+    return flapdyn.modes(sys, opts)
+  end
+
+  local function fmt_num(x, w)
+    if math.abs(x) < 0.005 then x = 0 end
+    return ("%" .. w .. ".2f"):format(x)
+  end
+  local function fmt_c(re, im, pair)
+    if math.abs(re) < 0.005 then re = 0 end
+    if math.abs(im) < 0.005 or not pair then return ("%.2f"):format(re) end
+    return ("%.2f ± %.2fi"):format(re, math.abs(im))
+  end
+
+  --- tostring(modes): the layout of the paper's Tables 5-6: one column per
+  --- real mode or conjugate pair, eigenvalue row, one row per state;
+  --- '*' marks dominant components (|v_i| >= threshold).
+  function Modes.__tostring(list)
+    local cols = {}
+    local k = 1
+    while list[k] do
+      local m = list[k]
+      cols[#cols + 1] = m
+      if m.im ~= 0 and list[k + 1] and list[k + 1].im == -m.im then k = k + 2 else k = k + 1 end
+    end
+    local out = {}
+    local w = 18
+    local head = {("%-10s"):format("Mode")}
+    local lrow = {("%-10s"):format("lambda")}
+    for j, m in ipairs(cols) do
+      head[#head + 1] = ("%" .. w .. "s"):format(tostring(j))
+      local pair = m.im ~= 0
+      lrow[#lrow + 1] = ("%" .. w .. "s"):format(pair and ("%.2f ± %.2fi"):format(m.re, math.abs(m.im))
+        or ("%.2f"):format(m.re))
+    end
+    out[#out + 1] = table.concat(head)
+    out[#out + 1] = table.concat(lrow)
+    for i, s in ipairs(list.states) do
+      local row = {("%-10s"):format("d" .. s)}
+      for _, m in ipairs(cols) do
+        local z = m.vector[i]
+        local cell = fmt_c(z.re, z.im, m.im ~= 0)
+        if z:abs() >= list.threshold then cell = cell .. "*" else cell = cell .. " " end
+        row[#row + 1] = ("%" .. w .. "s"):format(cell)
+      end
+      out[#out + 1] = table.concat(row)
+    end
+    out[#out + 1] = ("* dominant (|component| >= %g); eigenvalues in 1/s"):format(list.threshold)
+    return table.concat(out, "\n")
+  end
+
+  --- modes:csv(): one row per mode: mode,re,im then re,im of each component.
+  function Modes.csv(list)
+    local out = {}
+    local h = {"mode", "re", "im"}
+    for _, s in ipairs(list.states) do h[#h + 1] = s .. "_re"; h[#h + 1] = s .. "_im" end
+    out[1] = table.concat(h, ",")
+    for k, m in ipairs(list) do
+      local row = {tostring(k), ("%.17g"):format(m.re), ("%.17g"):format(m.im)}
+      for i = 1, #list.states do
+        row[#row + 1] = ("%.17g"):format(m.vector[i].re)
+        row[#row + 1] = ("%.17g"):format(m.vector[i].im)
+      end
+      out[#out + 1] = table.concat(row, ",")
+    end
+    return table.concat(out, "\n") .. "\n"
+  end
+
+  function StateSpace.__tostring(sys)
+    local lines = {("StateSpace%s: %d states (%s), %d inputs (%s)"):format(
+      sys.name and (" '" .. sys.name .. "'") or "", sys.n, table.concat(sys.states, ", "),
+      sys.m, table.concat(sys.inputs, ", "))}
+    lines[#lines + 1] = "A = " .. tostring(sys._A)
+    if sys._B then lines[#lines + 1] = "B = " .. tostring(sys._B) end
+    return table.concat(lines, "\n")
+  end
+
+  doc(flapdyn.ss, "flapdyn.ss", [[
+flapdyn.ss{A = A, B = B, states = {...}, inputs = {...} [, state_units, input_units, name]}
+  A linear time-invariant model dx/dt = A x + B c with named states and
+  inputs.  A is n x n, B n x m (optional).  Names default to x1.., u1...
+  Methods: sys:A(), sys:B(), sys:feedback(K), sys:eig(), sys:modes().]])
+  doc(StateSpace.A, "StateSpace:A", "sys:A() -> a copy of the state matrix")
+  doc(StateSpace.B, "StateSpace:B", "sys:B() -> a copy of the input matrix (nil if none)")
+  doc(StateSpace.feedback, "StateSpace:feedback", [[
+sys:feedback(K) -> closed-loop StateSpace
+  The closed loop for the control law c = K x (the paper's sign convention,
+  Eq. 9): A_cl = A + B K.  K is an m x n matrix (inputs x states) or, for the
+  6-state 3-input attitude model, a gain table {k1=, ..., k6=} in the layout
+  of Eq. 9 (missing gains are 0).]])
+  doc(StateSpace.eig, "StateSpace:eig", "sys:eig() -> values, vectors   (as flapdyn.eig(sys:A()))")
+  doc(StateSpace.modes, "StateSpace:modes", [[
+sys:modes([{threshold = 0.1}]) -> Modes
+  One entry per eigenvalue, in flapdyn.eig order: lambda (complex), re, im,
+  vector (unit eigenvector keyed by index and by state name), dominant (state
+  names with |component| >= threshold), wn = |lambda| (rad/s), zeta =
+  -re/|lambda|, kind ("real"/"oscillatory"), stable, period = 2 pi/|im| (s,
+  oscillatory only), t_half = ln 2/|re| (s, stable) or t_double (unstable).
+  tostring(modes) prints the layout of the paper's Tables 5-6; modes:csv()
+  gives one row per mode (mode,re,im, then re,im of each component).]])
+  doc(flapdyn.modes, "flapdyn.modes", "flapdyn.modes(A_or_sys [, {threshold=, states=}]) -> Modes (see StateSpace:modes)")
+  doc(flapdyn.paper_gains, "flapdyn.paper_gains", [[
+flapdyn.paper_gains{k1=, ..., k6=} -> 3x6 Matrix
+  The gain matrix of the paper's Eq. 9: rows (dPhi, dTheta, barPhi), columns
+  (p, q, r, phi, theta, psi): dPhi = k1 p + k2 phi, dTheta = k5 r + k6 psi,
+  barPhi = k3 q + k4 theta.  Gains in rad per (rad/s) or rad per rad.]])
+  doc(Modes.csv, "Modes:csv", "modes:csv() -> CSV text: mode,re,im,<state>_re,<state>_im,...")
+end

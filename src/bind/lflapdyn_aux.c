@@ -1,0 +1,178 @@
+/* lflapdyn_aux.c -- shared helpers of the Lua binding. */
+#include "lflapdyn_aux.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <string.h>
+
+lfd_matrix *lfd_newmatrix(lua_State *L, size_t rows, size_t cols) {
+  if (rows == 0 || cols == 0 || rows > LFD_MAXELEMS / cols)
+    luaL_error(L, "matrix size %I x %I is out of range (1..%I elements)",
+               (lua_Integer)rows, (lua_Integer)cols, (lua_Integer)LFD_MAXELEMS);
+  lfd_matrix *m = lua_newuserdatauv(L, sizeof *m + sizeof(double) * rows * cols, 0);
+  m->rows = rows;
+  m->cols = cols;
+  memset(m->d, 0, sizeof(double) * rows * cols);
+  luaL_setmetatable(L, LFD_MATRIX_MT);
+  return m;
+}
+
+lfd_matrix *lfd_testmatrix(lua_State *L, int idx) {
+  return luaL_testudata(L, idx, LFD_MATRIX_MT);
+}
+
+lfd_matrix *lfd_checkmatrix(lua_State *L, int idx) {
+  return luaL_checkudata(L, idx, LFD_MATRIX_MT);
+}
+
+static int argerr(lua_State *L, int idx, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  const char *msg = lua_pushvfstring(L, fmt, ap);
+  va_end(ap);
+  return luaL_argerror(L, idx, msg);
+}
+
+lfd_matrix *lfd_tomatrix(lua_State *L, int idx, int allow_nonfinite) {
+  idx = lua_absindex(L, idx);
+  lfd_matrix *m = lfd_testmatrix(L, idx);
+  if (m != NULL) {
+    if (!allow_nonfinite)
+      for (size_t i = 0; i < m->rows * m->cols; i++)
+        if (!isfinite(m->d[i]))
+          argerr(L, idx, "element [%I][%I] is %f, expected a finite number",
+                 (lua_Integer)(i / m->cols + 1), (lua_Integer)(i % m->cols + 1), m->d[i]);
+    return m;
+  }
+  if (!lua_istable(L, idx))
+    argerr(L, idx, "matrix expected (Matrix or table of rows), got %s", luaL_typename(L, idx));
+  lua_Integer rows = luaL_len(L, idx);
+  if (rows <= 0) argerr(L, idx, "matrix expected, got an empty table");
+  if (lua_geti(L, idx, 1) != LUA_TTABLE)
+    argerr(L, idx, "row 1 is a %s, expected a table of numbers", luaL_typename(L, -1));
+  lua_Integer cols = luaL_len(L, -1);
+  lua_pop(L, 1);
+  if (cols <= 0) argerr(L, idx, "row 1 is empty, expected at least one number");
+  if ((size_t)rows > LFD_MAXELEMS / (size_t)cols)
+    argerr(L, idx, "matrix of %I x %I is too large", rows, cols);
+  m = lfd_newmatrix(L, (size_t)rows, (size_t)cols);
+  for (lua_Integer i = 1; i <= rows; i++) {
+    if (lua_geti(L, idx, i) != LUA_TTABLE)
+      argerr(L, idx, "row %I is a %s, expected a table of numbers", i, luaL_typename(L, -1));
+    if (luaL_len(L, -1) != cols)
+      argerr(L, idx, "row %I has %I elements, expected %I (as row 1)", i, luaL_len(L, -1), cols);
+    for (lua_Integer j = 1; j <= cols; j++) {
+      int isnum;
+      lua_geti(L, -1, j);
+      double x = lua_tonumberx(L, -1, &isnum);
+      if (!isnum)
+        argerr(L, idx, "element [%I][%I] is a %s, expected a number", i, j, luaL_typename(L, -1));
+      if (!allow_nonfinite && !isfinite(x))
+        argerr(L, idx, "element [%I][%I] is %f, expected a finite number", i, j, x);
+      m->d[(i - 1) * cols + (j - 1)] = x;
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+  return m;
+}
+
+double *lfd_tovector(lua_State *L, int idx, size_t *n) {
+  idx = lua_absindex(L, idx);
+  lfd_matrix *m = lfd_testmatrix(L, idx);
+  if (m != NULL) {
+    if (m->rows != 1 && m->cols != 1)
+      argerr(L, idx, "vector expected, got a %I x %I matrix", (lua_Integer)m->rows,
+             (lua_Integer)m->cols);
+    *n = m->rows * m->cols;
+    for (size_t i = 0; i < *n; i++)
+      if (!isfinite(m->d[i]))
+        argerr(L, idx, "element %I is %f, expected a finite number", (lua_Integer)(i + 1), m->d[i]);
+    return m->d;
+  }
+  if (!lua_istable(L, idx))
+    argerr(L, idx, "vector expected (table of numbers), got %s", luaL_typename(L, idx));
+  lua_Integer len = luaL_len(L, idx);
+  if (len <= 0) argerr(L, idx, "vector expected, got an empty table");
+  if ((size_t)len > LFD_MAXELEMS) argerr(L, idx, "vector of %I elements is too large", len);
+  m = lfd_newmatrix(L, (size_t)len, 1);
+  for (lua_Integer i = 1; i <= len; i++) {
+    int isnum;
+    lua_geti(L, idx, i);
+    double x = lua_tonumberx(L, -1, &isnum);
+    if (!isnum) argerr(L, idx, "element %I is a %s, expected a number", i, luaL_typename(L, -1));
+    if (!isfinite(x)) argerr(L, idx, "element %I is %f, expected a finite number", i, x);
+    m->d[i - 1] = x;
+    lua_pop(L, 1);
+  }
+  *n = (size_t)len;
+  return m->d;
+}
+
+void lfd_pushvector(lua_State *L, const double *v, size_t n) {
+  luaL_checkstack(L, 2, NULL);
+  lua_createtable(L, n < (size_t)1 << 30 ? (int)n : 0, 0);
+  for (size_t i = 0; i < n; i++) {
+    lua_pushnumber(L, v[i]);
+    lua_rawseti(L, -2, (lua_Integer)i + 1);
+  }
+}
+
+typedef struct {
+  double re, im;
+} lfd_complex;
+
+void lfd_pushcomplex(lua_State *L, double re, double im) {
+  lfd_complex *z = lua_newuserdatauv(L, sizeof *z, 0);
+  z->re = re;
+  z->im = im;
+  luaL_setmetatable(L, LFD_COMPLEX_MT);
+}
+
+int lfd_tocomplex(lua_State *L, int idx, double *re, double *im) {
+  lfd_complex *z = luaL_testudata(L, idx, LFD_COMPLEX_MT);
+  if (z != NULL) {
+    *re = z->re;
+    *im = z->im;
+    return 1;
+  }
+  if (lua_type(L, idx) == LUA_TNUMBER) {
+    *re = lua_tonumber(L, idx);
+    *im = 0;
+    return 1;
+  }
+  return 0;
+}
+
+double *lfd_newbuf(lua_State *L, size_t n) {
+  if (n > LFD_MAXELEMS) luaL_error(L, "work buffer of %I doubles is too large", (lua_Integer)n);
+  return lua_newuserdatauv(L, sizeof(double) * (n ? n : 1), 0);
+}
+
+int lfd_error(lua_State *L, int status, const flapdyn_err *err) {
+  if (status == FLAPDYN_EINTR) return luaL_error(L, "interrupted!");
+  if (err != NULL && err->msg[0] != '\0') return luaL_error(L, "%s", err->msg);
+  return luaL_error(L, "%s", flapdyn_strerror(status));
+}
+
+double lfd_optfield(lua_State *L, int idx, const char *field, double def) {
+  int t = lua_getfield(L, idx, field);
+  if (t == LUA_TNIL) {
+    lua_pop(L, 1);
+    return def;
+  }
+  int isnum;
+  double x = lua_tonumberx(L, -1, &isnum);
+  if (!isnum)
+    luaL_error(L, "field '%s' is a %s, expected a number", field, luaL_typename(L, -1));
+  if (!isfinite(x)) luaL_error(L, "field '%s' is %f, expected a finite number", field, x);
+  lua_pop(L, 1);
+  return x;
+}
+
+double lfd_checkfield(lua_State *L, int idx, const char *field) {
+  if (lua_getfield(L, idx, field) == LUA_TNIL)
+    luaL_error(L, "field '%s' is missing, expected a number", field);
+  lua_pop(L, 1);
+  return lfd_optfield(L, idx, field, 0.0);
+}

@@ -1,0 +1,79 @@
+/*
+ * lflapdyn_aux.h -- shared helpers of the Lua binding (src/bind/).
+ *
+ * Rules (DEVELOPERS.md, anchors.md §6.3-6.5):
+ *  - check arguments with luaL_check* and luaL_argerror; messages name the
+ *    argument, its value and what was expected;
+ *  - never raise while holding malloc'ed memory: temporary buffers are Lua
+ *    userdata (lfd_newbuf), so a later error cannot leak them;
+ *  - engine failures raise through lfd_error();
+ *  - a Lua callback run from engine code goes through lua_pcall and is
+ *    rethrown with lua_error() once the engine has returned.
+ */
+#ifndef LFLAPDYN_AUX_H
+#define LFLAPDYN_AUX_H
+
+#include <stddef.h>
+
+#include "lua.h"
+#include "lauxlib.h"
+
+#include "flapdyn_err.h"
+
+#define LFD_MATRIX_MT  "flapdyn.Matrix"
+#define LFD_COMPLEX_MT "flapdyn.Complex"
+#define LFD_ROW_MT     "flapdyn.MatrixRow"
+
+/* Dense row-major matrix stored in the userdata itself (no __gc needed). */
+typedef struct lfd_matrix {
+  size_t rows, cols;
+  double d[];          /* rows*cols, row-major: d[i*cols + j] */
+} lfd_matrix;
+
+/* Largest number of elements a matrix or vector argument may have. */
+#define LFD_MAXELEMS ((size_t)1 << 26)
+
+/* Push a new rows x cols matrix (zero-filled); returns it. Raises on too large. */
+lfd_matrix *lfd_newmatrix(lua_State *L, size_t rows, size_t cols);
+/* The Matrix userdata at idx, or NULL. */
+lfd_matrix *lfd_testmatrix(lua_State *L, int idx);
+/* Matrix at idx, or raise "bad argument #idx (Matrix expected, got ...)". */
+lfd_matrix *lfd_checkmatrix(lua_State *L, int idx);
+/* Accept a Matrix or a nested table of rows of numbers (all finite unless
+   allow_nonfinite).  For a table, a converted Matrix is pushed on the stack
+   (and stays there until the C function returns); for a Matrix nothing is
+   pushed.  Raises a clear error naming argument idx and the bad element. */
+lfd_matrix *lfd_tomatrix(lua_State *L, int idx, int allow_nonfinite);
+/* Accept a flat table of numbers or a vector-shaped Matrix (n x 1 or 1 x n).
+   Sets *n.  Pushes a converted copy (a Matrix n x 1) in the table case.
+   Elements must be finite. */
+double *lfd_tovector(lua_State *L, int idx, size_t *n);
+/* Push a Lua array (table) of n numbers. */
+void lfd_pushvector(lua_State *L, const double *v, size_t n);
+
+/* Complex numbers (userdata {re, im}). */
+void lfd_pushcomplex(lua_State *L, double re, double im);
+/* Complex or number at idx -> re, im; returns 0 if neither. */
+int lfd_tocomplex(lua_State *L, int idx, double *re, double *im);
+
+/* Temporary buffer of n doubles owned by a userdata pushed on the stack. */
+double *lfd_newbuf(lua_State *L, size_t n);
+
+/* Raise a Lua error for an engine status (FLAPDYN_EINTR -> "interrupted!"). */
+int lfd_error(lua_State *L, int status, const flapdyn_err *err);
+
+/* Read an optional numeric field of the table at idx: default if absent,
+   error naming the field if present and not a finite number. */
+double lfd_optfield(lua_State *L, int idx, const char *field, double def);
+/* Required numeric field. */
+double lfd_checkfield(lua_State *L, int idx, const char *field);
+
+/* Register functions of module files into the table on top of the stack. */
+void lflapdyn_open_core(lua_State *L);    /* lflapdyn_core.c: matrix, complex, eig */
+void lflapdyn_open_insect(lua_State *L);  /* lflapdyn_insect.c: insect model (issue 3) */
+void lflapdyn_open_ctrl(lua_State *L);    /* lflapdyn_ctrl.c: control, sweeps (issue 4) */
+void lflapdyn_open_sim(lua_State *L);     /* lflapdyn_sim.c: simulation (issue 5) */
+
+int luaopen_flapdyn_core(lua_State *L);
+
+#endif

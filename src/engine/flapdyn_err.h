@@ -1,0 +1,56 @@
+/*
+ * flapdyn_err.h -- status codes, error details and the interrupt flag.
+ *
+ * Every fallible engine function returns FLAPDYN_OK (0) or a FLAPDYN_E* code
+ * (> 0) and, when the caller passes a non-NULL flapdyn_err, writes a message
+ * that names the argument, its value and what was expected.  The engine never
+ * prints, exits or aborts (GSL's conventions without its global handler).
+ */
+#ifndef FLAPDYN_ERR_H
+#define FLAPDYN_ERR_H
+
+enum {
+  FLAPDYN_OK = 0,
+  FLAPDYN_EINVAL,     /* invalid argument value */
+  FLAPDYN_EDIM,       /* sizes that do not conform */
+  FLAPDYN_EDOM,       /* non-finite input (NaN, inf) */
+  FLAPDYN_ENOMEM,     /* allocation failed or request too large */
+  FLAPDYN_ESING,      /* singular matrix / system */
+  FLAPDYN_ENOCONV,    /* iteration did not converge (LAPACK info > 0, ...) */
+  FLAPDYN_ESTEP,      /* ODE step-size underflow or failure */
+  FLAPDYN_EBADFUNC,   /* a user callback failed (error left to the caller) */
+  FLAPDYN_EINTR,      /* interrupted by flapdyn_interrupt() */
+  FLAPDYN_ENONFINITE, /* a result became non-finite (blow-up) */
+  FLAPDYN_EINTERNAL,  /* broken invariant (LAPACK info < 0, ...) */
+  FLAPDYN_NCODES
+};
+
+#define FLAPDYN_ERRMSG 256
+
+typedef struct flapdyn_err {
+  int code;
+  char msg[FLAPDYN_ERRMSG];
+} flapdyn_err;
+
+/* Static text for a code ("invalid argument", ...). */
+const char *flapdyn_strerror(int code);
+
+/* Record code and a printf-style message in err (if non-NULL); return code.
+   Usage: return flapdyn_fail(err, FLAPDYN_EDIM, "A is %zux%zu, expected square", r, c); */
+int flapdyn_fail(flapdyn_err *err, int code, const char *fmt, ...)
+#if defined(__GNUC__)
+  __attribute__((format(printf, 3, 4)))
+#endif
+  ;
+
+/* Clear err (code OK, empty message). */
+void flapdyn_err_clear(flapdyn_err *err);
+
+/* The only global state of the engine: an interrupt flag, safe to set from a
+   signal handler (the sqlite3_interrupt pattern).  Long loops poll it with
+   flapdyn_interrupted() and return FLAPDYN_EINTR. */
+void flapdyn_interrupt(void);
+void flapdyn_interrupt_clear(void);
+int flapdyn_interrupted(void);
+
+#endif

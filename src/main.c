@@ -1,0 +1,696 @@
+/*
+ * main.c -- the flapdyn command line and REPL, after Lua's own lua.c.
+ *
+ * Differences from lua.c, each for a reason:
+ *  - the flapdyn library (C core + embedded Lua library) is loaded before any
+ *    option runs, as the global `flapdyn` (and `help`);
+ *  - a history file, Ctrl-C at the prompt clears the line (lua.c dies);
+ *  - Ctrl-C during evaluation also sets the engine's interrupt flag, so long
+ *    C loops stop too (a Lua hook cannot stop a pure C loop);
+ *  - results are printed by flapdyn.repl.show (pretty tables, matrices);
+ *  - Tab completes globals and fields;
+ *  - exit status 2 on a usage error, 130 when a script was interrupted.
+ */
+#include <errno.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <readline/history.h>
+#include <readline/readline.h>
+
+#include "lauxlib.h"
+#include "lua.h"
+#include "lualib.h"
+
+#include "flapdyn_err.h"
+#include "lflapdyn_aux.h"
+
+#if !defined(FLAPDYN_VERSION)
+#define FLAPDYN_VERSION "0.0"
+#endif
+
+#define PROMPT1 "> "
+#define PROMPT2 ">> "
+#define MAXINPUT 65536
+#define HISTORY_MAX 1000
+
+struct flapdyn_embedded {
+  const char *name, *path, *src;
+  size_t len;
+};
+extern const struct flapdyn_embedded flapdyn_embedded[];
+
+static lua_State *globalL = NULL;
+static const char *progname = "flapdyn";
+static volatile sig_atomic_t sigint_seen = 0;   /* a SIGINT during evaluation */
+static volatile sig_atomic_t prompt_int = 0;    /* a SIGINT at the prompt */
+static char *history_path = NULL;
+static int line_cancelled = 0;                  /* Ctrl-C cleared the line */
+
+/* ============================================================ messages */
+
+static void print_usage(FILE *f) {
+  fprintf(f,
+          "usage: %s [options] [script [args]]\n"
+          "Available options are:\n"
+          "  -e chunk   execute string 'chunk'\n"
+          "  -i         enter interactive mode after executing 'script'\n"
+          "  -l mod     require library 'mod' into global 'mod'\n"
+          "  -l g=mod   require library 'mod' into global 'g'\n"
+          "  -q         no banner in interactive mode\n"
+          "  -v         show version information (also --version)\n"
+          "  -E         ignore environment variables (FLAPDYN_INIT, FLAPDYN_PATH)\n"
+          "  -h         show this help (also --help)\n"
+          "  --         stop handling options\n"
+          "  -          stop handling options and execute stdin\n"
+          "  %s merge [-o FILE] SHARD...   join the outputs of a sharded run\n"
+          "See flapdyn(1) and flapdyn-lua(7).\n",
+          progname, progname);
+}
+
+static void l_message(const char *pname, const char *msg) {
+  if (pname) fprintf(stderr, "%s: ", pname);
+  fprintf(stderr, "%s\n", msg);
+  fflush(stderr);
+}
+
+static int report(lua_State *L, int status) {
+  if (status != LUA_OK) {
+    const char *msg = lua_tostring(L, -1);
+    if (msg == NULL) msg = "(error object is not a string)";
+    l_message(progname, msg);
+    lua_pop(L, 1);
+  }
+  return status;
+}
+
+/* ============================================================ Ctrl-C */
+
+static void lstop(lua_State *L, lua_Debug *ar) {
+  (void)ar;
+  lua_sethook(L, NULL, 0, 0);
+  luaL_error(L, "interrupted!");
+}
+
+/* During evaluation: stop Lua code through a hook and C loops through the
+   engine's flag; a second Ctrl-C kills the process (SIG_DFL), as in lua.c. */
+static void laction(int i) {
+  int flag = LUA_MASKCALL | LUA_MASKRET | LUA_MASKLINE | LUA_MASKCOUNT;
+  signal(i, SIG_DFL);
+  sigint_seen = 1;
+  flapdyn_interrupt();
+  lua_sethook(globalL, lstop, flag, 1);
+}
+
+/* At the prompt: only note it; the readline event hook clears the line. */
+static void prompt_action(int i) {
+  (void)i;
+  prompt_int = 1;
+}
+
+static int on_signal_event(void) {
+  if (prompt_int) {
+    prompt_int = 0;
+    rl_replace_line("", 0);
+    rl_point = rl_end = 0;
+    rl_done = 1; /* return an empty line: loadline drops a pending chunk */
+    line_cancelled = 1;
+    fputs("^C", rl_outstream ? rl_outstream : stdout);
+  }
+  return 0;
+}
+
+static void set_signal(int sig, void (*handler)(int)) {
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = handler;
+  sigemptyset(&sa.sa_mask);
+  sigaction(sig, &sa, NULL);
+}
+
+/* ============================================================ running code */
+
+static int msghandler(lua_State *L) {
+  const char *msg = lua_tostring(L, 1);
+  if (msg == NULL) {
+    if (luaL_callmeta(L, 1, "__tostring") && lua_type(L, -1) == LUA_TSTRING) return 1;
+    msg = lua_pushfstring(L, "(error object is a %s value)", luaL_typename(L, 1));
+  }
+  luaL_traceback(L, L, msg, 1);
+  return 1;
+}
+
+static int docall(lua_State *L, int narg, int nres) {
+  int base = lua_gettop(L) - narg;
+  lua_pushcfunction(L, msghandler);
+  lua_insert(L, base);
+  globalL = L;
+  flapdyn_interrupt_clear();
+  set_signal(SIGINT, laction);
+  int status = lua_pcall(L, narg, nres, base);
+  set_signal(SIGINT, SIG_DFL);
+  flapdyn_interrupt_clear();
+  lua_remove(L, base);
+  return status;
+}
+
+static int dochunk(lua_State *L, int status) {
+  if (status == LUA_OK) status = docall(L, 0, 0);
+  return report(L, status);
+}
+
+static int dofile(lua_State *L, const char *name) {
+  return dochunk(L, luaL_loadfile(L, name));
+}
+
+static int dostring(lua_State *L, const char *s, const char *name) {
+  return dochunk(L, luaL_loadbuffer(L, s, strlen(s), name));
+}
+
+/* -l [g=]mod */
+static int dolibrary(lua_State *L, char *globname) {
+  char *modname = strchr(globname, '=');
+  if (modname == NULL)
+    modname = globname;
+  else {
+    *modname = '\0';
+    modname++;
+  }
+  lua_getglobal(L, "require");
+  lua_pushstring(L, modname);
+  int status = docall(L, 1, 1);
+  if (status == LUA_OK) lua_setglobal(L, globname);
+  return report(L, status);
+}
+
+static int pushargs(lua_State *L) {
+  if (lua_getglobal(L, "arg") != LUA_TTABLE) luaL_error(L, "'arg' is not a table");
+  int n = (int)luaL_len(L, -1);
+  luaL_checkstack(L, n + 3, "too many arguments to script");
+  int i;
+  for (i = 1; i <= n; i++) lua_rawgeti(L, -i, i);
+  lua_remove(L, -i);
+  return n;
+}
+
+static int handle_script(lua_State *L, char **argv) {
+  const char *fname = argv[0];
+  if (strcmp(fname, "-") == 0 && strcmp(argv[-1], "--") != 0) fname = NULL; /* stdin */
+  int status = luaL_loadfile(L, fname);
+  if (status == LUA_OK) {
+    int n = pushargs(L);
+    status = docall(L, n, LUA_MULTRET);
+  }
+  return report(L, status);
+}
+
+/* ============================================================ options */
+
+#define has_error 1
+#define has_i 2
+#define has_v 4
+#define has_e 8
+#define has_E 16
+#define has_q 32
+#define has_h 64
+
+static int collectargs(char **argv, int *first) {
+  int args = 0;
+  int i;
+  if (argv[0] != NULL) {
+    if (argv[1] == NULL) return (*first = 1), 0;
+  } else {
+    *first = -1;
+    return 0;
+  }
+  for (i = 1; argv[i] != NULL; i++) {
+    *first = i;
+    if (argv[i][0] != '-') return args;
+    if (strcmp(argv[i], "--version") == 0) {
+      args |= has_v;
+      continue;
+    }
+    if (strcmp(argv[i], "--help") == 0) {
+      args |= has_h;
+      continue;
+    }
+    switch (argv[i][1]) {
+      case '-':
+        if (argv[i][2] != '\0') return has_error;
+        *first = i + 1;
+        return args;
+      case '\0':
+        return args;
+      case 'E':
+        if (argv[i][2] != '\0') return has_error;
+        args |= has_E;
+        break;
+      case 'i':
+        if (argv[i][2] != '\0') return has_error;
+        args |= has_i | has_v;
+        break;
+      case 'v':
+        if (argv[i][2] != '\0') return has_error;
+        args |= has_v;
+        break;
+      case 'q':
+        if (argv[i][2] != '\0') return has_error;
+        args |= has_q;
+        break;
+      case 'h':
+        if (argv[i][2] != '\0') return has_error;
+        args |= has_h;
+        break;
+      case 'e':
+        args |= has_e; /* FALLTHROUGH */
+      case 'l':
+        if (argv[i][2] == '\0') {
+          i++;
+          if (argv[i] == NULL || argv[i][0] == '-') return has_error;
+        }
+        break;
+      default:
+        return has_error;
+    }
+  }
+  *first = 0;
+  return args;
+}
+
+static int runargs(lua_State *L, char **argv, int n) {
+  for (int i = 1; i < n; i++) {
+    int option = argv[i][1];
+    if (argv[i][0] != '-' || option == '-') continue;
+    if (option == 'e' || option == 'l') {
+      char *extra = argv[i] + 2;
+      if (*extra == '\0') extra = argv[++i];
+      int status = option == 'e' ? dostring(L, extra, "=(command line)") : dolibrary(L, extra);
+      if (status != LUA_OK) return 0;
+    }
+  }
+  return 1;
+}
+
+static void createargtable(lua_State *L, char **argv, int argc, int script) {
+  if (script == argc) script = 0;
+  int narg = argc - (script + 1);
+  lua_createtable(L, narg, script + 1);
+  for (int i = 0; i < argc; i++) {
+    lua_pushstring(L, argv[i]);
+    lua_rawseti(L, -2, i - script);
+  }
+  lua_setglobal(L, "arg");
+}
+
+static void print_version(void) {
+  printf("flapdyn %s -- flight dynamics of hovering flapping-wing insects (%s)\n",
+         FLAPDYN_VERSION, LUA_RELEASE);
+  fflush(stdout);
+}
+
+/* ============================================================ library */
+
+/* package.searchers entry: the Lua library compiled into the binary. */
+static int search_embedded(lua_State *L) {
+  const char *name = luaL_checkstring(L, 1);
+  for (const struct flapdyn_embedded *e = flapdyn_embedded; e->name != NULL; e++) {
+    if (strcmp(e->name, name) == 0) {
+      lua_pushfstring(L, "@%s", e->path);
+      if (luaL_loadbuffer(L, e->src, e->len, lua_tostring(L, -1)) != LUA_OK)
+        return luaL_error(L, "error loading embedded module '%s':\n\t%s", name,
+                          lua_tostring(L, -1));
+      lua_pushstring(L, e->path);
+      return 2;
+    }
+  }
+  lua_pushfstring(L, "no embedded module '%s'", name);
+  return 1;
+}
+
+static void openflapdyn(lua_State *L, int noenv) {
+  luaL_getsubtable(L, LUA_REGISTRYINDEX, LUA_PRELOAD_TABLE);
+  lua_pushcfunction(L, luaopen_flapdyn_core);
+  lua_setfield(L, -2, "flapdyn.core");
+  lua_pop(L, 1);
+  /* package.searchers: preload, embedded, path, cpath, ... */
+  lua_getglobal(L, "package");
+  lua_getfield(L, -1, "searchers");
+  lua_Integer n = luaL_len(L, -1);
+  for (lua_Integer i = n; i >= 2; i--) {
+    lua_rawgeti(L, -1, i);
+    lua_rawseti(L, -2, i + 1);
+  }
+  lua_pushcfunction(L, search_embedded);
+  lua_rawseti(L, -2, 2);
+  lua_pop(L, 1);
+  /* FLAPDYN_PATH directories in front of package.path (user modules, species) */
+  const char *fp = noenv ? NULL : getenv("FLAPDYN_PATH");
+  if (fp != NULL && *fp) {
+    luaL_Buffer b;
+    luaL_buffinit(L, &b);
+    const char *p = fp;
+    while (*p) {
+      const char *end = strchr(p, ':');
+      size_t len = end ? (size_t)(end - p) : strlen(p);
+      if (len > 0) {
+        luaL_addlstring(&b, p, len);
+        luaL_addstring(&b, "/?.lua;");
+        luaL_addlstring(&b, p, len);
+        luaL_addstring(&b, "/?/init.lua;");
+      }
+      p += len + (end ? 1 : 0);
+    }
+    lua_getfield(L, -2, "path");
+    luaL_addvalue(&b);
+    luaL_pushresult(&b);
+    lua_setfield(L, -2, "path");
+  }
+  lua_pop(L, 1);
+  lua_getglobal(L, "require");
+  lua_pushliteral(L, "flapdyn");
+  lua_call(L, 1, 1);
+  lua_pushvalue(L, -1);
+  lua_setglobal(L, "flapdyn");
+  lua_getfield(L, -1, "help");
+  lua_setglobal(L, "help");
+  lua_pop(L, 1);
+}
+
+static int handle_luainit(lua_State *L) {
+  const char *name = "=FLAPDYN_INIT";
+  const char *init = getenv("FLAPDYN_INIT");
+  if (init == NULL) return LUA_OK;
+  if (init[0] == '@') return dofile(L, init + 1);
+  return dostring(L, init, name);
+}
+
+/* ============================================================ REPL */
+
+static const char *get_prompt(lua_State *L, int firstline) {
+  if (lua_getglobal(L, firstline ? "_PROMPT" : "_PROMPT2") == LUA_TNIL)
+    return firstline ? PROMPT1 : PROMPT2;
+  const char *p = luaL_tolstring(L, -1, NULL);
+  lua_remove(L, -2);
+  return p;
+}
+
+#define EOFMARK "<eof>"
+#define marklen (sizeof(EOFMARK) / sizeof(char) - 1)
+
+static int incomplete(lua_State *L, int status) {
+  if (status == LUA_ERRSYNTAX) {
+    size_t lmsg;
+    const char *msg = lua_tolstring(L, -1, &lmsg);
+    if (lmsg >= marklen && strcmp(msg + lmsg - marklen, EOFMARK) == 0) {
+      lua_pop(L, 1);
+      return 1;
+    }
+  }
+  return 0;
+}
+
+/* Read a line; push it.  Returns 0 at end of input. */
+static int pushline(lua_State *L, int firstline) {
+  const char *prmt = get_prompt(L, firstline);
+  set_signal(SIGINT, prompt_action);
+  prompt_int = 0;
+  line_cancelled = 0;
+  char *b = readline(prmt);
+  set_signal(SIGINT, SIG_DFL);
+  lua_pop(L, 1); /* prompt */
+  if (b == NULL) return 0;
+  size_t l = strlen(b);
+  if (l > MAXINPUT) l = MAXINPUT;
+  if (l > 0 && b[l - 1] == '\n') b[--l] = '\0';
+  if (firstline && b[0] == '=')
+    lua_pushfstring(L, "return %s", b + 1);
+  else
+    lua_pushlstring(L, b, l);
+  free(b);
+  return 1;
+}
+
+static void saveline(const char *line) {
+  if (line[0] == '\0') return;
+  add_history(line);
+  if (history_path != NULL) append_history(1, history_path);
+}
+
+static int addreturn(lua_State *L) {
+  const char *line = lua_tostring(L, -1);
+  const char *retline = lua_pushfstring(L, "return %s;", line);
+  int status = luaL_loadbuffer(L, retline, strlen(retline), "=stdin");
+  if (status == LUA_OK) {
+    lua_remove(L, -2);
+    if (line[0] != '\0') saveline(line);
+  } else
+    lua_pop(L, 2);
+  return status;
+}
+
+static int multiline(lua_State *L) {
+  for (;;) {
+    size_t len;
+    const char *line = lua_tolstring(L, 1, &len);
+    int status = luaL_loadbuffer(L, line, len, "=stdin");
+    if (!incomplete(L, status) || !pushline(L, 0)) {
+      saveline(line);
+      return status;
+    }
+    if (lua_tostring(L, -1)[0] == '\0' && line_cancelled) {
+      lua_pop(L, 1);
+      return -1;
+    }
+    lua_pushliteral(L, "\n");
+    lua_insert(L, -2);
+    lua_concat(L, 3);
+  }
+}
+
+static int loadline(lua_State *L) {
+  lua_settop(L, 0);
+  if (!pushline(L, 1)) return -1;
+  int status = addreturn(L);
+  if (status != LUA_OK) status = multiline(L);
+  if (status == -1) { /* Ctrl-C in a continuation line: drop the chunk */
+    lua_settop(L, 0);
+    lua_pushnil(L);
+    return LUA_OK;
+  }
+  lua_remove(L, 1);
+  return status;
+}
+
+static void l_print(lua_State *L) {
+  int n = lua_gettop(L);
+  if (n > 0) {
+    luaL_checkstack(L, LUA_MINSTACK, "too many results to print");
+    lua_getglobal(L, "flapdyn");
+    if (lua_type(L, -1) == LUA_TTABLE) {
+      lua_getfield(L, -1, "repl");
+      lua_remove(L, -2);
+      if (lua_type(L, -1) == LUA_TTABLE) {
+        lua_getfield(L, -1, "show");
+        lua_remove(L, -2);
+      }
+    }
+    if (!lua_isfunction(L, -1)) {
+      lua_pop(L, 1);
+      lua_getglobal(L, "print");
+    }
+    lua_insert(L, 1);
+    if (lua_pcall(L, n, 0, 0) != LUA_OK)
+      l_message(progname, lua_pushfstring(L, "error calling 'print' (%s)", lua_tostring(L, -1)));
+  }
+}
+
+/* Tab completion: ask flapdyn.repl.complete(word) for the candidates. */
+static char **completions = NULL;
+
+static char *complete_gen(const char *text, int state) {
+  static size_t idx;
+  (void)text;
+  if (state == 0) idx = 0;
+  if (completions == NULL || completions[idx] == NULL) return NULL;
+  return strdup(completions[idx++]);
+}
+
+static void free_completions(void) {
+  if (completions == NULL) return;
+  for (size_t i = 0; completions[i] != NULL; i++) free(completions[i]);
+  free(completions);
+  completions = NULL;
+}
+
+static char **complete(const char *text, int start, int end) {
+  (void)start;
+  (void)end;
+  lua_State *L = globalL;
+  rl_attempted_completion_over = 1;
+  rl_completion_append_character = '\0';
+  free_completions();
+  if (L == NULL) return NULL;
+  int top = lua_gettop(L);
+  lua_getglobal(L, "flapdyn");
+  if (lua_type(L, -1) == LUA_TTABLE && lua_getfield(L, -1, "repl") == LUA_TTABLE &&
+      lua_getfield(L, -1, "complete") == LUA_TFUNCTION) {
+    lua_pushstring(L, text);
+    if (lua_pcall(L, 1, 1, 0) == LUA_OK && lua_type(L, -1) == LUA_TTABLE) {
+      lua_Integer n = luaL_len(L, -1);
+      if (n > 0 && n < 100000) {
+        completions = calloc((size_t)n + 1, sizeof *completions);
+        size_t k = 0;
+        for (lua_Integer i = 1; completions && i <= n; i++) {
+          if (lua_rawgeti(L, -1, i) == LUA_TSTRING) completions[k++] = strdup(lua_tostring(L, -1));
+          lua_pop(L, 1);
+        }
+      }
+    }
+  }
+  lua_settop(L, top);
+  if (completions == NULL || completions[0] == NULL) return NULL;
+  return rl_completion_matches(text, complete_gen);
+}
+
+static void init_history(void) {
+  if (!isatty(STDIN_FILENO)) return;
+  const char *p = getenv("FLAPDYN_HISTORY");
+  char buf[4096];
+  if (p == NULL || *p == '\0') {
+    const char *xdg = getenv("XDG_STATE_HOME"), *home = getenv("HOME");
+    if (xdg != NULL && *xdg)
+      snprintf(buf, sizeof buf, "%s/flapdyn_history", xdg);
+    else if (home != NULL && *home)
+      snprintf(buf, sizeof buf, "%s/.flapdyn_history", home);
+    else
+      return;
+    p = buf;
+  }
+  history_path = strdup(p);
+  if (history_path == NULL) return;
+  if (read_history(history_path) != 0 && errno == ENOENT) write_history(history_path);
+  history_truncate_file(history_path, HISTORY_MAX);
+}
+
+static void doREPL(lua_State *L) {
+  int status;
+  const char *oldprogname = progname;
+  progname = NULL;
+  rl_readline_name = "flapdyn";
+  rl_signal_event_hook = on_signal_event;
+  rl_attempted_completion_function = complete;
+  rl_basic_word_break_characters = " \t\n\"\\'`@$><=;|&{(,+-*/%^#~[]";
+  init_history();
+  globalL = L;
+  while ((status = loadline(L)) != -1) {
+    if (status == LUA_OK) {
+      if (lua_gettop(L) == 1 && lua_isnil(L, 1)) {
+        lua_settop(L, 0);
+        continue;
+      }
+      status = docall(L, 0, LUA_MULTRET);
+    }
+    if (status == LUA_OK)
+      l_print(L);
+    else
+      report(L, status);
+  }
+  lua_settop(L, 0);
+  fputs("\n", stdout);
+  fflush(stdout);
+  free(history_path);
+  history_path = NULL;
+  free_completions();
+  progname = oldprogname;
+}
+
+/* ============================================================ main */
+
+static int pmain(lua_State *L) {
+  int argc = (int)lua_tointeger(L, 1);
+  char **argv = (char **)lua_touserdata(L, 2);
+  int script;
+  int args = collectargs(argv, &script);
+  int *usage = (int *)lua_touserdata(L, 3);
+  luaL_checkversion(L);
+  if (argv[0] && argv[0][0]) progname = "flapdyn";
+  if (args == has_error) {
+    const char *bad = argv[script];
+    if (bad[1] == 'e' || bad[1] == 'l')
+      fprintf(stderr, "%s: '%s' needs argument\n", progname, bad);
+    else
+      fprintf(stderr, "%s: unrecognized option '%s'\n", progname, bad);
+    print_usage(stderr);
+    *usage = 1;
+    return 0;
+  }
+  if (args & has_h) {
+    print_usage(stdout);
+    lua_pushboolean(L, 1);
+    return 1;
+  }
+  luaL_openlibs(L);
+  if (script > 0 && strcmp(argv[script], "merge") == 0 && access("merge", F_OK) != 0) {
+    /* `flapdyn merge ...`: the shard-merging tool (flapdyn.batch.merge_main) */
+    createargtable(L, argv, argc, script);
+    openflapdyn(L, args & has_E);
+    lua_getglobal(L, "require");
+    lua_pushliteral(L, "flapdyn.batch");
+    int st = docall(L, 1, 1);
+    if (st == LUA_OK) {
+      lua_getfield(L, -1, "merge_main");
+      lua_getglobal(L, "arg");
+      st = docall(L, 1, 1);
+    }
+    if (report(L, st) != LUA_OK) return 0;
+    *usage = (int)lua_tointeger(L, -1) == 2;
+    lua_pushboolean(L, lua_tointeger(L, -1) == 0);
+    return 1;
+  }
+  createargtable(L, argv, argc, script);
+  openflapdyn(L, args & has_E);
+  lua_gc(L, LUA_GCRESTART);
+  lua_gc(L, LUA_GCGEN, 0, 0);
+  if (args & has_v) print_version();
+  if (!(args & has_E) && handle_luainit(L) != LUA_OK) return 0;
+  if (!runargs(L, argv, script > 0 ? script : argc)) return 0;
+  if (script > 0) {
+    if (handle_script(L, argv + script) != LUA_OK) return 0;
+  }
+  if (args & has_i)
+    doREPL(L);
+  else if (script < 1 && !(args & (has_e | has_v))) {
+    if (isatty(STDIN_FILENO)) {
+      if (!(args & has_q)) print_version();
+      doREPL(L);
+    } else if (dofile(L, NULL) != LUA_OK)
+      return 0;
+  }
+  lua_pushboolean(L, 1);
+  return 1;
+}
+
+int main(int argc, char **argv) {
+  lua_State *L = luaL_newstate();
+  if (L == NULL) {
+    l_message(argv[0], "cannot create state: not enough memory");
+    return EXIT_FAILURE;
+  }
+  int usage = 0;
+  lua_gc(L, LUA_GCSTOP);
+  lua_pushcfunction(L, &pmain);
+  lua_pushinteger(L, argc);
+  lua_pushlightuserdata(L, argv);
+  lua_pushlightuserdata(L, &usage);
+  int status = lua_pcall(L, 3, 1, 0);
+  int result = lua_toboolean(L, -1);
+  report(L, status);
+  lua_close(L);
+  if (usage) return 2;
+  if (result && status == LUA_OK) return EXIT_SUCCESS;
+  return sigint_seen ? 130 : EXIT_FAILURE;
+}
