@@ -68,6 +68,20 @@ double lfd_optfield(lua_State *L, int idx, const char *field, double def);
 /* Required numeric field. */
 double lfd_checkfield(lua_State *L, int idx, const char *field);
 
+/* Progress bars (lflapdyn_progress.c).  lfd_progress_init fills p for a loop
+   labelled `label` over `total` items: p->fn draws on stderr when stderr is a
+   terminal and flapdyn.quiet is not set, else p->fn is NULL.  Call
+   lfd_progress_done(p) after the loop (clears the bar).  No Lua calls are made
+   from p->fn, so it is safe inside engine loops. */
+typedef struct lfd_progress_ctx {
+  const char *label;
+  double t0, last;
+  int active;
+} lfd_progress_ctx;
+void lfd_progress_init(lua_State *L, flapdyn_progress *p, lfd_progress_ctx *ctx,
+                       const char *label);
+void lfd_progress_done(flapdyn_progress *p);
+
 /* Register functions of module files into the table on top of the stack. */
 void lflapdyn_open_core(lua_State *L);    /* lflapdyn_core.c: matrix, complex, eig */
 void lflapdyn_open_insect(lua_State *L);  /* lflapdyn_insect.c: insect model (issue 3) */

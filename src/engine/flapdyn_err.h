@@ -54,3 +54,15 @@ void flapdyn_interrupt_clear(void);
 int flapdyn_interrupted(void);
 
 #endif
+
+#ifndef FLAPDYN_PROGRESS_DEFINED
+#define FLAPDYN_PROGRESS_DEFINED
+#include <stddef.h>
+/* Progress reporting for long engine loops.  The engine calls fn (from the
+   calling thread only, at most every ~50 ms of work) with the items done so
+   far; the binding's fn draws a bar on a terminal.  fn may be NULL. */
+typedef struct flapdyn_progress {
+  void (*fn)(void *ctx, size_t done, size_t total);
+  void *ctx;
+} flapdyn_progress;
+#endif
