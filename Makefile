@@ -1,7 +1,7 @@
 # flapdyn -- flight dynamics of hovering flapping-wing insects.
 # Plain Makefile after fzy's and Lua's: PREFIX/DESTDIR, pkg-config, -MMD.
 #
-#   make            build ./flapdyn (and the Lua C module build/flapdyn/core.so)
+#   make            build ./flapdyn (and the Lua C module build/lib/flapdyn/core.so)
 #   make deps       install missing Debian packages (as root), else say how
 #   make demo       deps + build + reproduce the paper's tables
 #   make check      deps + build + every test (unit, Lua, CLI, REPL, scripts,
@@ -49,7 +49,7 @@ MAN_FRAGS  := $(sort $(wildcard man/lua/*.man))
 ENGINE_OBJ := $(patsubst src/%.c,$(BUILD)/%.o,$(ENGINE_SRC))
 BIND_OBJ   := $(patsubst src/%.c,$(BUILD)/%.o,$(BIND_SRC))
 UNIT_BIN   := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
-CMOD       := $(BUILD)/flapdyn/core.so
+CMOD       := $(BUILD)/lib/flapdyn/core.so
 MANPAGES   := man/flapdyn.1 $(BUILD)/man/flapdyn-lua.7 man/flapdyn-species.5
 
 # Debian packages needed to build and test (bench peers: see bench-deps).
