@@ -390,8 +390,8 @@ static int c_index(lua_State *L) {
 
 /* eig(M [, "values"]) -> values, vectors */
 static int l_eig(lua_State *L) {
-  lfd_matrix *a = lfd_tomatrix(L, 1, 0);
   int want_vec = !lua_toboolean(L, 2);
+  lfd_matrix *a = lfd_tomatrix(L, 1, 0);
   if (a->rows != a->cols)
     return luaL_error(L, "bad argument #1 to 'eig' (square matrix expected, got %I x %I)",
                       (lua_Integer)a->rows, (lua_Integer)a->cols);
