@@ -221,12 +221,11 @@ static int handle_script(lua_State *L, char **argv) {
 static int collectargs(char **argv, int *first) {
   int args = 0;
   int i;
-  if (argv[0] != NULL) {
-    if (argv[1] == NULL) return (*first = 1), 0;
-  } else {
+  if (argv[0] == NULL) { /* no program name */
     *first = -1;
     return 0;
   }
+  *first = 1;
   for (i = 1; argv[i] != NULL; i++) {
     *first = i;
     if (argv[i][0] != '-') return args;
@@ -277,7 +276,7 @@ static int collectargs(char **argv, int *first) {
         return has_error;
     }
   }
-  *first = 0;
+  *first = i; /* no script name */
   return args;
 }
 
@@ -634,7 +633,7 @@ static int pmain(lua_State *L) {
     return 1;
   }
   luaL_openlibs(L);
-  if (script > 0 && strcmp(argv[script], "merge") == 0 && access("merge", F_OK) != 0) {
+  if (script > 0 && script < argc && strcmp(argv[script], "merge") == 0 && access("merge", F_OK) != 0) {
     /* `flapdyn merge ...`: the shard-merging tool (flapdyn.batch.merge_main) */
     createargtable(L, argv, argc, script);
     openflapdyn(L, args & has_E);
@@ -657,13 +656,14 @@ static int pmain(lua_State *L) {
   lua_gc(L, LUA_GCGEN, 0, 0);
   if (args & has_v) print_version();
   if (!(args & has_E) && handle_luainit(L) != LUA_OK) return 0;
-  if (!runargs(L, argv, script > 0 ? script : argc)) return 0;
-  if (script > 0) {
+  if (script < 1) script = argc;
+  if (!runargs(L, argv, script)) return 0;
+  if (script < argc) {
     if (handle_script(L, argv + script) != LUA_OK) return 0;
   }
   if (args & has_i)
     doREPL(L);
-  else if (script < 1 && !(args & (has_e | has_v))) {
+  else if (script == argc && !(args & (has_e | has_v))) {
     if (isatty(STDIN_FILENO)) {
       if (!(args & has_q)) print_version();
       doREPL(L);
