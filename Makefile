@@ -167,7 +167,7 @@ fuzz: $(OUT)
 	$(FLAPDYN_BIN) tests/fuzz/fuzz.lua $(FUZZ_ITER) 12345
 
 lint: man
-	@out=$$(for m in $(MANPAGES); do LC_ALL=C.UTF-8 groff -man -ww -z -t $$m 2>&1; done); \
+	@out=$$(for m in $(MANPAGES); do LC_ALL=C.UTF-8 groff -k -man -ww -z -t $$m 2>&1; done); \
 	if [ -n "$$out" ]; then echo "$$out"; echo "man lint failed"; exit 1; fi
 	@if grep -nE '#include *[<"](lua|lauxlib|lualib|readline)' src/engine/*.[ch]; then \
 	  echo "lint: the engine must not include Lua or readline"; exit 1; fi

@@ -115,11 +115,12 @@ static void prompt_action(int i) {
 static int on_signal_event(void) {
   if (prompt_int) {
     prompt_int = 0;
+    line_cancelled = 1; /* loadline drops a pending chunk */
     rl_replace_line("", 0);
-    rl_point = rl_end = 0;
-    rl_done = 1; /* return an empty line: loadline drops a pending chunk */
-    line_cancelled = 1;
-    fputs("^C", rl_outstream ? rl_outstream : stdout);
+    rl_crlf();
+    rl_set_prompt(PROMPT1);
+    rl_on_new_line();
+    rl_redisplay();
   }
   return 0;
 }
@@ -451,6 +452,7 @@ static int addreturn(lua_State *L) {
   return status;
 }
 
+/* Returns -2 when Ctrl-C cancelled the chunk: the new line is then at index 1. */
 static int multiline(lua_State *L) {
   for (;;) {
     size_t len;
@@ -460,9 +462,9 @@ static int multiline(lua_State *L) {
       saveline(line);
       return status;
     }
-    if (lua_tostring(L, -1)[0] == '\0' && line_cancelled) {
-      lua_pop(L, 1);
-      return -1;
+    if (line_cancelled) {
+      lua_replace(L, 1);
+      return -2;
     }
     lua_pushliteral(L, "\n");
     lua_insert(L, -2);
@@ -471,15 +473,13 @@ static int multiline(lua_State *L) {
 }
 
 static int loadline(lua_State *L) {
+  int status;
   lua_settop(L, 0);
   if (!pushline(L, 1)) return -1;
-  int status = addreturn(L);
-  if (status != LUA_OK) status = multiline(L);
-  if (status == -1) { /* Ctrl-C in a continuation line: drop the chunk */
-    lua_settop(L, 0);
-    lua_pushnil(L);
-    return LUA_OK;
-  }
+  do {
+    status = addreturn(L);
+    if (status != LUA_OK) status = multiline(L);
+  } while (status == -2);
   lua_remove(L, 1);
   return status;
 }
@@ -586,13 +586,7 @@ static void doREPL(lua_State *L) {
   init_history();
   globalL = L;
   while ((status = loadline(L)) != -1) {
-    if (status == LUA_OK) {
-      if (lua_gettop(L) == 1 && lua_isnil(L, 1)) {
-        lua_settop(L, 0);
-        continue;
-      }
-      status = docall(L, 0, LUA_MULTRET);
-    }
+    if (status == LUA_OK) status = docall(L, 0, LUA_MULTRET);
     if (status == LUA_OK)
       l_print(L);
     else

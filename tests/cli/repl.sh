@@ -1,0 +1,13 @@
+#!/bin/sh
+# REPL tests on a real pty (expect): prompts, multi-line, printing, errors,
+# Ctrl-C during a loop and at the prompt, Tab completion, help, history.
+. tests/cli/setup.sh
+expect tests/cli/repl.exp "$FD" "$TMP/history" > "$OUT" 2>&1
+while IFS= read -r line; do
+  case $line in
+    ok\ *) ok ;;
+    FAIL*) bad "$line" ;;
+    *) echo "$line" >&2 ;;
+  esac
+done < "$OUT"
+finish repl
