@@ -378,7 +378,7 @@ static int c_index(lua_State *L) {
   if (k != NULL && strcmp(k, "re") == 0) lua_pushnumber(L, a.re);
   else if (k != NULL && strcmp(k, "im") == 0) lua_pushnumber(L, a.im);
   else {
-    lua_getmetatable(L, 1);
+    luaL_getmetatable(L, LFD_COMPLEX_MT); /* self may be a plain number */
     lua_getfield(L, -1, "methods");
     lua_pushvalue(L, 2);
     lua_rawget(L, -2);
