@@ -14,9 +14,9 @@ VERSION  = 0.1.0
 PREFIX  ?= /usr/local
 BINDIR  ?= $(PREFIX)/bin
 MANDIR  ?= $(PREFIX)/share/man
-# Where Debian's stock lua5.4 looks for modules (see `lua5.4 -e 'print(package.path)'`).
+# Where Debian's stock lua5.4 looks for modules (lua5.4 -e "print(package.path, package.cpath)").
 LUA_LMOD ?= $(PREFIX)/share/lua/5.4
-LUA_CMOD ?= $(PREFIX)/lib/$(shell $(CC) -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)/lua/5.4
+LUA_CMOD ?= $(PREFIX)/lib/lua/5.4
 
 BUILD   ?= build
 OUT     ?= $(PROG)
