@@ -1,0 +1,603 @@
+/* flapdyn_rot.c -- 3-DOF rotational dynamics (Euler angles, quaternion,
+   linear), feedback with delay and saturation, parallel batches. */
+#include "flapdyn_rot.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <gsl/gsl_rng.h>
+
+#define TWO_PI 6.283185307179586476925
+
+const char *const flapdyn_rot_form_names[] = {"euler", "quaternion", "linear", NULL};
+
+void flapdyn_rot3_init(flapdyn_rot3 *m) {
+  memset(m, 0, sizeof *m);
+  m->form = FLAPDYN_ROT_EULER;
+  for (int i = 0; i < 3; i++) {
+    m->cmin[i] = -INFINITY;
+    m->cmax[i] = INFINITY;
+  }
+  m->t_on = 0;
+  m->t_off = 0;
+}
+
+static int inv3(const double *a, double *b) {
+  double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8],
+         c02 = a[3] * a[7] - a[4] * a[6];
+  double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+  if (!(fabs(det) > 0) || !isfinite(det)) return 1;
+  b[0] = c00 / det;
+  b[1] = (a[2] * a[7] - a[1] * a[8]) / det;
+  b[2] = (a[1] * a[5] - a[2] * a[4]) / det;
+  b[3] = c01 / det;
+  b[4] = (a[0] * a[8] - a[2] * a[6]) / det;
+  b[5] = (a[2] * a[3] - a[0] * a[5]) / det;
+  b[6] = c02 / det;
+  b[7] = (a[1] * a[6] - a[0] * a[7]) / det;
+  b[8] = (a[0] * a[4] - a[1] * a[3]) / det;
+  return 0;
+}
+
+static int check_arr(const char *what, const double *x, size_t n, flapdyn_err *err) {
+  for (size_t i = 0; i < n; i++)
+    if (!isfinite(x[i]))
+      return flapdyn_fail(err, FLAPDYN_EDOM, "%s element %zu is %g, expected a finite number",
+                          what, i + 1, x[i]);
+  return FLAPDYN_OK;
+}
+
+int flapdyn_rot3_check(const flapdyn_rot3 *m, flapdyn_err *err) {
+  int st;
+  if ((st = check_arr("inertia I", m->I, 9, err)) || (st = check_arr("damping D", m->D, 9, err)) ||
+      (st = check_arr("control torques G", m->G, 9, err)) ||
+      (st = check_arr("bias c0", m->c0, 3, err)) || (st = check_arr("torque", m->torque, 3, err)))
+    return st;
+  if (m->has_K && (st = check_arr("gain K", m->K, 18, err))) return st;
+  if (m->form < 0 || m->form >= FLAPDYN_ROT_NFORMS)
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "formulation is %d, expected euler, quaternion or linear", m->form);
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < i; j++)
+      if (fabs(m->I[i * 3 + j] - m->I[j * 3 + i]) > 1e-12 * (fabs(m->I[0]) + fabs(m->I[4]) + fabs(m->I[8])))
+        return flapdyn_fail(err, FLAPDYN_EINVAL,
+                            "inertia I[%d][%d] = %g differs from I[%d][%d] = %g, expected a "
+                            "symmetric matrix",
+                            i + 1, j + 1, m->I[i * 3 + j], j + 1, i + 1, m->I[j * 3 + i]);
+  /* positive definite: leading minors */
+  double d1 = m->I[0], d2 = m->I[0] * m->I[4] - m->I[1] * m->I[3];
+  double inv[9];
+  double d3 = m->I[0] * (m->I[4] * m->I[8] - m->I[5] * m->I[7]) -
+              m->I[1] * (m->I[3] * m->I[8] - m->I[5] * m->I[6]) +
+              m->I[2] * (m->I[3] * m->I[7] - m->I[4] * m->I[6]);
+  if (!(d1 > 0 && d2 > 0 && d3 > 0) || inv3(m->I, inv))
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "inertia I (Ixx = %g, Iyy = %g, Izz = %g) is not positive definite, "
+                        "expected a physical inertia tensor in kg m^2",
+                        m->I[0], m->I[4], m->I[8]);
+  for (int i = 0; i < 3; i++) {
+    if (isnan(m->cmin[i]) || isnan(m->cmax[i]) || !(m->cmin[i] < m->cmax[i]))
+      return flapdyn_fail(err, FLAPDYN_EINVAL,
+                          "saturation of control %d is [%g, %g], expected lower < upper", i + 1,
+                          m->cmin[i], m->cmax[i]);
+  }
+  if (!(isfinite(m->delay) && m->delay >= 0))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "delay is %g, expected a finite time >= 0 s",
+                        m->delay);
+  if (!isfinite(m->t_on) || !isfinite(m->t_off) || m->t_off < m->t_on)
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "torque interval is [%g, %g], expected finite t_on <= t_off", m->t_on,
+                        m->t_off);
+  return FLAPDYN_OK;
+}
+
+void flapdyn_euler_to_quat(const double e[3], double q[4]) {
+  double cp = cos(e[0] / 2), sp = sin(e[0] / 2), ct = cos(e[1] / 2), st = sin(e[1] / 2),
+         cy = cos(e[2] / 2), sy = sin(e[2] / 2);
+  q[0] = cy * ct * cp + sy * st * sp;
+  q[1] = cy * ct * sp - sy * st * cp;
+  q[2] = cy * st * cp + sy * ct * sp;
+  q[3] = sy * ct * cp - cy * st * sp;
+}
+
+void flapdyn_quat_to_euler(const double qi[4], double e[3]) {
+  double nq = sqrt(qi[0] * qi[0] + qi[1] * qi[1] + qi[2] * qi[2] + qi[3] * qi[3]);
+  double q0 = qi[0] / nq, q1 = qi[1] / nq, q2 = qi[2] / nq, q3 = qi[3] / nq;
+  e[0] = atan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2));
+  double s = 2 * (q0 * q2 - q3 * q1);
+  e[1] = asin(s > 1 ? 1 : s < -1 ? -1 : s);
+  e[2] = atan2(2 * (q0 * q3 + q1 * q2), 1 - 2 * (q2 * q2 + q3 * q3));
+}
+
+/* ---------------------------------------------------------------- runtime */
+
+typedef struct rot_run {
+  const flapdyn_rot3 *m;
+  double Iinv[9];
+  size_t n;           /* 6 or 7 */
+  int control;        /* any control at all */
+  /* delay history */
+  size_t nh, caph;
+  double *ht, *hx;
+  double t0, x0[6];
+  int status;
+  /* batch statistics */
+  int want_stats;
+  double peak[3], thr, settle, prev_t, prev_w;
+} rot_run;
+
+static void y_to_x(const rot_run *r, const double *y, double *x) {
+  x[0] = y[0];
+  x[1] = y[1];
+  x[2] = y[2];
+  if (r->n == 7) flapdyn_quat_to_euler(y + 3, x + 3);
+  else {
+    x[3] = y[3];
+    x[4] = y[4];
+    x[5] = y[5];
+  }
+}
+
+static int hist_push(rot_run *r, double t, const double *x) {
+  if (r->nh == r->caph) {
+    size_t nc = r->caph ? 2 * r->caph : 256;
+    double *nt = realloc(r->ht, sizeof(double) * nc);
+    if (nt == NULL) return 1;
+    r->ht = nt;
+    double *nx = realloc(r->hx, sizeof(double) * 6 * nc);
+    if (nx == NULL) return 1;
+    r->hx = nx;
+    r->caph = nc;
+  }
+  r->ht[r->nh] = t;
+  memcpy(r->hx + 6 * r->nh, x, sizeof(double) * 6);
+  r->nh++;
+  return 0;
+}
+
+/* x(ts) from the history: cubic Lagrange through 4 neighbouring points. */
+static void hist_at(const rot_run *r, double ts, double *x) {
+  if (ts < r->t0 || r->nh == 0) {
+    for (int i = 0; i < 6; i++) x[i] = r->m->hist_initial ? r->x0[i] : 0.0;
+    return;
+  }
+  size_t nh = r->nh;
+  if (ts >= r->ht[nh - 1] || nh == 1) {
+    memcpy(x, r->hx + 6 * (nh - 1), sizeof(double) * 6);
+    return;
+  }
+  size_t lo = 0, hi = nh - 1; /* ht[lo] <= ts < ht[hi] */
+  while (hi - lo > 1) {
+    size_t mid = (lo + hi) / 2;
+    if (r->ht[mid] <= ts) lo = mid;
+    else hi = mid;
+  }
+  size_t a = lo > 0 ? lo - 1 : 0, b = a + 3;
+  if (b > nh - 1) {
+    b = nh - 1;
+    a = b >= 3 ? b - 3 : 0;
+  }
+  for (int i = 0; i < 6; i++) x[i] = 0;
+  for (size_t j = a; j <= b; j++) {
+    double w = 1;
+    for (size_t k = a; k <= b; k++)
+      if (k != j) w *= (ts - r->ht[k]) / (r->ht[j] - r->ht[k]);
+    for (int i = 0; i < 6; i++) x[i] += w * r->hx[6 * j + i];
+  }
+}
+
+static int control_at(rot_run *r, double t, const double *xnow, double *c) {
+  const flapdyn_rot3 *m = r->m;
+  double xs[6];
+  const double *x = xnow;
+  if (m->delay > 0) {
+    hist_at(r, t - m->delay, xs);
+    x = xs;
+  }
+  if (m->law != NULL) {
+    int st = m->law(m->law_ctx, t, x, c);
+    if (st) return st;
+    for (int i = 0; i < 3; i++)
+      if (!isfinite(c[i])) return FLAPDYN_ENONFINITE;
+  } else {
+    for (int i = 0; i < 3; i++) {
+      double s = m->c0[i];
+      if (m->has_K)
+        for (int j = 0; j < 6; j++) s += m->K[i * 6 + j] * x[j];
+      c[i] = s;
+    }
+  }
+  for (int i = 0; i < 3; i++) {
+    if (c[i] < m->cmin[i]) c[i] = m->cmin[i];
+    if (c[i] > m->cmax[i]) c[i] = m->cmax[i];
+  }
+  return FLAPDYN_OK;
+}
+
+static int rot_rhs(double t, const double *y, double *dy, void *ctx) {
+  rot_run *r = ctx;
+  const flapdyn_rot3 *m = r->m;
+  const double *w = y;
+  double tau[3];
+  for (int i = 0; i < 3; i++)
+    tau[i] = m->D[i * 3] * w[0] + m->D[i * 3 + 1] * w[1] + m->D[i * 3 + 2] * w[2];
+  if (r->control) {
+    double x[6], c[3];
+    y_to_x(r, y, x);
+    int st = control_at(r, t, x, c);
+    if (st) {
+      r->status = st;
+      return st;
+    }
+    for (int i = 0; i < 3; i++)
+      tau[i] += m->G[i * 3] * c[0] + m->G[i * 3 + 1] * c[1] + m->G[i * 3 + 2] * c[2];
+  }
+  if (t >= m->t_on && t < m->t_off)
+    for (int i = 0; i < 3; i++) tau[i] += m->torque[i];
+  if (m->form != FLAPDYN_ROT_LINEAR) {
+    const double *I = m->I;
+    double h0 = I[0] * w[0] + I[1] * w[1] + I[2] * w[2];
+    double h1 = I[3] * w[0] + I[4] * w[1] + I[5] * w[2];
+    double h2 = I[6] * w[0] + I[7] * w[1] + I[8] * w[2];
+    tau[0] -= w[1] * h2 - w[2] * h1;
+    tau[1] -= w[2] * h0 - w[0] * h2;
+    tau[2] -= w[0] * h1 - w[1] * h0;
+  }
+  const double *Ii = r->Iinv;
+  dy[0] = Ii[0] * tau[0] + Ii[1] * tau[1] + Ii[2] * tau[2];
+  dy[1] = Ii[3] * tau[0] + Ii[4] * tau[1] + Ii[5] * tau[2];
+  dy[2] = Ii[6] * tau[0] + Ii[7] * tau[1] + Ii[8] * tau[2];
+  switch (m->form) {
+  case FLAPDYN_ROT_LINEAR:
+    dy[3] = w[0];
+    dy[4] = w[1];
+    dy[5] = w[2];
+    break;
+  case FLAPDYN_ROT_EULER: {
+    double sp = sin(y[3]), cp = cos(y[3]), ct = cos(y[4]), tt = tan(y[4]);
+    double a = w[1] * sp + w[2] * cp;
+    dy[3] = w[0] + a * tt;
+    dy[4] = w[1] * cp - w[2] * sp;
+    dy[5] = a / ct;
+    break;
+  }
+  default: { /* quaternion: dq = q (x) (0, w) / 2 */
+    const double *q = y + 3;
+    dy[3] = 0.5 * (-q[1] * w[0] - q[2] * w[1] - q[3] * w[2]);
+    dy[4] = 0.5 * (q[0] * w[0] + q[2] * w[2] - q[3] * w[1]);
+    dy[5] = 0.5 * (q[0] * w[1] + q[3] * w[0] - q[1] * w[2]);
+    dy[6] = 0.5 * (q[0] * w[2] + q[1] * w[1] - q[2] * w[0]);
+    break;
+  }
+  }
+  return FLAPDYN_OK;
+}
+
+static int rot_step(double t, const double *y, void *ctx) {
+  rot_run *r = ctx;
+  double x[6];
+  y_to_x(r, y, x);
+  if (r->m->delay > 0 && hist_push(r, t, x)) {
+    r->status = FLAPDYN_ENOMEM;
+    return 1;
+  }
+  if (r->want_stats) {
+    for (int i = 0; i < 3; i++)
+      if (fabs(x[3 + i]) > r->peak[i]) r->peak[i] = fabs(x[3 + i]);
+    double wn = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    if (wn > r->thr) r->settle = INFINITY;
+    else if (r->prev_w > r->thr) /* crossing: interpolate linearly */
+      r->settle = r->prev_t + (t - r->prev_t) * (r->prev_w - r->thr) / (r->prev_w - wn);
+    r->prev_t = t;
+    r->prev_w = wn;
+  }
+  return 0;
+}
+
+static int run_init(rot_run *r, const flapdyn_rot3 *m, flapdyn_err *err) {
+  memset(r, 0, sizeof *r);
+  r->m = m;
+  int st = flapdyn_rot3_check(m, err);
+  if (st) return st;
+  inv3(m->I, r->Iinv);
+  r->n = m->form == FLAPDYN_ROT_QUATERNION ? 7 : 6;
+  r->control = m->has_K || m->law != NULL || m->c0[0] != 0 || m->c0[1] != 0 || m->c0[2] != 0;
+  for (int i = 0; i < 3; i++)
+    if (isfinite(m->cmin[i]) || isfinite(m->cmax[i])) r->control = 1;
+  return FLAPDYN_OK;
+}
+
+static void run_free(rot_run *r) {
+  free(r->ht);
+  free(r->hx);
+  r->ht = r->hx = NULL;
+}
+
+/* Reset r for a run from x0 at t0; fill y0 (n). */
+static int run_start(rot_run *r, const double *x0, double t0, double *y0) {
+  for (int i = 0; i < 6; i++) r->x0[i] = x0[i];
+  r->t0 = t0;
+  r->nh = 0;
+  r->status = FLAPDYN_OK;
+  if (r->m->delay > 0 && hist_push(r, t0, x0)) return FLAPDYN_ENOMEM;
+  y0[0] = x0[0];
+  y0[1] = x0[1];
+  y0[2] = x0[2];
+  if (r->n == 7) flapdyn_euler_to_quat(x0 + 3, y0 + 3);
+  else memcpy(y0 + 3, x0 + 3, sizeof(double) * 3);
+  for (int i = 0; i < 3; i++) r->peak[i] = fabs(x0[3 + i]);
+  double wn = sqrt(x0[0] * x0[0] + x0[1] * x0[1] + x0[2] * x0[2]);
+  r->settle = wn > r->thr ? INFINITY : t0;
+  r->prev_t = t0;
+  r->prev_w = wn;
+  return FLAPDYN_OK;
+}
+
+/* Breakpoints: torque on/off and the first multiples of the delay. */
+static size_t make_breaks(const flapdyn_rot3 *m, double t0, double t1, double *b) {
+  size_t nb = 0;
+  double cand[6] = {m->t_on, m->t_off, t0 + m->delay, t0 + 2 * m->delay, t0 + 3 * m->delay, 0};
+  size_t nc = m->delay > 0 ? 5 : 2;
+  if (!(m->t_off > m->t_on)) cand[0] = cand[1] = t0; /* no pulse */
+  for (size_t i = 0; i < nc; i++)
+    if (cand[i] > t0 && cand[i] < t1) b[nb++] = cand[i];
+  for (size_t i = 1; i < nb; i++) /* insertion sort */
+    for (size_t j = i; j > 0 && b[j] < b[j - 1]; j--) {
+      double s = b[j];
+      b[j] = b[j - 1];
+      b[j - 1] = s;
+    }
+  return nb;
+}
+
+static void setup_opts(const flapdyn_rot3 *m, const flapdyn_ode_opts *in, flapdyn_ode_opts *o,
+                       double *breaks, size_t nb) {
+  *o = *in;
+  o->breaks = breaks;
+  o->nbreaks = nb;
+  o->on_step = rot_step;
+  if (m->delay > 0 && (o->hmax == 0 || o->hmax > m->delay / 2)) o->hmax = m->delay / 2;
+  if (m->delay > 0 && o->method == FLAPDYN_ODE_RK4 && o->h > m->delay / 2) o->h = m->delay / 2;
+}
+
+static int law_failed(rot_run *r, double t, flapdyn_err *err) {
+  if (r->status == FLAPDYN_ENONFINITE)
+    return flapdyn_fail(err, FLAPDYN_ENONFINITE,
+                        "feedback law returned a non-finite control at t = %.9g s", t);
+  if (r->status == FLAPDYN_ENOMEM)
+    return flapdyn_fail(err, FLAPDYN_ENOMEM, "delay history: out of memory at t = %.9g s", t);
+  return r->status;
+}
+
+int flapdyn_rot3_simulate(const flapdyn_rot3 *m, const double *x0, size_t nt,
+                          const double *t, const flapdyn_ode_opts *opts, double *X,
+                          double *C, flapdyn_ode_stats *stats, flapdyn_progress *progress,
+                          flapdyn_err *err) {
+  flapdyn_err e0;
+  if (err == NULL) err = &e0;
+  flapdyn_err_clear(err);
+  rot_run r;
+  int st = run_init(&r, m, err);
+  if (st) return st;
+  if ((st = check_arr("x0", x0, 6, err))) return st;
+  if ((st = flapdyn_check_times(nt, t, err))) return st;
+  double breaks[6], y0[7];
+  size_t nb = make_breaks(m, t[0], t[nt - 1], breaks);
+  flapdyn_ode_opts o;
+  setup_opts(m, opts, &o, breaks, nb);
+  double *Y = malloc(sizeof(double) * nt * r.n);
+  flapdyn_ode *w = NULL;
+  if (Y == NULL) {
+    st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for %zu output times", nt);
+    goto done;
+  }
+  w = flapdyn_ode_alloc(r.n, &o, err);
+  if (w == NULL) {
+    st = err->code;
+    goto done;
+  }
+  if (run_start(&r, x0, t[0], y0)) {
+    st = flapdyn_fail(err, FLAPDYN_ENOMEM, "delay history: out of memory");
+    goto done;
+  }
+  flapdyn_ode_stats s0;
+  if (stats == NULL) stats = &s0;
+  st = flapdyn_ode_run(w, rot_rhs, &r, y0, nt, t, Y, stats, progress, err);
+  if (st && r.status != FLAPDYN_OK && st != FLAPDYN_EINTR) {
+    st = law_failed(&r, stats->t, err);
+    goto done;
+  }
+  if (st) goto done;
+  for (size_t k = 0; k < nt; k++) {
+    y_to_x(&r, Y + k * r.n, X + k * 6);
+    if (k > 0 && r.n == 7) /* continuous angles */
+      for (int i = 3; i < 6; i += 2) {
+        double d = X[k * 6 + i] - X[(k - 1) * 6 + i];
+        X[k * 6 + i] -= TWO_PI * round(d / TWO_PI);
+      }
+  }
+  if (C != NULL) {
+    for (size_t k = 0; k < nt; k++) {
+      if (r.control) {
+        st = control_at(&r, t[k], X + k * 6, C + 3 * k);
+        if (st) {
+          r.status = st;
+          st = law_failed(&r, t[k], err);
+          goto done;
+        }
+      } else {
+        C[3 * k] = C[3 * k + 1] = C[3 * k + 2] = 0;
+      }
+    }
+  }
+done:
+  flapdyn_ode_free(w);
+  free(Y);
+  run_free(&r);
+  return st;
+}
+
+/* ---------------------------------------------------------------- batch */
+
+typedef struct batch {
+  const flapdyn_rot3 *m;
+  size_t nrun;
+  const double *X0;
+  double t0, t1, frac;
+  flapdyn_ode_opts o;
+  double breaks[6];
+  double *Xf, *peak, *settle, *steps;
+  atomic_size_t next, done;
+  atomic_int stop;
+  /* first failure */
+  pthread_mutex_t mu;
+  int status;
+  size_t fail_run;
+  flapdyn_err err;
+} batch;
+
+typedef struct worker_arg {
+  batch *b;
+  flapdyn_progress *p; /* only for the calling thread */
+} worker_arg;
+
+static void *batch_worker(void *arg) {
+  batch *b = ((worker_arg *)arg)->b;
+  flapdyn_progress *prog = ((worker_arg *)arg)->p;
+  rot_run r;
+  flapdyn_err e;
+  if (run_init(&r, b->m, &e)) return NULL; /* checked by the caller */
+  flapdyn_ode *w = flapdyn_ode_alloc(r.n, &b->o, &e);
+  double y0[7], Y[14], tt[2] = {b->t0, b->t1};
+  r.want_stats = 1;
+  for (;;) {
+    if (w == NULL) {
+      pthread_mutex_lock(&b->mu);
+      if (b->status == FLAPDYN_OK) {
+        b->status = FLAPDYN_ENOMEM;
+        b->err = e;
+      }
+      pthread_mutex_unlock(&b->mu);
+      atomic_store(&b->stop, 1);
+      break;
+    }
+    if (atomic_load(&b->stop)) break;
+    size_t i = atomic_fetch_add(&b->next, 1);
+    if (i >= b->nrun) break;
+    const double *x0 = b->X0 + 6 * i;
+    double wn = sqrt(x0[0] * x0[0] + x0[1] * x0[1] + x0[2] * x0[2]);
+    r.thr = b->frac * wn;
+    flapdyn_ode_stats s;
+    int st = run_start(&r, x0, b->t0, y0);
+    if (st == FLAPDYN_OK) st = flapdyn_ode_run(w, rot_rhs, &r, y0, 2, tt, Y, &s, NULL, &e);
+    if (st && r.status != FLAPDYN_OK && st != FLAPDYN_EINTR) st = law_failed(&r, s.t, &e);
+    if (st) {
+      pthread_mutex_lock(&b->mu);
+      if (b->status == FLAPDYN_OK || (b->status == FLAPDYN_EINTR && st != FLAPDYN_EINTR)) {
+        b->status = st;
+        b->fail_run = i;
+        b->err = e;
+      }
+      pthread_mutex_unlock(&b->mu);
+      atomic_store(&b->stop, 1);
+      break;
+    }
+    if (b->Xf) y_to_x(&r, Y + r.n, b->Xf + 6 * i);
+    if (b->peak)
+      for (int k = 0; k < 3; k++) b->peak[3 * i + k] = r.peak[k];
+    if (b->settle) b->settle[i] = r.settle;
+    if (b->steps) b->steps[i] = (double)s.steps;
+    size_t nd = atomic_fetch_add(&b->done, 1) + 1;
+    if (prog != NULL && prog->fn != NULL) prog->fn(prog->ctx, nd, b->nrun);
+  }
+  flapdyn_ode_free(w);
+  run_free(&r);
+  return NULL;
+}
+
+int flapdyn_rot3_batch(const flapdyn_rot3 *m, size_t nrun, const double *X0, double t0,
+                       double t1, const flapdyn_ode_opts *opts, int nthreads,
+                       double settle_frac, double *Xf, double *peak, double *settle,
+                       double *steps, flapdyn_progress *progress, flapdyn_err *err) {
+  flapdyn_err e0;
+  if (err == NULL) err = &e0;
+  flapdyn_err_clear(err);
+  rot_run r;
+  int st = run_init(&r, m, err);
+  if (st) return st;
+  if (m->law != NULL)
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "a batch runs in C threads and cannot call a feedback function; "
+                        "give a gain matrix K");
+  if (nrun == 0) return flapdyn_fail(err, FLAPDYN_EINVAL, "run count is 0, expected >= 1");
+  if ((st = check_arr("initial states", X0, 6 * nrun, err))) return st;
+  if (!(isfinite(t0) && isfinite(t1) && t1 > t0))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "time span is [%g, %g], expected t0 < t1 finite",
+                        t0, t1);
+  if (!(settle_frac > 0 && settle_frac < 1))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "settle fraction is %g, expected in (0, 1)",
+                        settle_frac);
+  if ((st = flapdyn_ode_check_opts(opts, err))) return st;
+  batch *b = calloc(1, sizeof *b);
+  if (b == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a batch");
+  b->m = m;
+  b->nrun = nrun;
+  b->X0 = X0;
+  b->t0 = t0;
+  b->t1 = t1;
+  b->frac = settle_frac;
+  size_t nb = make_breaks(m, t0, t1, b->breaks);
+  setup_opts(m, opts, &b->o, b->breaks, nb);
+  b->Xf = Xf;
+  b->peak = peak;
+  b->settle = settle;
+  b->steps = steps;
+  atomic_init(&b->next, 0);
+  atomic_init(&b->done, 0);
+  atomic_init(&b->stop, 0);
+  pthread_mutex_init(&b->mu, NULL);
+  long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+  if (nthreads <= 0) nthreads = ncpu > 0 ? (int)ncpu : 1;
+  if (nthreads > 256) nthreads = 256;
+  if ((size_t)nthreads > nrun) nthreads = (int)nrun;
+  pthread_t th[256];
+  int started = 0;
+  worker_arg wa = {b, NULL}, wmain = {b, progress};
+  for (int i = 1; i < nthreads; i++) {
+    if (pthread_create(&th[started], NULL, batch_worker, &wa) != 0) break;
+    started++;
+  }
+  batch_worker(&wmain); /* the calling thread works too and reports progress */
+  for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
+  if (progress != NULL && progress->fn != NULL)
+    progress->fn(progress->ctx, atomic_load(&b->done), nrun);
+  st = b->status;
+  if (st == FLAPDYN_EINTR) st = flapdyn_fail(err, FLAPDYN_EINTR, "interrupted!");
+  else if (st) {
+    *err = b->err;
+    char msg[FLAPDYN_ERRMSG];
+    memcpy(msg, b->err.msg, sizeof msg);
+    msg[sizeof msg - 1] = '\0';
+    flapdyn_fail(err, st, "run %zu: %s", b->fail_run + 1, msg);
+  }
+  pthread_mutex_destroy(&b->mu);
+  free(b);
+  return st;
+}
+
+int flapdyn_rng_uniform(unsigned long seed, size_t n, double lo, double hi, double *out,
+                        flapdyn_err *err) {
+  if (!(isfinite(lo) && isfinite(hi) && lo <= hi))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "range is [%g, %g], expected finite lo <= hi", lo,
+                        hi);
+  gsl_rng *g = gsl_rng_alloc(gsl_rng_mt19937);
+  if (g == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a random generator");
+  gsl_rng_set(g, seed);
+  for (size_t i = 0; i < n; i++) out[i] = lo + (hi - lo) * gsl_rng_uniform(g);
+  gsl_rng_free(g);
+  return FLAPDYN_OK;
+}
