@@ -1,3 +1,1142 @@
--- flapdyn.batch (placeholder): installs its functions into the flapdyn table.
-return function(flapdyn)
+-- flapdyn.batch: script parameters, machine-readable output, manifests,
+-- sharding and merging of sharded runs, Lua-side progress bars.
+--
+--   local p = flapdyn.params{"what the script does",
+--     k2 = {-1e-4, "roll gain", unit = "rad/rad"},
+--     n  = {100, "points", type = "integer", min = 1}}
+--   ... compute rows ...
+--   flapdyn.emit(p, {name = "sweep", columns = {"k2", "re"}, units = {"rad/rad", "1/s"},
+--                    rows = rows})
+--
+-- The module returns a table that is callable (init.lua installs it with
+-- install(flapdyn)) and carries merge_main, which src/main.c runs for
+-- `flapdyn merge ...`.
+local M = {}
+
+-- Reserved option names: a parameter may not use them.
+local RESERVED = {csv = true, json = true, out = true, o = true, quick = true, shard = true,
+  seed = true, q = true, quiet = true, help = true, h = true}
+
+local DEFAULT_SEED = 1
+
+-- ------------------------------------------------------------ numbers & text
+
+--- Shortest decimal text that reads back as exactly x ("full precision");
+--- floats always carry a '.', 'e', 'inf' or 'nan' so that integer and float
+--- survive a round trip.  nonfinite: what to write for NaN/inf (nil: inf/nan).
+local function fmtnum(x, nonfinite)
+  if math.type(x) == "integer" then return ("%d"):format(x) end
+  if x ~= x or x == math.huge or x == -math.huge then
+    if nonfinite then return nonfinite end
+    return x ~= x and "nan" or (x > 0 and "inf" or "-inf")
+  end
+  local s
+  for _, f in ipairs {"%.15g", "%.16g", "%.17g"} do
+    s = f:format(x)
+    if tonumber(s) == x then break end
+  end
+  if not s:find("[%.eEn]") then s = s .. ".0" end
+  return s
 end
+M.fmtnum = fmtnum
+
+local function shquote(s)
+  s = tostring(s)
+  if s:match("^[%w%-%+%./_=:,@%%]+$") then return s end
+  return "'" .. s:gsub("'", "'\\''") .. "'"
+end
+
+-- ------------------------------------------------------------ JSON
+-- Arrays carry this metatable when decoded, so that an empty array is
+-- written back as [] (and not {}).
+local ARRAY = {__name = "flapdyn.json_array"}
+M.ARRAY = ARRAY
+
+local escapes = {['"'] = '\\"', ["\\"] = "\\\\", ["\b"] = "\\b", ["\f"] = "\\f",
+  ["\n"] = "\\n", ["\r"] = "\\r", ["\t"] = "\\t"}
+local function jstring(s)
+  return '"' .. s:gsub('[%c"\\]', function(c)
+    return escapes[c] or ("\\u%04x"):format(c:byte())
+  end) .. '"'
+end
+
+local function is_array(t)
+  if getmetatable(t) == ARRAY then return true end
+  if next(t) == nil then return false end
+  local n = #t
+  if n == 0 then return false end
+  local count = 0
+  for k in pairs(t) do
+    if math.type(k) ~= "integer" or k < 1 or k > n then return false end
+    count = count + 1
+  end
+  return count == n
+end
+
+--- encode(v [, indent]): JSON text; object keys sorted; arrays of scalars on
+--- one line; indent (a string) pretty-prints objects and nested arrays.
+local function encode(v, indent, depth, seen, path)
+  depth, seen, path = depth or 0, seen or {}, path or "value"
+  local t = type(v)
+  if v == nil then return "null" end
+  if t == "boolean" then return tostring(v) end
+  if t == "number" then return fmtnum(v, "null") end
+  if t == "string" then return jstring(v) end
+  if t ~= "table" then
+    error(("flapdyn.json_encode: %s is a %s, expected a number, string, boolean or table")
+      :format(path, t), 0)
+  end
+  if seen[v] then error(("flapdyn.json_encode: %s is a cycle"):format(path), 0) end
+  seen[v] = true
+  local nl, pad, pad1 = "", "", ""
+  if indent then nl, pad, pad1 = "\n", indent:rep(depth), indent:rep(depth + 1) end
+  local out
+  if is_array(v) then
+    local parts, nested = {}, false
+    for i = 1, #v do
+      if type(v[i]) == "table" then nested = true end
+      parts[i] = encode(v[i], indent, depth + 1, seen, ("%s[%d]"):format(path, i))
+    end
+    if #parts == 0 then out = "[]"
+    elseif nested and indent then out = "[" .. nl .. pad1 .. table.concat(parts, "," .. nl .. pad1) .. nl .. pad .. "]"
+    else out = "[" .. table.concat(parts, ", ") .. "]" end
+  else
+    local keys = {}
+    for k in pairs(v) do
+      if type(k) ~= "string" then
+        error(("flapdyn.json_encode: %s has a key of type %s, expected string keys")
+          :format(path, type(k)), 0)
+      end
+      keys[#keys + 1] = k
+    end
+    table.sort(keys)
+    if #keys == 0 then out = "{}"
+    else
+      local parts = {}
+      for i, k in ipairs(keys) do
+        parts[i] = jstring(k) .. ": " .. encode(v[k], indent, depth + 1, seen, path .. "." .. k)
+      end
+      if indent then out = "{" .. nl .. pad1 .. table.concat(parts, "," .. nl .. pad1) .. nl .. pad .. "}"
+      else out = "{" .. table.concat(parts, ", ") .. "}" end
+    end
+  end
+  seen[v] = nil
+  return out
+end
+M.encode = encode
+
+--- decode(s) -> value, or raises "flapdyn.json_decode: ... at byte N".
+local function decode(s)
+  local pos = 1
+  local function fail(msg) error(("flapdyn.json_decode: %s at byte %d"):format(msg, pos), 0) end
+  local function ws() pos = s:find("[^ \t\r\n]", pos) or #s + 1 end
+  local value
+  local function str()
+    local out = {}
+    pos = pos + 1
+    while true do
+      local a, b = s:find('["\\%c]', pos)
+      if not a then fail("unterminated string") end
+      out[#out + 1] = s:sub(pos, a - 1)
+      local c = s:sub(a, a)
+      if c == '"' then pos = a + 1; break end
+      if c ~= "\\" then pos = a; fail("control character in string") end
+      local e = s:sub(a + 1, a + 1)
+      local simple = ({['"'] = '"', ["\\"] = "\\", ["/"] = "/", b = "\b", f = "\f", n = "\n",
+        r = "\r", t = "\t"})[e]
+      if simple then out[#out + 1] = simple; pos = a + 2
+      elseif e == "u" then
+        local h = s:match("^%x%x%x%x", a + 2)
+        if not h then pos = a; fail("bad \\u escape") end
+        local cp = tonumber(h, 16)
+        pos = a + 6
+        if cp >= 0xD800 and cp <= 0xDBFF then
+          local h2 = s:match("^\\u(%x%x%x%x)", pos)
+          local lo = h2 and tonumber(h2, 16)
+          if lo and lo >= 0xDC00 and lo <= 0xDFFF then
+            cp = 0x10000 + (cp - 0xD800) * 0x400 + (lo - 0xDC00)
+            pos = pos + 6
+          end
+        end
+        out[#out + 1] = utf8.char(cp)
+      else pos = a; fail("bad escape") end
+    end
+    return table.concat(out)
+  end
+  function value(depth)
+    if depth > 200 then fail("nesting too deep") end
+    ws()
+    local c = s:sub(pos, pos)
+    if c == "{" then
+      local t = {}
+      pos = pos + 1; ws()
+      if s:sub(pos, pos) == "}" then pos = pos + 1; return t end
+      while true do
+        ws()
+        if s:sub(pos, pos) ~= '"' then fail("expected a string key") end
+        local k = str()
+        ws()
+        if s:sub(pos, pos) ~= ":" then fail("expected ':'") end
+        pos = pos + 1
+        t[k] = value(depth + 1)
+        ws()
+        c = s:sub(pos, pos)
+        pos = pos + 1
+        if c == "}" then return t end
+        if c ~= "," then pos = pos - 1; fail("expected ',' or '}'") end
+      end
+    elseif c == "[" then
+      local t, n = setmetatable({}, ARRAY), 0
+      pos = pos + 1; ws()
+      if s:sub(pos, pos) == "]" then pos = pos + 1; return t end
+      while true do
+        n = n + 1
+        t[n] = value(depth + 1)
+        ws()
+        c = s:sub(pos, pos)
+        pos = pos + 1
+        if c == "]" then return t end
+        if c ~= "," then pos = pos - 1; fail("expected ',' or ']'") end
+      end
+    elseif c == '"' then return str()
+    elseif s:find("^true", pos) then pos = pos + 4; return true
+    elseif s:find("^false", pos) then pos = pos + 5; return false
+    elseif s:find("^null", pos) then pos = pos + 4; return nil
+    else
+      local num = s:match("^-?%d+%.?%d*[eE]?[-+]?%d*", pos)
+      local x = num and tonumber(num)
+      if not x then fail(c == "" and "unexpected end of input" or ("unexpected '" .. c .. "'")) end
+      pos = pos + #num
+      return x
+    end
+  end
+  if type(s) ~= "string" then
+    error(("flapdyn.json_decode: argument is a %s, expected a string"):format(type(s)), 0)
+  end
+  local v = value(0)
+  ws()
+  if pos <= #s then fail("trailing text") end
+  return v
+end
+M.decode = decode
+
+-- ------------------------------------------------------------ CSV
+
+local function csvcell(v, where)
+  local t = type(v)
+  if v == nil then return "" end
+  if t == "number" then return fmtnum(v) end
+  if t == "boolean" then return tostring(v) end
+  if t == "string" then
+    if v:find('[,"\r\n]') or v:match("^%s") or v:match("%s$") then
+      return '"' .. v:gsub('"', '""') .. '"'
+    end
+    return v
+  end
+  error(("flapdyn.emit: %s is a %s, expected a number, string, boolean or nil"):format(where, t), 0)
+end
+
+-- Split CSV text into records (a quoted field may hold newlines).
+local function csv_records(text)
+  local recs, cur = {}, nil
+  for line in text:gmatch("([^\n]*)\n?") do
+    if cur then cur = cur .. "\n" .. line else cur = line end
+    local _, q = cur:gsub('"', "")
+    if q % 2 == 0 then recs[#recs + 1] = cur; cur = nil end
+  end
+  if cur then recs[#recs + 1] = cur end
+  -- gmatch yields a final empty match after a trailing newline
+  if recs[#recs] == "" then recs[#recs] = nil end
+  return recs
+end
+
+-- ------------------------------------------------------------ install
+
+local function install(flapdyn)
+  local doc = flapdyn.doc
+  local info = setmetatable({}, {__mode = "k"})   -- info[p] = {spec, names, script, argv}
+
+  local Params = {}
+  Params.__name = "flapdyn.Params"
+  Params.__index = Params
+  flapdyn.Params = Params
+
+  local function typename(d)
+    if d.type == "integer" then
+      local r = "integer"
+      if d.min and d.max then r = r .. (" in [%s, %s]"):format(fmtnum(d.min), fmtnum(d.max))
+      elseif d.min then r = r .. " >= " .. fmtnum(d.min)
+      elseif d.max then r = r .. " <= " .. fmtnum(d.max) end
+      return r
+    elseif d.type == "number" then
+      if d.min and d.max then return ("number in [%s, %s]"):format(fmtnum(d.min), fmtnum(d.max))
+      elseif d.min then return "number >= " .. fmtnum(d.min)
+      elseif d.max then return "number <= " .. fmtnum(d.max) end
+      return "number"
+    elseif d.type == "string" and d.choices then
+      return "one of " .. table.concat(d.choices, ", ")
+    elseif d.type == "list" then
+      return "list of numbers (a,b,c or first:last:count)"
+    end
+    return d.type
+  end
+
+  local function show(v)
+    if type(v) == "table" then
+      local t = {}
+      for i = 1, #v do t[i] = fmtnum(v[i]) end
+      return table.concat(t, ",")
+    elseif type(v) == "number" then return fmtnum(v)
+    elseif v == nil then return "(none)" end
+    return tostring(v)
+  end
+
+  -- Check a declaration; returns the normalised {default, help, unit, type, min, max, choices}.
+  local function declare(name, d)
+    local where = "flapdyn.params: parameter '" .. tostring(name) .. "'"
+    if type(name) ~= "string" or not name:match("^[%a_][%w_]*$") then
+      error(("flapdyn.params: parameter name %s is not an identifier"):format(tostring(name)), 3)
+    end
+    if RESERVED[name] then
+      error(("%s is reserved for the option --%s (choose another name)"):format(where, name), 3)
+    end
+    if type(d) ~= "table" then
+      error(("%s is a %s, expected {default, help, unit=, type=, min=, max=, choices=}")
+        :format(where, type(d)), 3)
+    end
+    local r = {default = d[1], help = d[2] or "", unit = d.unit, type = d.type,
+      min = d.min, max = d.max, choices = d.choices}
+    if type(r.help) ~= "string" then error(where .. ": help text (item 2) must be a string", 3) end
+    if r.unit ~= nil and type(r.unit) ~= "string" then error(where .. ": unit must be a string", 3) end
+    if r.type == nil then
+      local t = type(r.default)
+      if t == "number" then r.type = "number"
+      elseif t == "string" then r.type = "string"
+      elseif t == "boolean" then r.type = "boolean"
+      elseif t == "table" then r.type = "list"
+      else error(where .. ": no default and no type= (number, integer, string, boolean or list)", 3) end
+    end
+    local okt = {number = true, integer = true, string = true, boolean = true, list = true}
+    if not okt[r.type] then
+      error(("%s: type is '%s', expected number, integer, string, boolean or list")
+        :format(where, tostring(r.type)), 3)
+    end
+    for _, k in ipairs {"min", "max"} do
+      if r[k] ~= nil and type(r[k]) ~= "number" then error(("%s: %s must be a number"):format(where, k), 3) end
+    end
+    if r.choices ~= nil then
+      if type(r.choices) ~= "table" or #r.choices == 0 then
+        error(where .. ": choices must be a non-empty list of strings", 3)
+      end
+      for i, c in ipairs(r.choices) do
+        if type(c) ~= "string" then error(("%s: choices[%d] is not a string"):format(where, i), 3) end
+      end
+    end
+    if r.default ~= nil then
+      local dt = type(r.default)
+      local want = ({number = "number", integer = "number", string = "string",
+        boolean = "boolean", list = "table"})[r.type]
+      if dt ~= want or (r.type == "integer" and math.tointeger(r.default) == nil) then
+        error(("%s: default %s does not match type %s"):format(where, show(r.default), r.type), 3)
+      end
+      if r.type == "integer" then r.default = math.tointeger(r.default) end
+      if r.type == "list" then
+        local copy = {}
+        for i, x in ipairs(r.default) do
+          if type(x) ~= "number" then error(("%s: default[%d] is not a number"):format(where, i), 3) end
+          copy[i] = x
+        end
+        r.default = copy
+      end
+    end
+    return r
+  end
+
+  -- Convert the text of name=value; returns value or nil, expected-text.
+  local function convert(d, s)
+    local t = d.type
+    local v
+    if t == "number" or t == "integer" then
+      v = tonumber(s)
+      if v == nil or v ~= v then return nil, "expected " .. typename(d) end
+      if t == "integer" then
+        v = math.tointeger(v)
+        if v == nil then return nil, "expected " .. typename(d) end
+      else
+        v = v + 0.0
+      end
+      if (d.min and v < d.min) or (d.max and v > d.max) then return nil, "expected " .. typename(d) end
+    elseif t == "boolean" then
+      local b = ({["true"] = true, ["1"] = true, yes = true, on = true,
+        ["false"] = false, ["0"] = false, no = false, off = false})[s:lower()]
+      if b == nil then return nil, "expected true or false" end
+      v = b
+    elseif t == "string" then
+      v = s
+      if d.choices then
+        local ok = false
+        for _, c in ipairs(d.choices) do if c == s then ok = true end end
+        if not ok then return nil, "expected one of " .. table.concat(d.choices, ", ") end
+      end
+    elseif t == "list" then
+      v = {}
+      local a, b, n = s:match("^([^:,]+):([^:,]+):([^:,]+)$")
+      if a then
+        a, b, n = tonumber(a), tonumber(b), math.tointeger(tonumber(n))
+        if not (a and b and n and n >= 1 and a == a and b == b) then
+          return nil, "expected first:last:count with numbers and count >= 1"
+        end
+        for i = 1, n do v[i] = n == 1 and a + 0.0 or a + (b - a) * (i - 1) / (n - 1) end
+      elseif s ~= "" then
+        for item in (s .. ","):gmatch("([^,]*),") do
+          local x = tonumber(item)
+          if x == nil or x ~= x then return nil, "expected " .. typename(d) end
+          v[#v + 1] = x
+        end
+      end
+      for _, x in ipairs(v) do
+        if (d.min and x < d.min) or (d.max and x > d.max) then
+          return nil, ("expected values in [%s, %s]"):format(fmtnum(d.min or -math.huge), fmtnum(d.max or math.huge))
+        end
+      end
+    end
+    return v
+  end
+
+  local function help_text(spec_info)
+    local script = spec_info.script
+    local out = {}
+    out[#out + 1] = ("usage: flapdyn %s [name=value ...] [--csv | --json] [-o DIR] [--quick]\n" ..
+      "         [--shard i/N] [--seed N] [-q] [--help]"):format(script)
+    if spec_info.description then out[#out + 1] = "\n" .. spec_info.description end
+    out[#out + 1] = "\nParameters (name=value):"
+    if #spec_info.names == 0 then out[#out + 1] = "  (none)" end
+    for _, name in ipairs(spec_info.names) do
+      local d = spec_info.spec[name]
+      local left = ("  %s=%s"):format(name, show(d.default))
+      local right = d.help .. (d.unit and (" [" .. d.unit .. "]") or "") .. " (" .. typename(d) .. ")"
+      if #left < 26 then out[#out + 1] = left .. (" "):rep(26 - #left) .. right
+      else out[#out + 1] = left .. "\n" .. (" "):rep(26) .. right end
+    end
+    out[#out + 1] = [[
+
+Options:
+  --csv        machine-readable CSV (full precision, units in a # comment)
+  --json       machine-readable JSON (units in a field)
+  -o DIR       write results to DIR/NAME.csv|json and DIR/NAME.manifest.json
+  --quick      a faster, coarser run (for tests and previews)
+  --shard i/N  run only shard i of N (1 <= i <= N); join with `flapdyn merge`
+  --seed N     base random seed (default 1); per-item seeds do not depend on N
+  -q           no progress bars or status messages
+  --help       this text
+See flapdyn(1).]]
+    return table.concat(out, "\n") .. "\n"
+  end
+
+  --- parse_params(spec, argv) -> p | nil, message, status (2 usage, 0 help)
+  local function parse(spec, argv, script)
+    if type(spec) ~= "table" then
+      error(("flapdyn.params: spec is a %s, expected a table {name = {default, help, ...}}")
+        :format(type(spec)), 3)
+    end
+    local si = {spec = {}, names = {}, script = script, argv = {}, description = nil}
+    for k, d in pairs(spec) do
+      if k == 1 then
+        if type(d) ~= "string" then error("flapdyn.params: spec[1] (the description) must be a string", 3) end
+        si.description = d
+      else
+        si.spec[k] = declare(k, d)
+        si.names[#si.names + 1] = k
+      end
+    end
+    table.sort(si.names)
+    local p = setmetatable({}, Params)
+    for _, name in ipairs(si.names) do
+      local dflt = si.spec[name].default
+      if type(dflt) == "table" then dflt = {table.unpack(dflt)} end
+      p[name] = dflt
+    end
+    p.csv, p.json, p.quick, p.quiet, p.seed = false, false, false, false, DEFAULT_SEED
+    p.out, p.shard = nil, nil
+    si.set = {}
+    local n = #argv
+    for i = 1, n do
+      if type(argv[i]) ~= "string" then
+        error(("flapdyn.params: argv[%d] is a %s, expected a string"):format(i, type(argv[i])), 3)
+      end
+      si.argv[i] = argv[i]
+    end
+    local i = 1
+    local function usage(msg) return nil, ("%s: %s\nTry 'flapdyn %s --help'."):format(script, msg, script), 2 end
+    while i <= n do
+      local a = argv[i]
+      local function optarg(opt)
+        local v = a:match("^%-%-?[%w]+=(.*)$") or (a:match("^%-o(.+)$") and a:sub(3))
+        if v then return v end
+        i = i + 1
+        return argv[i]
+      end
+      if a == "--help" or a == "-h" then
+        return nil, help_text(si), 0
+      elseif a == "--csv" then p.csv = true
+      elseif a == "--json" then p.json = true
+      elseif a == "--quick" then p.quick = true
+      elseif a == "-q" or a == "--quiet" then p.quiet = true
+      elseif a == "-o" or a:match("^%-o.") or a == "--out" or a:match("^%-%-out=") then
+        local v = optarg()
+        if v == nil or v == "" then return usage("option -o needs a directory") end
+        p.out = v
+      elseif a == "--shard" or a:match("^%-%-shard=") then
+        local v = optarg()
+        local si_, sn = (v or ""):match("^(%d+)/(%d+)$")
+        si_, sn = math.tointeger(tonumber(si_)), math.tointeger(tonumber(sn))
+        if not si_ or sn < 1 or si_ < 1 or si_ > sn then
+          return usage(("bad --shard %s (expected i/N with 1 <= i <= N, e.g. --shard 2/8)")
+            :format(v == nil and "(missing)" or ("'" .. v .. "'")))
+        end
+        p.shard = {i = si_, n = sn}
+      elseif a == "--seed" or a:match("^%-%-seed=") then
+        local v = optarg()
+        local s = math.tointeger(tonumber(v or ""))
+        if s == nil or s < 0 then
+          return usage(("bad --seed %s (expected a non-negative integer)")
+            :format(v == nil and "(missing)" or ("'" .. v .. "'")))
+        end
+        p.seed = s
+      elseif a:match("^%-") then
+        return usage(("unknown option '%s'"):format(a))
+      else
+        local name, val = a:match("^([^=]+)=(.*)$")
+        if not name then
+          return usage(("unexpected argument '%s' (expected name=value or an option)"):format(a))
+        end
+        local d = si.spec[name]
+        if not d then
+          return usage(("unknown parameter '%s' (parameters: %s)"):format(name,
+            #si.names > 0 and table.concat(si.names, ", ") or "none"))
+        end
+        local v, expected = convert(d, val)
+        if v == nil then
+          return usage(("bad value for parameter %s: '%s' (%s%s)"):format(name, val, expected,
+            d.unit and (", unit " .. d.unit) or ""))
+        end
+        p[name] = v
+        si.set[name] = true
+      end
+      i = i + 1
+    end
+    if p.csv and p.json and not p.out then
+      return usage("--csv and --json together need -o DIR (stdout takes one format)")
+    end
+    info[p] = si
+    return p
+  end
+
+  local function script_name()
+    local a = rawget(_G, "arg")
+    local s = type(a) == "table" and a[0]
+    return type(s) == "string" and s or "script"
+  end
+
+  local function global_argv()
+    local a = rawget(_G, "arg")
+    local t = {}
+    if type(a) == "table" then
+      for i = 1, #a do t[i] = tostring(a[i]) end
+    end
+    return t
+  end
+
+  function flapdyn.parse_params(spec, argv, script)
+    if argv ~= nil and type(argv) ~= "table" then
+      error(("flapdyn.parse_params: argv is a %s, expected a table of strings"):format(type(argv)), 2)
+    end
+    if script ~= nil and type(script) ~= "string" then
+      error(("flapdyn.parse_params: script is a %s, expected a string"):format(type(script)), 2)
+    end
+    return parse(spec, argv or global_argv(), script or script_name())
+  end
+
+  function flapdyn.params(spec, argv)
+    if argv ~= nil and type(argv) ~= "table" then
+      error(("flapdyn.params: argv is a %s, expected a table of strings"):format(type(argv)), 2)
+    end
+    local p, msg, status = parse(spec, argv or global_argv(), script_name())
+    if p then
+      if p.quiet then flapdyn.quiet = true end
+      return p
+    end
+    if status == 0 then
+      io.stdout:write(msg)
+      io.stdout:flush()
+    else
+      io.stderr:write("flapdyn: ", msg, "\n")
+      io.stderr:flush()
+    end
+    os.exit(status, true)
+  end
+
+  -- ------------------------------------------------------------ sharding
+
+  local function checkp(fname, p)
+    if getmetatable(p) ~= Params then
+      error(("%s: p is a %s, expected the result of flapdyn.params"):format(fname,
+        type(p) == "table" and "plain table" or type(p)), 3)
+    end
+  end
+
+  function flapdyn.shard_range(p, n)
+    checkp("flapdyn.shard_range", p)
+    local nn = type(n) == "number" and math.tointeger(n)
+    if not nn or nn < 0 then
+      error(("flapdyn.shard_range: n is %s, expected a non-negative integer (the number of items)")
+        :format(tostring(n)), 2)
+    end
+    n = nn
+    if not p.shard then return 1, n end
+    local i, k = p.shard.i, p.shard.n
+    return (i - 1) * n // k + 1, i * n // k
+  end
+
+  -- splitmix64 finaliser (Steele, Lea, Flood 2014), on Lua's wrapping integers.
+  local function mix(z)
+    z = z + 0x9E3779B97F4A7C15
+    z = (z ~ (z >> 30)) * 0xBF58476D1CE4E5B9
+    z = (z ~ (z >> 27)) * 0x94D049BB133111EB
+    return z ~ (z >> 31)
+  end
+
+  function flapdyn.item_seed(p_or_seed, k)
+    local seed = p_or_seed
+    if getmetatable(p_or_seed) == Params then seed = p_or_seed.seed end
+    seed = math.tointeger(seed)
+    if seed == nil then
+      error(("flapdyn.item_seed: seed is %s, expected the result of flapdyn.params or an integer")
+        :format(tostring(p_or_seed)), 2)
+    end
+    local kk = math.tointeger(k)
+    if kk == nil then
+      error(("flapdyn.item_seed: k is %s, expected an integer item index"):format(tostring(k)), 2)
+    end
+    local z = mix(mix(seed) + kk) >> 11   -- 53 bits: exact as a double too
+    if z == 0 then z = 1 end
+    return z
+  end
+
+  -- ------------------------------------------------------------ output
+
+  local function normalise(t)
+    if type(t) ~= "table" then
+      error(("flapdyn.emit: result is a %s, expected a table {name=, columns=, rows=}"):format(type(t)), 3)
+    end
+    local name = t.name
+    if type(name) ~= "string" or not name:match("^[%w_][%w_%.%-]*$") then
+      error(("flapdyn.emit: name is %s, expected a file-name-safe string (letters, digits, _ . -)")
+        :format(type(name) == "string" and ("'" .. name .. "'") or tostring(name)), 3)
+    end
+    local cols = t.columns
+    if type(cols) ~= "table" or #cols == 0 then
+      error(("flapdyn.emit: columns is %s, expected a non-empty list of names"):format(tostring(cols)), 3)
+    end
+    local ncol = #cols
+    local colset = {}
+    for j = 1, ncol do
+      if type(cols[j]) ~= "string" or cols[j] == "" then
+        error(("flapdyn.emit: columns[%d] is %s, expected a non-empty string"):format(j, tostring(cols[j])), 3)
+      end
+      if colset[cols[j]] then error(("flapdyn.emit: columns[%d] '%s' repeats a name"):format(j, cols[j]), 3) end
+      colset[cols[j]] = j
+    end
+    local units = setmetatable({}, ARRAY)
+    local u = t.units
+    if u ~= nil and type(u) ~= "table" then
+      error(("flapdyn.emit: units is a %s, expected a list parallel to columns or a table by column name")
+        :format(type(u)), 3)
+    end
+    for j = 1, ncol do
+      local x = u and (u[j] or u[cols[j]]) or ""
+      if type(x) ~= "string" then
+        error(("flapdyn.emit: units[%d] is %s, expected a string"):format(j, tostring(x)), 3)
+      end
+      units[j] = x
+    end
+    if u then
+      for k in pairs(u) do
+        if type(k) == "string" and not colset[k] then
+          error(("flapdyn.emit: units.%s names no column"):format(k), 3)
+        elseif math.type(k) == "integer" and (k < 1 or k > ncol) then
+          error(("flapdyn.emit: units[%d] is beyond the %d columns"):format(k, ncol), 3)
+        end
+      end
+    end
+    local rows = t.rows
+    if type(rows) ~= "table" then
+      error(("flapdyn.emit: rows is %s, expected a list of rows"):format(tostring(rows)), 3)
+    end
+    local R = setmetatable({}, ARRAY)
+    for i = 1, #rows do
+      local r = rows[i]
+      if type(r) ~= "table" then
+        error(("flapdyn.emit: rows[%d] is %s, expected a table (a list or keyed by column)")
+          :format(i, tostring(r)), 3)
+      end
+      local row = setmetatable({n = ncol}, ARRAY)
+      for j = 1, ncol do
+        local v = r[j]
+        if v == nil then v = r[cols[j]] end
+        local tv = type(v)
+        if v ~= nil and tv ~= "number" and tv ~= "string" and tv ~= "boolean" then
+          error(("flapdyn.emit: rows[%d].%s is a %s, expected a number, string, boolean or nil")
+            :format(i, cols[j], tv), 3)
+        end
+        row[j] = v
+      end
+      R[i] = row
+    end
+    local cols2 = setmetatable({}, ARRAY)
+    for j = 1, ncol do cols2[j] = cols[j] end
+    if t.title ~= nil and type(t.title) ~= "string" then
+      error(("flapdyn.emit: title is a %s, expected a string"):format(type(t.title)), 3)
+    end
+    if t.meta ~= nil and type(t.meta) ~= "table" then
+      error(("flapdyn.emit: meta is a %s, expected a table"):format(type(t.meta)), 3)
+    end
+    if t.text ~= nil and type(t.text) ~= "function" and type(t.text) ~= "string" then
+      error(("flapdyn.emit: text is a %s, expected a function or a string"):format(type(t.text)), 3)
+    end
+    return {name = name, title = t.title, columns = cols2, units = units, rows = R, meta = t.meta,
+      text = t.text}
+  end
+
+  local function render_csv(r, shard)
+    local out = {}
+    local hasu = false
+    for _, x in ipairs(r.units) do if x ~= "" then hasu = true end end
+    if shard then out[#out + 1] = ("# shard %d/%d"):format(shard.i, shard.n) end
+    if hasu then
+      local parts = {}
+      for j, c in ipairs(r.columns) do
+        if r.units[j] ~= "" then parts[#parts + 1] = c .. "=" .. r.units[j] end
+      end
+      out[#out + 1] = "# units: " .. table.concat(parts, " ")
+    end
+    local hdr = {}
+    for j, c in ipairs(r.columns) do hdr[j] = csvcell(c, "columns[" .. j .. "]") end
+    out[#out + 1] = table.concat(hdr, ",")
+    for i, row in ipairs(r.rows) do
+      local cells = {}
+      for j = 1, #r.columns do cells[j] = csvcell(row[j], ("rows[%d][%d]"):format(i, j)) end
+      out[#out + 1] = table.concat(cells, ",")
+    end
+    return table.concat(out, "\n") .. "\n"
+  end
+
+  -- Fixed layout: one row per line; merge re-creates it byte for byte.
+  local function render_json(r, shard)
+    local out = {"{"}
+    local function field(k, v) out[#out + 1] = "  " .. jstring(k) .. ": " .. v .. "," end
+    field("name", jstring(r.name))
+    if r.title then field("title", jstring(r.title)) end
+    field("columns", encode(r.columns))
+    field("units", encode(r.units))
+    if r.meta ~= nil then field("meta", encode(r.meta)) end
+    if shard then field("shard", encode({i = shard.i, n = shard.n})) end
+    local rows = {}
+    for i, row in ipairs(r.rows) do
+      local cells = {}
+      for j = 1, #r.columns do cells[j] = encode(row[j]) end
+      rows[i] = "    [" .. table.concat(cells, ", ") .. "]"
+    end
+    if #rows == 0 then out[#out + 1] = '  "rows": []'
+    else out[#out + 1] = '  "rows": [\n' .. table.concat(rows, ",\n") .. "\n  ]" end
+    out[#out + 1] = "}"
+    return table.concat(out, "\n") .. "\n"
+  end
+  M.render_csv, M.render_json = render_csv, render_json
+
+  local function render_text(r)
+    local w = {}
+    local cells = {}
+    local hdr = {}
+    for j, c in ipairs(r.columns) do
+      hdr[j] = r.units[j] ~= "" and (c .. " [" .. r.units[j] .. "]") or c
+      w[j] = #hdr[j]
+    end
+    for i, row in ipairs(r.rows) do
+      cells[i] = {}
+      for j = 1, #r.columns do
+        local v = row[j]
+        local s
+        if v == nil then s = ""
+        elseif math.type(v) == "float" then s = ("%.6g"):format(v)
+        else s = tostring(v) end
+        cells[i][j] = s
+        if #s > w[j] then w[j] = #s end
+      end
+    end
+    local out = {}
+    if r.title then out[#out + 1] = r.title end
+    local function line(t)
+      local parts = {}
+      for j = 1, #r.columns do parts[j] = (" "):rep(w[j] - #t[j]) .. t[j] end
+      return table.concat(parts, "  ")
+    end
+    out[#out + 1] = line(hdr)
+    for i = 1, #cells do out[#out + 1] = line(cells[i]) end
+    return table.concat(out, "\n") .. "\n"
+  end
+
+  -- Write text to path atomically (temporary name in the same directory, then rename).
+  local function write_atomic(path, text)
+    local tmp = ("%s.tmp.%s"):format(path, tostring({}):match("0x(%x+)") or tostring(os.time()))
+    local f, err = io.open(tmp, "wb")
+    if not f then return nil, err end
+    local ok, werr = f:write(text)
+    local cok, cerr = f:close()
+    if not ok or not cok then os.remove(tmp); return nil, werr or cerr end
+    local rok, rerr = os.rename(tmp, path)
+    if not rok then os.remove(tmp); return nil, rerr end
+    return true
+  end
+  M.write_atomic = write_atomic
+
+  local function ensure_dir(dir)
+    local probe = dir .. "/.flapdyn-probe." .. (tostring({}):match("0x(%x+)") or "x")
+    local f = io.open(probe, "wb")
+    if f then f:close(); os.remove(probe); return true end
+    os.execute("mkdir -p " .. shquote(dir) .. " 2>/dev/null")
+    f = io.open(probe, "wb")
+    if f then f:close(); os.remove(probe); return true end
+    return nil
+  end
+
+  local function command_line(p, si)
+    local parts = {"flapdyn", shquote(si.script)}
+    for _, a in ipairs(si.argv) do parts[#parts + 1] = shquote(a) end
+    return table.concat(parts, " ")
+  end
+
+  local function manifest(p, si, r, files)
+    local params = {}
+    for _, name in ipairs(si.names) do
+      local v = p[name]
+      if type(v) == "table" then v = setmetatable({table.unpack(v)}, ARRAY) end
+      params[name] = v
+    end
+    local outs = setmetatable({}, ARRAY)
+    for i, f in ipairs(files) do outs[i] = f:match("[^/]*$") end
+    local m = {
+      flapdyn = flapdyn.version, lua = _VERSION, script = si.script, name = r.name,
+      args = setmetatable({table.unpack(si.argv)}, ARRAY), command = command_line(p, si),
+      parameters = params, seed = p.seed, quick = p.quick,
+      shard = p.shard and {i = p.shard.i, n = p.shard.n} or nil,
+      outputs = outs, rows = #r.rows, columns = r.columns, units = r.units,
+      created = os.date("!%Y-%m-%dT%H:%M:%SZ"),
+    }
+    return encode(m, "  ") .. "\n"
+  end
+
+  function flapdyn.emit(p, t)
+    if p ~= nil then checkp("flapdyn.emit", p) end
+    local r = normalise(t)
+    local si = p and info[p]
+    local shard = p and p.shard
+    if p and p.out then
+      local dir = p.out
+      if not ensure_dir(dir) then
+        error(("flapdyn.emit: cannot create or write directory '%s' (-o)"):format(dir), 2)
+      end
+      local base = dir .. "/" .. r.name .. (shard and (".shard-%d-of-%d"):format(shard.i, shard.n) or "")
+      local files = {}
+      if p.csv or not p.json then files[#files + 1] = {base .. ".csv", render_csv(r, shard)} end
+      if p.json then files[#files + 1] = {base .. ".json", render_json(r, shard)} end
+      local names = {}
+      for _, f in ipairs(files) do names[#names + 1] = f[1] end
+      files[#files + 1] = {base .. ".manifest.json", manifest(p, si, r, names)}
+      for _, f in ipairs(files) do
+        local ok, err = write_atomic(f[1], f[2])
+        if not ok then error(("flapdyn.emit: cannot write '%s': %s"):format(f[1], tostring(err)), 2) end
+      end
+      if not (p.quiet or flapdyn.quiet) then
+        io.stderr:write(("flapdyn: wrote %s\n"):format(table.concat(names, ", ")))
+      end
+      return names
+    end
+    local text
+    if p and p.csv then text = render_csv(r, shard)
+    elseif p and p.json then text = render_json(r, shard)
+    elseif type(r.text) == "function" then
+      local s = r.text(r)
+      if s ~= nil then
+        if type(s) ~= "string" then
+          error(("flapdyn.emit: text function returned a %s, expected a string or nothing"):format(type(s)), 2)
+        end
+        text = s
+        if text:sub(-1) ~= "\n" then text = text .. "\n" end
+      end
+    elseif type(r.text) == "string" then
+      text = r.text:sub(-1) == "\n" and r.text or r.text .. "\n"
+    else
+      text = render_text(r)
+    end
+    if text then io.write(text) end
+    return nil
+  end
+
+  function flapdyn.json_encode(v, indent)
+    if indent ~= nil and type(indent) ~= "string" then
+      error(("flapdyn.json_encode: indent is a %s, expected a string such as '  '"):format(type(indent)), 2)
+    end
+    local ok, s = pcall(encode, v, indent)
+    if not ok then error(s, 2) end
+    return s
+  end
+  function flapdyn.json_decode(s)
+    local ok, v = pcall(decode, s)
+    if not ok then error(v, 2) end
+    return v
+  end
+
+  -- ------------------------------------------------------------ merge
+
+  local function read_file(path)
+    local f, err = io.open(path, "rb")
+    if not f then return nil, err end
+    local s = f:read("a")
+    f:close()
+    if s == nil then return nil, path .. ": cannot read (a directory?)" end
+    return s
+  end
+
+  -- Parse one shard's output -> {format=, shard={i,n}, head=, rows={...}, doc=}
+  local function parse_shard(path, text)
+    local first = text:match("^%s*(.)")
+    if first == "{" then
+      local ok, d = pcall(decode, text)
+      if not ok then return nil, path .. ": " .. tostring(d) end
+      if type(d) ~= "table" or type(d.columns) ~= "table" or type(d.rows) ~= "table" then
+        return nil, path .. ": not a flapdyn JSON result (no columns/rows)"
+      end
+      local sh = d.shard
+      if type(sh) ~= "table" or math.type(sh.i) ~= "integer" or math.type(sh.n) ~= "integer" then
+        return nil, path .. ": has no \"shard\" field (was it made with --shard i/N?)"
+      end
+      local rows = d.rows
+      d.rows, d.shard = nil, nil
+      -- compare everything but rows and shard
+      return {format = "json", shard = {i = sh.i, n = sh.n}, head = encode(d), doc = d, rows = rows}
+    end
+    local recs = csv_records(text)
+    local r1 = recs[1] and recs[1]:match("^# shard (%d+)/(%d+)$")
+    if not r1 then
+      return nil, path .. ": first line is not '# shard i/N' (was it made with --shard i/N --csv?)"
+    end
+    local i, n = recs[1]:match("^# shard (%d+)/(%d+)$")
+    local head, k = {}, 2
+    while recs[k] and recs[k]:sub(1, 1) == "#" do head[#head + 1] = recs[k]; k = k + 1 end
+    if not recs[k] then return nil, path .. ": no CSV header line" end
+    head[#head + 1] = recs[k]
+    local rows = {}
+    for j = k + 1, #recs do rows[#rows + 1] = recs[j] end
+    return {format = "csv", shard = {i = math.tointeger(tonumber(i)), n = math.tointeger(tonumber(n))},
+      head = table.concat(head, "\n"), headlines = head, rows = rows}
+  end
+
+  --- merge(paths) -> text of the joined result, or nil, message
+  local function merge(paths)
+    local shards, manifests = {}, {}
+    for _, path in ipairs(paths) do
+      local text, err = read_file(path)
+      if not text then return nil, tostring(err) end
+      -- manifests beside the shards (a glob such as NAME.shard-*.json picks
+      -- them up) are set aside: they describe, they are not results
+      if text:match("^%s*{") then
+        local ok, d = pcall(decode, text)
+        if ok and type(d) == "table" and d.outputs ~= nil and d.flapdyn ~= nil and d.columns ~= nil
+            and type(d.rows) ~= "table" then
+          manifests[#manifests + 1] = d
+          goto continue
+        end
+      end
+      local s, perr = parse_shard(path, text)
+      if not s then return nil, perr end
+      s.path = path
+      shards[#shards + 1] = s
+      ::continue::
+    end
+    if #shards == 0 then return nil, "no shard results among the files (only manifests)" end
+    local n = shards[1].shard.n
+    local by = {}
+    for _, s in ipairs(shards) do
+      if s.format ~= shards[1].format then
+        return nil, ("%s is %s but %s is %s: merge shards of one format"):format(s.path, s.format,
+          shards[1].path, shards[1].format)
+      end
+      if s.shard.n ~= n then
+        return nil, ("%s is shard %d/%d but %s is of %d shards"):format(s.path, s.shard.i, s.shard.n,
+          shards[1].path, n)
+      end
+      if s.shard.i < 1 or s.shard.i > n then
+        return nil, ("%s: shard %d/%d is out of range"):format(s.path, s.shard.i, n)
+      end
+      if by[s.shard.i] then
+        return nil, ("%s and %s are both shard %d/%d"):format(by[s.shard.i].path, s.path, s.shard.i, n)
+      end
+      if s.head ~= shards[1].head then
+        return nil, ("%s and %s have different headers (not shards of one run)"):format(shards[1].path, s.path)
+      end
+      by[s.shard.i] = s
+    end
+    local missing = {}
+    for i = 1, n do if not by[i] then missing[#missing + 1] = ("%d/%d"):format(i, n) end end
+    if #missing > 0 then return nil, "missing shard(s) " .. table.concat(missing, ", ") end
+    if shards[1].format == "csv" then
+      local out = {table.concat(shards[1].headlines, "\n")}
+      for i = 1, n do for _, r in ipairs(by[i].rows) do out[#out + 1] = r end end
+      return table.concat(out, "\n") .. "\n", manifests, shards
+    end
+    local d = shards[1].doc
+    local rows = setmetatable({}, ARRAY)
+    for i = 1, n do for _, r in ipairs(by[i].rows) do rows[#rows + 1] = r end end
+    local ncol = #d.columns
+    for k, r in ipairs(rows) do
+      if type(r) ~= "table" then return nil, ("row %d is not an array"):format(k) end
+      r.n = ncol
+    end
+    return render_json({name = d.name, title = d.title, columns = d.columns, units = d.units or
+      setmetatable({}, ARRAY), meta = d.meta, rows = rows}, nil), manifests, shards
+  end
+  M.merge = merge
+
+  local merge_usage = [[
+usage: flapdyn merge [-o FILE] SHARD...
+  Join the outputs of a run split with --shard i/N (all N shards, CSV or
+  JSON, in any order) into exactly what the unsharded run writes; to FILE
+  (written atomically) or to stdout.  See flapdyn(1), SHARDING.
+]]
+
+  function M.merge_main(argv)
+    local out, paths = nil, {}
+    local i, n = 1, #argv
+    while i <= n do
+      local a = argv[i]
+      if a == "-h" or a == "--help" then io.stdout:write(merge_usage); return 0
+      elseif a == "-o" then
+        out = argv[i + 1]
+        if out == nil or out == "" then
+          io.stderr:write("flapdyn merge: option -o needs a file name\n", merge_usage)
+          return 2
+        end
+        i = i + 1
+      elseif a:match("^%-o.") then out = a:sub(3)
+      elseif a == "--" then
+        for j = i + 1, n do paths[#paths + 1] = argv[j] end
+        break
+      elseif a:match("^%-.") then
+        io.stderr:write(("flapdyn merge: unknown option '%s'\n"):format(a), merge_usage)
+        return 2
+      else paths[#paths + 1] = a end
+      i = i + 1
+    end
+    if #paths == 0 then
+      io.stderr:write("flapdyn merge: no shard files given\n", merge_usage)
+      return 2
+    end
+    local text, err, shards = merge(paths)
+    if not text then
+      io.stderr:write("flapdyn merge: ", err, "\n")
+      return 1
+    end
+    local manifests = err
+    if out then
+      local ok, werr = write_atomic(out, text)
+      if not ok then
+        io.stderr:write(("flapdyn merge: cannot write '%s': %s\n"):format(out, tostring(werr)))
+        return 1
+      end
+      -- a manifest for the merged result, from the shards' manifests
+      if #manifests > 0 then
+        local m = manifests[1]
+        local args = setmetatable({}, ARRAY)
+        local k = 1
+        while m.args and k <= #m.args do
+          local a = m.args[k]
+          if a == "--shard" then k = k + 1
+          elseif a == "-o" then k = k + 1
+          elseif not (a:match("^%-%-shard=") or a:match("^%-o.")) then args[#args + 1] = a end
+          k = k + 1
+        end
+        local parts = {"flapdyn", shquote(m.script or "script")}
+        for _, a in ipairs(args) do parts[#parts + 1] = shquote(a) end
+        local from = setmetatable({}, ARRAY)
+        for _, s in ipairs(shards) do from[#from + 1] = s.path:match("[^/]*$") end
+        table.sort(from)
+        local rows = 0
+        for _, s in ipairs(shards) do rows = rows + #s.rows end
+        m.args, m.command, m.shard, m.rows = args, table.concat(parts, " "), nil, rows
+        m.outputs = setmetatable({out:match("[^/]*$")}, ARRAY)
+        m.merged_from = from
+        m.created = os.date("!%Y-%m-%dT%H:%M:%SZ")
+        local mpath = out:gsub("%.[%w]+$", "") .. ".manifest.json"
+        if mpath ~= out then write_atomic(mpath, encode(m, "  ") .. "\n") end
+      end
+    else
+      io.stdout:write(text)
+    end
+    return 0
+  end
+
+  -- ------------------------------------------------------------ docs
+
+  doc(flapdyn.params, "flapdyn.params", [==[
+flapdyn.params(spec [, argv]) -> p
+  Declare a script's parameters and parse its arguments (the global `arg`,
+  or argv).  spec = {"description", name = {default, "help", unit = "m/s",
+  type = "number"|"integer"|"string"|"boolean"|"list", min =, max =,
+  choices = {...}}, ...}; the type defaults to that of the default value
+  (a table of numbers is a list: a,b,c or first:last:count).
+  Arguments: name=value overrides, --csv, --json, -o DIR, --quick,
+  --shard i/N, --seed N (default 1), -q, --help.  Returns p with p[name],
+  p.csv, p.json, p.out (DIR or nil), p.quick, p.quiet, p.seed and p.shard
+  ({i=, n=} or nil).  --help prints the parameters and exits 0; an unknown
+  name or bad value prints an error naming it on stderr and exits 2.
+  -q also sets flapdyn.quiet.  Errors in spec itself are Lua errors.]==])
+  doc(flapdyn.parse_params, "flapdyn.parse_params", [==[
+flapdyn.parse_params(spec [, argv [, script]]) -> p | nil, message, status
+  As flapdyn.params but never exits: on --help returns nil, the help text, 0;
+  on a usage error nil, the message, 2.]==])
+  doc(flapdyn.emit, "flapdyn.emit", [==[
+flapdyn.emit(p, {name =, columns = {...}, units = {...}, rows = {...},
+             title =, meta = {...}, text = function(r) ... end})
+  Output one result table the way the command line asked (p from
+  flapdyn.params, or nil for plain text): plain text (text(r) if given -- it
+  may print or return a string -- else an aligned table), --csv (header row,
+  shortest round-trip numbers, units in a "# units:" comment), --json
+  (fixed key order, one row per line, units as a list parallel to columns,
+  NaN/inf as null).  With -o DIR writes DIR/NAME.csv and/or DIR/NAME.json
+  and DIR/NAME.manifest.json (version, script, command, parameters, seed,
+  shard) atomically, and returns the file names.  units is a list parallel
+  to columns or a table by column name; a row is a list or keyed by column.
+  A sharded run (--shard i/N) marks its output "# shard i/N" (CSV) or
+  "shard" (JSON) and names its files NAME.shard-i-of-N.*.]==])
+  doc(flapdyn.shard_range, "flapdyn.shard_range", [==[
+flapdyn.shard_range(p, n) -> first, last
+  The items first..last (1-based, inclusive, possibly empty) that this run
+  computes out of n: all of them without --shard, else contiguous block i of
+  N (first = (i-1)*n//N + 1, last = i*n//N), so shards joined in order give
+  the unsharded sequence.]==])
+  doc(flapdyn.item_seed, "flapdyn.item_seed", [==[
+flapdyn.item_seed(p_or_seed, k) -> integer
+  A random seed for item k, from p.seed (or an integer) and k only (so the
+  same in every sharding): splitmix64, 53 bits, never 0.  Use as
+  math.randomseed(flapdyn.item_seed(p, k)).]==])
+  doc(flapdyn.json_encode, "flapdyn.json_encode", [==[
+flapdyn.json_encode(v [, indent]) -> string
+  JSON text of v (tables with keys 1..n are arrays, others objects with
+  sorted string keys; numbers at full precision; NaN/inf as null).]==])
+  doc(flapdyn.json_decode, "flapdyn.json_decode", [==[
+flapdyn.json_decode(s) -> value
+  Parse JSON text (null becomes nil); errors name the byte offset.]==])
+end
+
+return setmetatable(M, {__call = function(_, flapdyn) return install(flapdyn) end})

@@ -1,0 +1,278 @@
+-- tests/lua/test_batch.lua: flapdyn.params, emit, shard_range, item_seed,
+-- JSON, merge (lua/flapdyn/batch.lua).
+local batch = require "flapdyn.batch"
+
+local SPEC = {"A test script.",
+  preset = {"drosophila", "insect preset name"},
+  k2 = {-1e-4, "roll gain", unit = "rad/rad"},
+  n = {100, "points", type = "integer", min = 1},
+  on = {false, "a switch"},
+  ks = {{1.5, 2.5}, "a list", unit = "s"},
+  mode = {"a", "a choice", choices = {"a", "b"}},
+}
+
+local function parse(argv) return flapdyn.parse_params(SPEC, argv, "s.lua") end
+
+-- capture io.write output of f()
+local function capture(f, ...)
+  local name = os.tmpname()
+  local old = io.output()
+  io.output(name)
+  local ok, err = pcall(f, ...)
+  io.output():close()
+  io.output(old)
+  local fh = io.open(name, "rb"); local s = fh:read("a"); fh:close(); os.remove(name)
+  if not ok then error(err, 0) end
+  return s
+end
+
+local function tmpdir()
+  local d = os.tmpname()
+  os.remove(d)
+  assert(os.execute("mkdir -p " .. d))
+  return d
+end
+
+local function slurp(path)
+  local f = assert(io.open(path, "rb")); local s = f:read("a"); f:close(); return s
+end
+
+test("params: defaults and types", function()
+  local p = parse {}
+  T.eq(p.preset, "drosophila"); T.eq(p.k2, -1e-4); T.eq(p.n, 100); T.eq(math.type(p.n), "integer")
+  T.eq(p.on, false); T.eq(p.ks[1], 1.5); T.eq(p.ks[2], 2.5)
+  T.eq(p.csv, false); T.eq(p.json, false); T.eq(p.quick, false); T.eq(p.out, nil)
+  T.eq(p.shard, nil); T.eq(p.seed, 1)
+end)
+
+test("params: overrides converted to the default's type", function()
+  local p = parse {"k2=-1e-3", "n=7", "preset=bee", "on=yes", "ks=1,2,4", "mode=b"}
+  T.eq(p.k2, -1e-3); T.eq(math.type(p.k2), "float"); T.eq(p.n, 7); T.eq(math.type(p.n), "integer")
+  T.eq(p.preset, "bee"); T.eq(p.on, true); T.eq(#p.ks, 3); T.eq(p.ks[3], 4); T.eq(p.mode, "b")
+  -- an integer written as 1e3 is still an integer; a float parameter given 3 is a float
+  T.eq(parse({"n=1e3"}).n, 1000); T.eq(math.type(parse({"k2=3"}).k2), "float")
+end)
+
+test("params: list first:last:count is a linspace", function()
+  local p = parse {"ks=0:1:5"}
+  T.eq(#p.ks, 5)
+  for i = 1, 5 do T.near(p.ks[i], (i - 1) / 4, 1e-15) end
+  T.eq(p.ks[5], 1.0)
+end)
+
+test("params: flags", function()
+  local p = parse {"--csv", "-o", "out", "--quick", "--shard", "2/8", "--seed", "42", "-q"}
+  T.eq(p.csv, true); T.eq(p.out, "out"); T.eq(p.quick, true); T.eq(p.shard.i, 2); T.eq(p.shard.n, 8)
+  T.eq(p.seed, 42); T.eq(p.quiet, true)
+  p = parse {"--json", "--shard=3/3", "--seed=7", "-odir"}
+  T.eq(p.json, true); T.eq(p.shard.i, 3); T.eq(p.seed, 7); T.eq(p.out, "dir")
+end)
+
+test("params: usage errors name the argument and give status 2", function()
+  local cases = {
+    {{"k3=1"}, "unknown parameter 'k3'"},
+    {{"k2=abc"}, "bad value for parameter k2: 'abc' (expected number, unit rad/rad)"},
+    {{"n=0"}, "parameter n: '0' (expected integer >= 1)"},
+    {{"n=2.5"}, "parameter n: '2.5'"},
+    {{"on=maybe"}, "expected true or false"},
+    {{"mode=c"}, "expected one of a, b"},
+    {{"k2=nan"}, "parameter k2: 'nan'"},
+    {{"ks=1,x"}, "parameter ks: '1,x'"},
+    {{"--shard", "0/4"}, "bad --shard '0/4'"},
+    {{"--shard", "5/4"}, "bad --shard '5/4'"},
+    {{"--shard"}, "bad --shard (missing)"},
+    {{"--seed", "-1"}, "bad --seed '-1'"},
+    {{"--bogus"}, "unknown option '--bogus'"},
+    {{"loose"}, "unexpected argument 'loose'"},
+    {{"-o"}, "option -o needs a directory"},
+    {{"--csv", "--json"}, "--csv and --json together need -o DIR"},
+  }
+  for _, c in ipairs(cases) do
+    local p, msg, st = parse(c[1])
+    T.eq(p, nil, c[2]); T.eq(st, 2, c[2])
+    T.ok(msg:find(c[2], 1, true), ("'%s' lacks '%s'"):format(msg, c[2]))
+    T.ok(msg:find("s.lua --help", 1, true), msg)
+  end
+end)
+
+test("params: --help lists every parameter with default, unit and help", function()
+  local p, text, st = parse {"--help"}
+  T.eq(p, nil); T.eq(st, 0)
+  for _, want in ipairs {"A test script.", "k2=-0.0001", "roll gain [rad/rad]", "n=100",
+    "(integer >= 1)", "preset=drosophila", "ks=1.5,2.5", "--shard i/N", "--json"} do
+    T.ok(text:find(want, 1, true), "help lacks " .. want)
+  end
+end)
+
+test("params: bad spec is a Lua error naming the parameter", function()
+  T.err("spec is a number", flapdyn.parse_params, 3, {})
+  T.err("parameter 'csv' is reserved", flapdyn.parse_params, {csv = {1, "x"}}, {})
+  T.err("parameter 'x': default 1.5 does not match type integer", flapdyn.parse_params,
+    {x = {1.5, "x", type = "integer"}}, {})
+  T.err("parameter 'x': no default and no type=", flapdyn.parse_params, {x = {nil, "x"}}, {})
+  T.err("type is 'complex'", flapdyn.parse_params, {x = {1, "x", type = "complex"}}, {})
+  T.err("argv[1] is a number", flapdyn.parse_params, {}, {1})
+  T.err("argv is a string", flapdyn.parse_params, {}, "x")
+  T.err("argv is a string", flapdyn.params, {}, "x")
+  -- a parameter with no default but a type stays nil until given
+  local p = flapdyn.parse_params({x = {nil, "x", type = "number"}}, {})
+  T.eq(p.x, nil)
+  T.eq(flapdyn.parse_params({x = {nil, "x", type = "number"}}, {"x=2"}).x, 2.0)
+end)
+
+test("shard_range: contiguous blocks that tile 1..n (closed form)", function()
+  for _, n in ipairs {0, 1, 7, 100, 101} do
+    for _, N in ipairs {1, 2, 3, 4, 7, 16} do
+      local nextfirst = 1
+      for i = 1, N do
+        local p = parse {"--shard", i .. "/" .. N}
+        local a, b = flapdyn.shard_range(p, n)
+        T.eq(a, nextfirst, ("n=%d shard %d/%d"):format(n, i, N))
+        T.ok(b - a + 1 >= n // N and b - a + 1 <= n // N + 1, "balanced")
+        nextfirst = b + 1
+      end
+      T.eq(nextfirst, n + 1)
+    end
+  end
+  local a, b = flapdyn.shard_range(parse {}, 5)
+  T.eq(a, 1); T.eq(b, 5)
+  T.err("n is -1", flapdyn.shard_range, parse {}, -1)
+  T.err("n is 2.5", flapdyn.shard_range, parse {}, 2.5)
+  T.err("expected the result of flapdyn.params", flapdyn.shard_range, {}, 3)
+end)
+
+test("item_seed: splitmix64 reference value, independent of sharding", function()
+  -- splitmix64 from state 0 gives 0xE220A8397B1DCDAF first (Vigna's
+  -- reference implementation); item_seed(s, k) = mix(mix(s) + k) >> 11.
+  local ref = 0xE220A8397B1DCDAF
+  local ref2 = 0x6E789E6AA1B965F4   -- second output of splitmix64 from state 0
+  -- mix(0) = ref, so item_seed(0, k) with mix(0) + k = golden (state 2*golden - golden):
+  -- check via k chosen so that mix(0) + k == golden*1 => second output is mix(golden)
+  local golden = 0x9E3779B97F4A7C15
+  T.eq(flapdyn.item_seed(0, golden - ref), ref2 >> 11)
+  local p1, p4 = parse {}, parse {"--shard", "3/4"}
+  T.eq(flapdyn.item_seed(p1, 17), flapdyn.item_seed(p4, 17))
+  T.eq(flapdyn.item_seed(p1, 17), flapdyn.item_seed(1, 17))
+  T.ok(flapdyn.item_seed(p1, 17) ~= flapdyn.item_seed(p1, 18))
+  T.ok(flapdyn.item_seed(parse {"--seed", "2"}, 17) ~= flapdyn.item_seed(p1, 17))
+  local s = flapdyn.item_seed(p1, 1)
+  T.ok(s > 0 and s < 2 ^ 53)
+  T.err("k is 1.5", flapdyn.item_seed, p1, 1.5)
+  T.err("seed is x", flapdyn.item_seed, "x", 1)
+end)
+
+test("json: encode/decode round trip, sorted keys, full precision", function()
+  T.eq(flapdyn.json_encode {b = 1, a = {1, 2.5, "x"}, c = true}, '{"a": [1, 2.5, "x"], "b": 1, "c": true}')
+  T.eq(flapdyn.json_encode(0.1), "0.1")
+  T.eq(flapdyn.json_encode(1 / 3), "0.3333333333333333")
+  T.eq(flapdyn.json_encode(3.0), "3.0")
+  T.eq(flapdyn.json_encode(-0.0), "-0.0")
+  T.eq(flapdyn.json_encode(0 / 0), "null")
+  T.eq(flapdyn.json_encode('a"b\n\1'), '"a\\"b\\n\\u0001"')
+  for _, x in ipairs {math.pi, 1e-300, -2.2250738585072014e-308, 6.02214076e23, 2 ^ 53 + 0.0,
+    0.1 + 0.2, 5e-324} do
+    T.eq(flapdyn.json_decode(flapdyn.json_encode(x)), x)
+  end
+  local v = flapdyn.json_decode(' {"a": [1, -2.5e3, "\\u00e9\\ud83d\\ude00"], "n": null, "t": false} ')
+  T.eq(v.a[1], 1); T.eq(v.a[2], -2500.0); T.eq(v.a[3], "\xc3\xa9\xf0\x9f\x98\x80"); T.eq(v.t, false)
+  T.eq(flapdyn.json_encode(flapdyn.json_decode("[]")), "[]")
+  T.err("expected ',' or ']' at byte 4", flapdyn.json_decode, "[1 2]")
+  T.err("unterminated string", flapdyn.json_decode, '"abc')
+  T.err("trailing text", flapdyn.json_decode, "1 2")
+  T.err("argument is a nil", flapdyn.json_decode)
+  T.err("is a function", flapdyn.json_encode, {f = print})
+  T.err("cycle", flapdyn.json_encode, (function() local t = {}; t.t = t; return t end)())
+  T.err("has a key of type boolean", flapdyn.json_encode, {[true] = 1})
+end)
+
+local RESULT = {name = "r", title = "A result", columns = {"k", "x", "label"},
+  units = {x = "1/s"}, rows = {{1, 0.1, "a,b"}, {2, 1 / 3, 'q"t'}, {k = 3, x = -0.0, label = "c"}}}
+
+test("emit: CSV with units comment and shortest round-trip numbers", function()
+  local s = capture(flapdyn.emit, parse {"--csv"}, RESULT)
+  T.eq(s, '# units: x=1/s\nk,x,label\n1,0.1,"a,b"\n2,0.3333333333333333,"q""t"\n3,-0.0,c\n')
+end)
+
+test("emit: JSON with units field, rows one per line", function()
+  local s = capture(flapdyn.emit, parse {"--json"}, RESULT)
+  local d = flapdyn.json_decode(s)
+  T.eq(d.name, "r"); T.eq(d.units[2], "1/s"); T.eq(d.units[1], ""); T.eq(#d.rows, 3)
+  T.eq(d.rows[2][2], 1 / 3); T.eq(d.rows[1][3], "a,b"); T.eq(d.columns[3], "label")
+  T.ok(s:find('\n    [1, 0.1, "a,b"],\n', 1, true), s)
+end)
+
+test("emit: text, text function and sharded marks", function()
+  local s = capture(flapdyn.emit, parse {}, RESULT)
+  T.ok(s:find("A result\n", 1, true)); T.ok(s:find("x [1/s]", 1, true)); T.ok(s:find("0.333333", 1, true))
+  s = capture(flapdyn.emit, parse {}, {name = "r", columns = {"a"}, rows = {},
+    text = function(r) return "custom " .. r.name end})
+  T.eq(s, "custom r\n")
+  s = capture(flapdyn.emit, nil, {name = "r", columns = {"a"}, rows = {{1}}, text = "plain"})
+  T.eq(s, "plain\n")
+  s = capture(flapdyn.emit, parse {"--csv", "--shard", "2/3"}, {name = "r", columns = {"a"}, rows = {{1}}})
+  T.eq(s, "# shard 2/3\na\n1\n")
+end)
+
+test("emit: bad results name the field", function()
+  local p = parse {"--csv"}
+  T.err("result is a nil", flapdyn.emit, p)
+  T.err("name is 'a/b'", flapdyn.emit, p, {name = "a/b", columns = {"x"}, rows = {}})
+  T.err("columns is nil", flapdyn.emit, p, {name = "a", rows = {}})
+  T.err("columns[2] 'x' repeats", flapdyn.emit, p, {name = "a", columns = {"x", "x"}, rows = {}})
+  T.err("rows[2] is 5", flapdyn.emit, p, {name = "a", columns = {"x"}, rows = {{1}, 5}})
+  T.err("rows[1].x is a function", flapdyn.emit, p, {name = "a", columns = {"x"}, rows = {{print}}})
+  T.err("units.y names no column", flapdyn.emit, p, {name = "a", columns = {"x"}, units = {y = "m"}, rows = {}})
+  T.err("p is a plain table", flapdyn.emit, {}, {name = "a", columns = {"x"}, rows = {}})
+end)
+
+test("emit -o: files, manifest, atomic (no temporaries left)", function()
+  local d = tmpdir()
+  local p = parse {"--csv", "--json", "-o", d .. "/sub", "k2=-2e-3", "--seed", "9", "-q"}
+  local names = flapdyn.emit(p, RESULT)
+  T.eq(#names, 2)
+  local csv = slurp(d .. "/sub/r.csv")
+  T.ok(csv:find("k,x,label\n", 1, true))
+  local m = flapdyn.json_decode(slurp(d .. "/sub/r.manifest.json"))
+  T.eq(m.flapdyn, flapdyn.version); T.eq(m.script, "s.lua"); T.eq(m.seed, 9)
+  T.eq(m.parameters.k2, -2e-3); T.eq(m.parameters.n, 100); T.eq(m.parameters.preset, "drosophila")
+  T.eq(m.rows, 3); T.eq(m.outputs[1], "r.csv"); T.eq(m.outputs[2], "r.json"); T.eq(m.shard, nil)
+  T.ok(m.command:find("flapdyn s.lua --csv --json -o ", 1, true) and m.command:find(" k2=-2e-3 --seed 9 -q", 1, true), m.command)
+  local ls = io.popen("ls -A " .. d .. "/sub"):read("a")
+  T.eq(ls, "r.csv\nr.json\nr.manifest.json\n")
+  os.execute("rm -rf " .. d)
+end)
+
+test("merge: 4 shards in any order give the unsharded output byte for byte", function()
+  local d = tmpdir()
+  local function run(argv, n)
+    local p = parse(argv)
+    local a, b = flapdyn.shard_range(p, n)
+    local rows = {}
+    for k = a, b do rows[#rows + 1] = {k, math.sin(k) / 7, flapdyn.item_seed(p, k)} end
+    return capture(flapdyn.emit, p, {name = "s", columns = {"k", "y", "seed"}, units = {y = "m"}, rows = rows})
+  end
+  for _, fmt in ipairs {"--csv", "--json"} do
+    for _, n in ipairs {10, 3} do   -- n = 3 < 4 shards: one shard is empty
+      local full = run({fmt}, n)
+      local paths = {}
+      for i = 4, 1, -1 do
+        local path = ("%s/s%d%s"):format(d, i, fmt)
+        local f = assert(io.open(path, "wb")); f:write(run({fmt, "--shard", i .. "/4"}, n)); f:close()
+        paths[#paths + 1] = path
+      end
+      local merged = batch.merge(paths)
+      T.eq(merged, full, fmt .. " n=" .. n)
+    end
+  end
+  -- errors: missing, duplicate, mixed runs
+  local p1 = ("%s/s1--csv"):format(d)
+  local _, err = batch.merge {p1}
+  T.ok(err:find("missing shard(s) 2/4, 3/4, 4/4", 1, true), err)
+  _, err = batch.merge {p1, p1}
+  T.ok(err:find("both shard 1/4", 1, true), err)
+  _, err = batch.merge {p1, d .. "/s2--json"}
+  T.ok(err:find("one format", 1, true), err)
+  _, err = batch.merge {d .. "/nonexistent"}
+  T.ok(err:find("nonexistent", 1, true), err)
+  os.execute("rm -rf " .. d)
+end)
