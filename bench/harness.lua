@@ -6,8 +6,8 @@
 --
 -- Protocol.  Every workload has one flapdyn implementation (a Lua script that
 -- calls the engine as a user would) and the peers.  Each program prints one
--- line "RESULT n=<items> t=<seconds> sum=<checksum> [sub=<checksum of the first
--- S items>] [key=value ...]" where t is its own wall-clock time of the work
+-- line "RESULT n=<items> t=<seconds> sum=<checksum> [sub<S>=<checksum of the
+-- first S items> ...] [key=value ...]" where t is its own wall-clock time of the work
 -- (interpreter start-up and reading inputs excluded; W4 times whole processes
 -- instead).  The implementations run in turn, A B C A B C ..., for R rounds;
 -- the median time per implementation is reported with the per-item cost, the
@@ -217,7 +217,7 @@ do
   local So = opt.quick and 10 or 50       -- Octave ode45: first So runs
   W[#W + 1] = {
     id = "W2", title = ("nonlinear 3-DOF closed loop: %d runs to t = 1 s, random initial rates, rtol 1e-9"):format(N),
-    unit = "run", tol = 1e-6, sub = S,
+    unit = "run", tol = 1e-6,
     inputs = function(dir)
       local u = lcg(20261213)
       local rows = {}
@@ -234,11 +234,11 @@ do
     flops_per_eval = 280,
     flops_note = "280 flop per right-hand-side evaluation x evaluations per run (reported by flapdyn, else scipy DOP853)",
     impls = {
-      {name = "flapdyn", cmd = FD .. " " .. B("w2_sim.lua") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. S},
+      {name = "flapdyn", cmd = FD .. " " .. B("w2_sim.lua") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. S .. "," .. So},
       {name = "scipy solve_ivp DOP853 per run", peer = "py", target = 100, max_reps = 3, subset = S,
        cmd = PYC(1) .. " " .. B("w2_sim.py") .. " " .. q(tmp .. "/w2_x0.csv") .. " per-run " .. S},
       {name = "scipy solve_ivp DOP853 stacked", peer = "py", target = 10,
-       cmd = PYC(1) .. " " .. B("w2_sim.py") .. " " .. q(tmp .. "/w2_x0.csv") .. " stacked " .. S},
+       cmd = PYC(1) .. " " .. B("w2_sim.py") .. " " .. q(tmp .. "/w2_x0.csv") .. " stacked " .. S .. "," .. So},
       {name = "Octave ode45 per run", peer = "oct", max_reps = 2, subset = So,
        cmd = OCT .. " " .. B("w2_sim.m") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. So},
     },
@@ -251,7 +251,7 @@ do
   local S = opt.quick and 100 or 1000     -- Octave lqr: first S
   W[#W + 1] = {
     id = "W3", title = ("LQR: %d Riccati solutions for the attitude model, random diagonal Q, R"):format(N),
-    unit = "solve", tol = 1e-7, sub = S,
+    unit = "solve", tol = 1e-7,
     inputs = function(dir)
       local u = lcg(7)
       local rows = {}
@@ -310,12 +310,13 @@ for _, variant in ipairs {"kin", "fixed"} do
         {"rho", "mass", "l1", "R", "cbar", "r1", "r2", "r3", "rcp", "Phi", "n", "Psi_a"}, rows)
     end,
     -- fixed kinematics: the 10 derivative formulas, ~40 flop per item.  Random
-    -- kinematics: 8 stroke factors per item by a 2 x 24-point Gauss-Legendre
-    -- rule (split at the kink of |dC_L/dalpha|), ~5 transcendental functions
-    -- (20 flop each) + 30 flop per node, + 40.
-    flops = fixed and 40 or (48 * 130 + 40),
+    -- kinematics: 8 stroke factors per item by a 2 x 16-point Gauss-Legendre
+    -- rule (split at the kink of |dC_L/dalpha|; converged to 1e-10 already
+    -- with 2 x 8), ~5 transcendental functions (20 flop each) + 30 flop per
+    -- node, + 40.
+    flops = fixed and 40 or (32 * 130 + 40),
     flops_note = fixed and "40 flop/item (derivative formulas; stroke factors shared)"
-      or "48 nodes x 130 flop + 40 = 6280 flop/item (Gauss-Legendre stroke factors + formulas)",
+      or "32 nodes x 130 flop + 40 = 4200 flop/item (Gauss-Legendre stroke factors + formulas)",
     impls = {
       {name = "flapdyn", cmd = FD .. " " .. B("w5_deriv.lua") .. " " .. q(tmp .. "/w5_" .. variant .. ".csv")},
       {name = "numpy (vectorised Gauss-Legendre)", peer = "py",
@@ -393,8 +394,8 @@ local function run_workload(w)
         ag = "-"
         if ref and ref.res then
           if r.n == ref.res.n then ag = agree(r.sum, ref.res.sum, w.tol) and "yes" or "NO"
-          elseif r.n == w.sub and ref.res.sub then
-            ag = agree(r.sum, ref.res.sub, w.tol) and ("yes (first %d)"):format(r.n) or "NO"
+          elseif ref.res["sub" .. r.n] then
+            ag = agree(r.sum, ref.res["sub" .. r.n], w.tol) and ("yes (first %d)"):format(r.n) or "NO"
           end
         end
       end
