@@ -61,7 +61,7 @@ static void print_usage(FILE *f) {
           "  -i         enter interactive mode after executing 'script'\n"
           "  -l mod     require library 'mod' into global 'mod'\n"
           "  -l g=mod   require library 'mod' into global 'g'\n"
-          "  -q         no banner in interactive mode\n"
+          "  -q         quiet: no banner, progress bars or status messages\n"
           "  -v         show version information (also --version)\n"
           "  -E         ignore environment variables (FLAPDYN_INIT, FLAPDYN_PATH)\n"
           "  -h         show this help (also --help)\n"
@@ -646,6 +646,12 @@ static int pmain(lua_State *L) {
   }
   createargtable(L, argv, argc, script);
   openflapdyn(L, args & has_E);
+  if (args & has_q) { /* -q: scripts and progress bars stay quiet too */
+    lua_getglobal(L, "flapdyn");
+    lua_pushboolean(L, 1);
+    lua_setfield(L, -2, "quiet");
+    lua_pop(L, 1);
+  }
   lua_gc(L, LUA_GCRESTART);
   lua_gc(L, LUA_GCGEN, 0, 0);
   if (args & has_v) print_version();

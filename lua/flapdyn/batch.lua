@@ -962,6 +962,12 @@ See flapdyn(1).]]
       if not s then return nil, perr end
       s.path = path
       shards[#shards + 1] = s
+      -- the shard's own manifest, written beside it by -o DIR
+      local mtext = read_file((path:gsub("%.[%w]+$", "")) .. ".manifest.json")
+      if mtext and #manifests == 0 then
+        local ok, d = pcall(decode, mtext)
+        if ok and type(d) == "table" and d.outputs ~= nil then manifests[#manifests + 1] = d end
+      end
       ::continue::
     end
     if #shards == 0 then return nil, "no shard results among the files (only manifests)" end
@@ -1137,6 +1143,29 @@ flapdyn.json_encode(v [, indent]) -> string
   doc(flapdyn.json_decode, "flapdyn.json_decode", [==[
 flapdyn.json_decode(s) -> value
   Parse JSON text (null becomes nil); errors name the byte offset.]==])
+
+  -- progress bars (src/bind/lflapdyn_progress.c)
+  if flapdyn.progress then
+    local P = flapdyn.core._methods and flapdyn.core._methods.Progress
+    flapdyn.Progress = P
+    doc(flapdyn.progress, "flapdyn.progress", [==[
+flapdyn.progress(label, total) -> bar
+  A progress bar for a Lua loop over total items, drawn on stderr with the
+  elapsed time and an estimate of the time left -- only when stderr is a
+  terminal, flapdyn.quiet is not set (-q) and the loop lasts over 0.5 s;
+  FLAPDYN_PROGRESS=always draws it anyway, =never never.  Methods:
+  bar:step([n]), bar:update(done), bar:count(), bar:done() (clears it; also
+  run when the bar is collected or closed: local bar <close> = ...).]==])
+    doc(flapdyn.progress_enabled, "flapdyn.progress_enabled",
+      "flapdyn.progress_enabled() -> true when progress bars are drawn (terminal, not quiet)")
+    doc(nil, "Progress", "Progress: a progress bar from flapdyn.progress(label, total)")
+    if P then
+      doc(P.step, "Progress:step", "bar:step([n]) -> bar   (n items more, default 1; capped at total)")
+      doc(P.update, "Progress:update", "bar:update(done) -> bar   (done items so far)")
+      doc(P.count, "Progress:count", "bar:count() -> done, total")
+      doc(P.done, "Progress:done", "bar:done()   (clear the bar; idempotent)")
+    end
+  end
 end
 
 return setmetatable(M, {__call = function(_, flapdyn) return install(flapdyn) end})

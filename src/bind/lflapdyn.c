@@ -12,5 +12,6 @@ int luaopen_flapdyn_core(lua_State *L) {
   lflapdyn_open_insect(L);
   lflapdyn_open_ctrl(L);
   lflapdyn_open_sim(L);
+  lflapdyn_open_progress(L);
   return 1;
 }

@@ -1,9 +1,20 @@
-/* lflapdyn_progress.c -- a progress bar with a time estimate on stderr. */
+/* lflapdyn_progress.c -- a progress bar with a time estimate on stderr.
+ *
+ * The bar is drawn only when stderr is a terminal and flapdyn.quiet is not
+ * set (flapdyn -q, a script's -q); FLAPDYN_PROGRESS=always draws it anyway
+ * (logs, tests; no 0.5 s grace), FLAPDYN_PROGRESS=never never does.  The
+ * same drawing serves engine loops (lfd_progress_init/done, via
+ * flapdyn_progress) and Lua loops (flapdyn.progress(label, total) objects).
+ */
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 #include <time.h>
 #include <unistd.h>
 
 #include "lflapdyn_aux.h"
+
+#define LFD_PROGRESS_MT "flapdyn.Progress"
 
 static double now(void) {
   struct timespec ts;
@@ -11,11 +22,35 @@ static double now(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* 1 = FLAPDYN_PROGRESS=always, -1 = never, 0 = decide by the terminal */
+static int forced(void) {
+  const char *e = getenv("FLAPDYN_PROGRESS");
+  if (e == NULL) return 0;
+  if (strcmp(e, "always") == 0 || strcmp(e, "1") == 0) return 1;
+  if (strcmp(e, "never") == 0 || strcmp(e, "0") == 0) return -1;
+  return 0;
+}
+
+static void fmt_time(char *buf, size_t n, double s) {
+  if (!(s >= 0) || s > 359999) {
+    snprintf(buf, n, "--:--");
+  } else if (s < 60) {
+    snprintf(buf, n, "%.1fs", s);
+  } else {
+    long t = (long)(s + 0.5);
+    if (t < 3600)
+      snprintf(buf, n, "%ldm%02lds", t / 60, t % 60);
+    else
+      snprintf(buf, n, "%ldh%02ldm", t / 3600, (t / 60) % 60);
+  }
+}
+
 static void draw(void *vctx, size_t done, size_t total) {
   lfd_progress_ctx *c = vctx;
   double t = now();
-  if (t - c->last < 0.1 && done < total) return;
-  if (!c->active && t - c->t0 < 0.5) return; /* short loops draw nothing */
+  if (done > total) done = total;
+  if (c->active && t - c->last < 0.1 && done < total) return;
+  if (!c->active && t - c->t0 < 0.5 && forced() != 1) return; /* short loops draw nothing */
   c->last = t;
   c->active = 1;
   double f = total ? (double)done / (double)total : 1.0;
@@ -23,26 +58,49 @@ static void draw(void *vctx, size_t done, size_t total) {
   char bar[64];
   for (int i = 0; i < w; i++) bar[i] = i < k ? '#' : '.';
   bar[w] = '\0';
-  double el = t - c->t0, eta = f > 0 ? el * (1 - f) / f : 0;
-  fprintf(stderr, "\r%s [%s] %3.0f%% %zu/%zu  %.1fs elapsed, ~%.1fs left ", c->label, bar,
-          100 * f, done, total, el, eta);
+  double el = t - c->t0, eta = f > 0 ? el * (1 - f) / f : -1;
+  char sel[32], seta[32];
+  fmt_time(sel, sizeof sel, el);
+  fmt_time(seta, sizeof seta, eta);
+  fprintf(stderr, "\r%.40s [%s] %3.0f%% %zu/%zu  %s elapsed, ~%s left ", c->label ? c->label : "",
+          bar, 100 * f, done, total, sel, seta);
   fflush(stderr);
+}
+
+/* flapdyn.quiet, from the global or (stock lua5.4) package.loaded.flapdyn */
+static int is_quiet(lua_State *L) {
+  int quiet = 0;
+  int top = lua_gettop(L);
+  if (lua_getglobal(L, "flapdyn") != LUA_TTABLE) {
+    lua_pop(L, 1);
+    lua_getfield(L, LUA_REGISTRYINDEX, LUA_LOADED_TABLE);
+    if (lua_type(L, -1) == LUA_TTABLE)
+      lua_getfield(L, -1, "flapdyn");
+    else
+      lua_pushnil(L);
+  }
+  if (lua_type(L, -1) == LUA_TTABLE) {
+    lua_getfield(L, -1, "quiet");
+    quiet = lua_toboolean(L, -1);
+  }
+  lua_settop(L, top);
+  return quiet;
+}
+
+static int enabled(lua_State *L) {
+  if (is_quiet(L)) return 0;
+  int f = forced();
+  if (f != 0) return f > 0;
+  return isatty(STDERR_FILENO);
 }
 
 void lfd_progress_init(lua_State *L, flapdyn_progress *p, lfd_progress_ctx *ctx,
                        const char *label) {
-  int quiet = 0;
-  if (lua_getglobal(L, "flapdyn") == LUA_TTABLE) {
-    lua_getfield(L, -1, "quiet");
-    quiet = lua_toboolean(L, -1);
-    lua_pop(L, 1);
-  }
-  lua_pop(L, 1);
   ctx->label = label;
   ctx->t0 = ctx->last = now();
   ctx->active = 0;
   p->ctx = ctx;
-  p->fn = (!quiet && isatty(STDERR_FILENO)) ? draw : NULL;
+  p->fn = enabled(L) ? draw : NULL;
 }
 
 void lfd_progress_done(flapdyn_progress *p) {
@@ -52,4 +110,129 @@ void lfd_progress_done(flapdyn_progress *p) {
     fflush(stderr);
   }
   p->fn = NULL;
+}
+
+/* ------------------------------------------------------------ Lua objects */
+
+typedef struct lprogress {
+  lfd_progress_ctx ctx;
+  flapdyn_progress p;
+  size_t done, total;
+  int closed;
+  char label[48];
+} lprogress;
+
+static lprogress *checkprogress(lua_State *L, int idx) {
+  return (lprogress *)luaL_checkudata(L, idx, LFD_PROGRESS_MT);
+}
+
+static size_t checkcount(lua_State *L, int idx, const char *what) {
+  int isnum = 0;
+  lua_Integer n = lua_tointegerx(L, idx, &isnum);
+  if (!isnum || n < 0) {
+    const char *v = luaL_tolstring(L, idx, NULL);
+    return (size_t)luaL_error(L, "bad argument #%d (%s is %s, expected a non-negative integer)",
+                              idx, what, v);
+  }
+  return (size_t)n;
+}
+
+/* flapdyn.progress(label, total) */
+static int p_new(lua_State *L) {
+  size_t len;
+  const char *label = luaL_checklstring(L, 1, &len);
+  size_t total = checkcount(L, 2, "total");
+  lprogress *b = (lprogress *)lua_newuserdatauv(L, sizeof *b, 0);
+  memset(b, 0, sizeof *b);
+  if (len >= sizeof b->label) len = sizeof b->label - 1;
+  memcpy(b->label, label, len);
+  b->label[len] = '\0';
+  for (char *s = b->label; *s; s++)
+    if ((unsigned char)*s < 32) *s = ' ';
+  b->total = total;
+  luaL_setmetatable(L, LFD_PROGRESS_MT);
+  lfd_progress_init(L, &b->p, &b->ctx, b->label);
+  return 1;
+}
+
+static void redraw(lprogress *b) {
+  if (!b->closed && b->p.fn != NULL) b->p.fn(b->p.ctx, b->done, b->total);
+}
+
+/* bar:update(done) -> bar */
+static int p_update(lua_State *L) {
+  lprogress *b = checkprogress(L, 1);
+  size_t n = checkcount(L, 2, "done");
+  b->done = n > b->total ? b->total : n;
+  redraw(b);
+  lua_settop(L, 1);
+  return 1;
+}
+
+/* bar:step([n]) -> bar */
+static int p_step(lua_State *L) {
+  lprogress *b = checkprogress(L, 1);
+  size_t n = lua_isnoneornil(L, 2) ? 1 : checkcount(L, 2, "n");
+  b->done = n > b->total - b->done ? b->total : b->done + n;
+  redraw(b);
+  lua_settop(L, 1);
+  return 1;
+}
+
+/* bar:count() -> done, total */
+static int p_count(lua_State *L) {
+  lprogress *b = checkprogress(L, 1);
+  lua_pushinteger(L, (lua_Integer)b->done);
+  lua_pushinteger(L, (lua_Integer)b->total);
+  return 2;
+}
+
+/* bar:done(): clear the bar (idempotent; also __close and __gc) */
+static int p_done(lua_State *L) {
+  lprogress *b = checkprogress(L, 1);
+  if (!b->closed) {
+    b->closed = 1;
+    lfd_progress_done(&b->p);
+  }
+  return 0;
+}
+
+static int p_tostring(lua_State *L) {
+  lprogress *b = checkprogress(L, 1);
+  lua_pushfstring(L, "Progress(%s: %I/%I%s)", b->label, (lua_Integer)b->done,
+                  (lua_Integer)b->total, b->closed ? ", done" : "");
+  return 1;
+}
+
+/* flapdyn.progress_enabled() -> true when bars are drawn here */
+static int p_enabled(lua_State *L) {
+  lua_pushboolean(L, enabled(L));
+  return 1;
+}
+
+static const luaL_Reg p_meth[] = {
+  {"update", p_update}, {"step", p_step}, {"count", p_count}, {"done", p_done}, {NULL, NULL}};
+static const luaL_Reg p_meta[] = {
+  {"__gc", p_done}, {"__close", p_done}, {"__tostring", p_tostring}, {NULL, NULL}};
+static const luaL_Reg p_funcs[] = {
+  {"progress", p_new}, {"progress_enabled", p_enabled}, {NULL, NULL}};
+
+void lflapdyn_open_progress(lua_State *L) {
+  luaL_newmetatable(L, LFD_PROGRESS_MT);
+  luaL_setfuncs(L, p_meta, 0);
+  lua_newtable(L);
+  luaL_setfuncs(L, p_meth, 0);
+  lua_pushvalue(L, -1);
+  lua_setfield(L, -3, "__index");
+  lua_setfield(L, -2, "methods");
+  lua_pop(L, 1);
+  luaL_setfuncs(L, p_funcs, 0);
+  /* core._methods.Progress, as for Matrix and Complex */
+  if (lua_getfield(L, -1, "_methods") == LUA_TTABLE) {
+    luaL_getmetatable(L, LFD_PROGRESS_MT);
+    lua_getfield(L, -1, "methods");
+    lua_setfield(L, -3, "Progress");
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
 }

@@ -1,0 +1,163 @@
+# tests/cli/test_batch.sh: script parameters, --csv/--json/-o output and
+# manifests, sharding + `flapdyn merge`, -q and progress bars (issue 6).
+. tests/cli/setup.sh
+SW=$(pwd)/scripts/sweep_example.lua
+T5=$(pwd)/scripts/paper/table5.lua
+
+# ---- parameters
+run "$FD" "$SW" --help
+check_status "help" 0
+check_out "help lists kmin with default and unit" "kmin=-1e-05"
+check_out "help has unit" "[rad/rad]"
+check_out "help has type" "(integer in [1, 100000])"
+check_out "help lists options" "--shard i/N"
+run "$FD" "$SW" bogus=1
+check_status "unknown parameter" 2
+check_err "unknown parameter named" "unknown parameter 'bogus'"
+run "$FD" "$SW" n=zero
+check_status "bad value" 2
+check_err "bad value named" "bad value for parameter n: 'zero'"
+run "$FD" "$SW" spread=2
+check_status "out of range" 2
+check_err "range named" "parameter spread: '2' (expected number in [0, 1])"
+run "$FD" "$SW" --shard 5/4
+check_status "bad shard" 2
+check_err "bad shard named" "bad --shard '5/4'"
+run "$FD" "$SW" --frobnicate
+check_status "unknown option" 2
+check_err "unknown option named" "unknown option '--frobnicate'"
+run "$FD" "$SW" --quick n=3 trials=2
+check_status "override runs" 0
+check_out "text output" "Largest closed-loop real part, 3 gains x 2 models"
+
+# ---- CSV and JSON carry the same numbers (an independent parser: python3)
+run "$FD" "$T5" --csv; check_status "table5 --csv" 0; cp "$OUT" "$TMP/t5.csv"
+run "$FD" "$T5" --json; check_status "table5 --json" 0; cp "$OUT" "$TMP/t5.json"
+if command -v python3 >/dev/null 2>&1; then
+  cat >"$TMP/cmp.py" <<'EOF'
+import csv, json, math, sys
+rows = [r for r in csv.reader(l for l in open(sys.argv[1]) if not l.startswith("#"))]
+doc = json.load(open(sys.argv[2]))
+assert rows[0] == doc["columns"], (rows[0], doc["columns"])
+assert len(rows) - 1 == len(doc["rows"]) == 6, len(doc["rows"])
+for r, j in zip(rows[1:], doc["rows"]):
+    for a, b in zip(r, j):
+        assert float(a) == float(b), (a, b)   # exactly the same doubles
+# Table 5 of the paper: the first eigenvalue is -161.31 (real)
+assert abs(doc["rows"][0][1] - (-161.31)) < 0.01, doc["rows"][0]
+assert doc["units"][1] == "1/s"
+print("same")
+EOF
+  run python3 "$TMP/cmp.py" "$TMP/t5.csv" "$TMP/t5.json"
+  check_status "csv == json (python3)" 0
+  check_out "csv == json (python3)" "same"
+else
+  # fall back to flapdyn's own JSON reader (weaker: same code base)
+  cat >"$TMP/cmp.lua" <<'EOF'
+local d = flapdyn.json_decode(io.open(arg[2]):read("a"))
+local i = 0
+for line in io.lines(arg[1]) do
+  if not line:match("^#") then
+    i = i + 1
+    if i > 1 then
+      local j = 0
+      for cell in line:gmatch("[^,]+") do j = j + 1; assert(tonumber(cell) == d.rows[i - 1][j]) end
+    end
+  end
+end
+assert(i == 7); print("same")
+EOF
+  run "$FD" "$TMP/cmp.lua" "$TMP/t5.csv" "$TMP/t5.json"
+  check_out "csv == json (flapdyn reader)" "same"
+fi
+
+# ---- sharding: 4 shards merged equal one run, byte for byte
+cd "$TMP" || exit 1
+for fmt in csv json; do
+  "$FD" "$SW" n=9 trials=3 --$fmt > full.$fmt
+  for i in 1 2 3 4; do "$FD" "$SW" n=9 trials=3 --$fmt --shard $i/4 > s$i.$fmt; done
+  run "$FD" merge s4.$fmt s2.$fmt s1.$fmt s3.$fmt
+  check_status "merge $fmt" 0
+  if cmp -s "$OUT" full.$fmt; then ok; else bad "merged $fmt differs from the unsharded run"; diff "$OUT" full.$fmt | head >&2; fi
+  # shards really are partial (so the test can fail)
+  if cmp -s s1.$fmt full.$fmt; then bad "shard 1 equals the full run"; else ok; fi
+done
+# more shards than items: empty shards are fine
+"$FD" "$SW" n=1 trials=3 --csv > full3.csv
+for i in 1 2 3 4 5; do "$FD" "$SW" n=1 trials=3 --csv --shard $i/5 > e$i.csv; done
+run "$FD" merge -o m3.csv e1.csv e2.csv e3.csv e4.csv e5.csv
+check_status "merge with empty shards" 0
+if cmp -s m3.csv full3.csv; then ok; else bad "merge with empty shards differs"; fi
+
+# -o DIR: per-shard files and manifests; a glob that also catches manifests
+for i in 1 2 3 4; do "$FD" "$SW" n=9 trials=3 --json -o res --shard $i/4 -q; done
+"$FD" "$SW" n=9 trials=3 --json -o whole -q
+run "$FD" merge -o res/sweep.json res/sweep.shard-*-of-4.json
+check_status "merge -o from a glob" 0
+if cmp -s res/sweep.json whole/sweep.json; then ok; else bad "merge -o differs from -o of one run"; fi
+run cat res/sweep.manifest.json
+check_out "merged manifest has no shard option" '"command": "flapdyn'
+check_no_out "merged manifest has no shard option" "--shard"
+check_out "merged manifest lists shards" '"merged_from": ["sweep.shard-1-of-4.json"'
+check_out "merged manifest row count" '"rows": 27'
+
+# merge errors
+run "$FD" merge s1.csv s2.csv s3.csv
+check_status "missing shard" 1
+check_err "missing shard" "missing shard(s) 4/4"
+run "$FD" merge s1.csv s1.csv s2.csv s3.csv
+check_status "duplicate shard" 1
+check_err "duplicate shard" "both shard 1/4"
+run "$FD" merge full.csv
+check_status "not a shard" 1
+check_err "not a shard" "first line is not '# shard i/N'"
+run "$FD" merge s1.csv s2.json
+check_status "mixed formats" 1
+run "$FD" merge
+check_status "merge without files" 2
+check_err "merge usage" "usage: flapdyn merge"
+run "$FD" merge --bogus s1.csv
+check_status "merge bad option" 2
+
+# ---- manifest: reproduces the run
+run "$FD" "$SW" n=5 trials=2 kmax=-0.5 --seed 7 --csv -o rep
+check_status "-o run" 0
+check_err "-o says what it wrote" "wrote rep/sweep.csv"
+run cat rep/sweep.manifest.json
+check_out "manifest version" '"flapdyn": "0.1.0"'
+check_out "manifest seed" '"seed": 7'
+check_out "manifest parameter" '"kmax": -0.5'
+check_out "manifest default parameter" '"spread": 0.2'
+check_out "manifest outputs" '"outputs": ["sweep.csv"]'
+cmd=$(sed -n 's/^  "command": "\(.*\)",$/\1/p' rep/sweep.manifest.json)
+mv rep rep.first
+(PATH=$(dirname "$FD"):$PATH; export PATH; sh -c "$cmd -q")
+if cmp -s rep/sweep.csv rep.first/sweep.csv; then ok; else bad "manifest command '$cmd' did not reproduce the result"; fi
+ls -A rep > ls.txt
+if [ "$(cat ls.txt)" = "$(printf 'sweep.csv\nsweep.manifest.json')" ]; then ok; else bad "stray files in -o dir: $(cat ls.txt)"; fi
+# the seed matters; the same seed gives the same numbers
+"$FD" "$SW" n=2 trials=3 --seed 1 --csv > a1.csv
+"$FD" "$SW" n=2 trials=3 --seed 1 --csv > a2.csv
+"$FD" "$SW" n=2 trials=3 --seed 2 --csv > b.csv
+if cmp -s a1.csv a2.csv && ! cmp -s a1.csv b.csv; then ok; else bad "seed: same seed must repeat, another must differ"; fi
+# -o into an unwritable place is an error, not a half-written result
+run "$FD" "$SW" --quick --csv -o /proc/nonexistent/x
+check_status "unwritable -o" 1
+check_err "unwritable -o named" "/proc/nonexistent/x"
+
+# ---- progress: nothing when stderr is not a terminal, nothing with -q
+run "$FD" "$SW" --quick --csv
+if [ -s "$ERR" ]; then bad "stderr not empty without a terminal: $(cat "$ERR")"; else ok; fi
+FLAPDYN_PROGRESS=always; export FLAPDYN_PROGRESS
+run "$FD" "$SW" --quick --csv
+check_err "forced progress bar" "sweep ["
+check_err "progress has a time estimate" "left"
+run "$FD" "$SW" --quick --csv -q
+if [ -s "$ERR" ]; then bad "script -q still drew: $(cat "$ERR")"; else ok; fi
+run "$FD" -q "$SW" --quick --csv
+if [ -s "$ERR" ]; then bad "flapdyn -q still drew: $(cat "$ERR")"; else ok; fi
+run "$FD" -q -e 'print(flapdyn.quiet, flapdyn.progress_enabled())'
+check_out "flapdyn -q sets flapdyn.quiet" "true	false"
+unset FLAPDYN_PROGRESS
+cd - >/dev/null || exit 1
+finish test_batch
