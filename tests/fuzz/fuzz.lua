@@ -57,7 +57,7 @@ local function pick(t) return t[rint(#t)] end
 local real = {
   print = print, write = io.write, exit = os.exit, execute = os.execute,
   popen = io.popen, read = io.read, input = io.input, output = io.output,
-  stdout = io.stdout, stdin = io.stdin, remove = os.remove, rename = os.rename,
+  stdout = io.stdout, stdin = io.stdin, stderr = io.stderr, arg = _G.arg, remove = os.remove, rename = os.rename,
   open = io.open, lines = io.lines, clock = os.clock, sethook = debug.sethook,
   collect = collectgarbage, gethook = debug.gethook,
 }
@@ -67,6 +67,8 @@ local function sandbox_on()
   io.write = function(...) return io.stdout end
   io.output(devnull)
   io.stdout = devnull
+  io.stderr = devnull
+  _G.arg = {[0] = "fuzz"} -- flapdyn.params() must not see the fuzzer's argv
   io.read = function() return nil end
   io.lines = function(f, ...)
     if f == nil then return function() return nil end end
@@ -102,6 +104,7 @@ end
 local function sandbox_off()
   _G.print, io.write, os.exit, os.execute = real.print, real.write, real.exit, real.execute
   io.popen, io.read, io.stdout, io.input = real.popen, real.read, real.stdout, real.input
+  io.stderr, _G.arg = real.stderr, real.arg
   os.remove, os.rename, io.open, io.lines = real.remove, real.rename, real.open, real.lines
   collectgarbage, debug.sethook = real.collect, real.sethook
   io.output(real.stdout)
@@ -212,10 +215,12 @@ add_class = function(mt, name)
 end
 
 -- The class of a value (its metatable's entry), registering new ones.
+local foreign_mt = setmetatable({}, {__mode = "k"}) -- the fuzzer's own
 local function class_of(v)
   local mt = getmetatable(v)
   if type(mt) ~= "table" then return nil end
   if classes[mt] then return classes[mt] end
+  if foreign_mt[mt] or rawget(mt, "__name") == "FILE*" then return nil end
   local idx = rawget(mt, "__index")
   if type(idx) == "table" and classes[idx] then
     -- the metatable is another face of a known class: scan metamethods too
@@ -349,6 +354,7 @@ local function deep_table(n)
   return t
 end
 
+local function nasty_mt(mt) foreign_mt[mt] = true; return mt end
 local function nasty_table()
   local r = rint(7)
   if r == 1 then -- cyclic
@@ -357,17 +363,17 @@ local function nasty_table()
     t.self = t
     return t
   elseif r == 2 then -- __index that raises
-    return setmetatable({}, {__index = function(_, k) error("fuzz: __index raised for " .. tostring(k)) end})
+    return setmetatable({}, nasty_mt {__index = function(_, k) error("fuzz: __index raised for " .. tostring(k)) end})
   elseif r == 3 then -- __len lies
-    return setmetatable({1, 2}, {__len = function() return pick {1 << 40, -5, 0, 2.5, 1e308} end})
+    return setmetatable({1, 2}, nasty_mt {__len = function() return pick {1 << 40, -5, 0, 2.5, 1e308} end})
   elseif r == 4 then -- proxy returning numbers for every key
-    return setmetatable({}, {__index = function(_, k) return type(k) == "number" and 1.0 or nil end,
+    return setmetatable({}, nasty_mt {__index = function(_, k) return type(k) == "number" and 1.0 or nil end,
                              __len = function() return 3 end})
   elseif r == 5 then -- __pairs / __tostring raising
-    return setmetatable({a = 1}, {__pairs = function() error("fuzz: __pairs raised") end,
+    return setmetatable({a = 1}, nasty_mt {__pairs = function() error("fuzz: __pairs raised") end,
                                   __tostring = function() error("fuzz: __tostring raised") end})
   elseif r == 6 then -- __newindex that raises (read-only table)
-    return setmetatable({}, {__newindex = function() error("fuzz: read-only") end})
+    return setmetatable({}, nasty_mt {__newindex = function() error("fuzz: read-only") end})
   else -- a table with a metatable from a flapdyn class but no fields
     local c = #class_list > 0 and pick(class_list) or nil
     if c and type(c.mt) == "table" then
@@ -428,7 +434,7 @@ local function broken_copy(o)
   if type(o) ~= "table" then return o end
   local t = {}
   for _, k in ipairs(sorted_keys(o)) do t[k] = rawget(o, k) end
-  for i = 1, math.min(#o, 20) do t[i] = rawget(o, i) end
+  for i = 1, math.min(rawlen(o), 20) do t[i] = rawget(o, i) end
   local ks = sorted_keys(t)
   if #ks > 0 then
     for _ = 1, rint(3) do
@@ -598,15 +604,22 @@ call_target = function(t, nested)
   if LOG and not nested then stderr:write(("[%d] %s\n"):format(stats.calls + 1, describe_call(t, args))) end
   t.calls = t.calls + 1
   stats.calls = stats.calls + 1
-  local t0 = real.clock()
+  local t0, kb0 = real.clock(), real.collect("count")
   local res = table.pack(pcall(t.fn, table.unpack(args, 1, args.n)))
   local dt = real.clock() - t0
+  local big = real.collect("count") - kb0 > 8192 -- > 8 MiB: keep nothing, collect
+  if big then
+    t.big = (t.big or 0) + 1
+    res = {n = 1, res[1], res[1] and nil or res[2]}
+    real.collect("collect")
+  end
   if dt > t.maxt then t.maxt = dt end
   if dt > 1.0 then t.slow = t.slow + 1; t.slow_example = t.slow_example or describe_call(t, args) end
   if res[1] then
     stats.ok = stats.ok + 1
     t.ok = t.ok + 1
-    if #t.good < 8 then t.good[#t.good + 1] = args elseif chance(0.05) then t.good[rint(8)] = args end
+    if big then -- a huge legitimate result: do not mutate from it
+    elseif #t.good < 8 then t.good[#t.good + 1] = args elseif chance(0.05) then t.good[rint(8)] = args end
     for i = 2, math.min(res.n, 4) do add_sample(res[i]) end
   else
     local msg = res[2]
@@ -690,6 +703,42 @@ local function seed_objects()
     local ok, a, b = pcall(f)
     if ok then add_sample(a); add_sample(b) end
   end
+  -- known-good argument lists, so mutation starts from calls that work
+  -- (a name that does not exist, or a list that fails, is skipped)
+  local M = function() return flapdyn.matrix {{1, 2, 3}, {4, 5, 6}, {7, 8, 10}} end
+  local sys = function() return flapdyn.ss {A = A6, B = flapdyn.matrix(6, 3, 0.1)} end
+  local good = {
+    {"flapdyn.ss", function() return {A = A6, B = flapdyn.matrix(6, 3, 0.1),
+      states = {"p", "q", "r", "phi", "theta", "psi"}, inputs = {"dPhi", "dTheta", "barPhi"}} end},
+    {"flapdyn.modes", function() return A6, {threshold = 0.2} end},
+    {"flapdyn.eig", function() return A6 end},
+    {"flapdyn.matrix", function() return 3, 4, 1.5 end},
+    {"flapdyn.paper_gains", function() return {k1 = 1, k2 = 2, k6 = -1} end},
+    {"Matrix:get", function() return M(), 2, 3 end},
+    {"Matrix:set", function() return M(), 2, 3, 1.5 end},
+    {"Matrix:row", function() return M(), 2 end},
+    {"Matrix:col", function() return M(), 3 end},
+    {"StateSpace:feedback", function() return sys(), flapdyn.matrix(3, 6, 0.01) end},
+    {"StateSpace:feedback", function() return sys(), {k1 = 0.1, k4 = 0.2} end},
+    {"StateSpace:modes", function() return sys(), {threshold = 0.3} end},
+  }
+  local extra = rawget(_G, "FUZZ_GOOD") -- a corpus file may add more
+  if type(extra) == "table" then for _, g in ipairs(extra) do good[#good + 1] = g end end
+  for _, g in ipairs(good) do
+    local t = target_by_name[g[1]]
+    if t then
+      local okb, a = pcall(function() return table.pack(g[2]()) end)
+      if okb then
+        local ok, r1, r2 = pcall(t.fn, table.unpack(a, 1, a.n))
+        if ok then
+          t.good[#t.good + 1] = a
+          add_sample(r1); add_sample(r2)
+        elseif VERBOSE then
+          stderr:write(("fuzz: good seed for %s failed: %s\n"):format(g[1], tostring(r1)))
+        end
+      end
+    end
+  end
   -- generic argument lists on every free function (and methods with samples)
   local generic = {{n = 0}, {n = 1, "paper"}, {n = 1, {}}, {n = 1, 6}}
   for _, o in ipairs(pool) do generic[#generic + 1] = {n = 1, o} end
@@ -753,7 +802,7 @@ for i = 1, ITER do
     pcall(function() flapdyn.quiet = true end)
     local kb = real.collect("count")
     if kb > mem_peak then mem_peak = kb end
-    if kb > 512 * 1024 then real.collect("collect") end
+    if kb > 128 * 1024 then real.collect("collect") end
   end
   if i % 5000 == 0 then
     -- new classes met in the pool bring new targets: sort them in
