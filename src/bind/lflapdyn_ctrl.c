@@ -1,4 +1,240 @@
-/* lflapdyn_ctrl.c -- Lua binding of the ctrl engine module (placeholder). */
+/*
+ * lflapdyn_ctrl.c -- Lua binding of the control engine (flapdyn_ctrl.h):
+ * sweeps, transitions, PBH, CARE, Lyapunov, pole placement.  The Lua-level
+ * API (argument defaults, gain layouts, result objects) is in
+ * lua/flapdyn/control.lua; these are its thin C entry points.
+ */
 #include "lflapdyn_aux.h"
 
-void lflapdyn_open_ctrl(lua_State *L) { (void)L; }
+#include <math.h>
+#include <string.h>
+
+#include "flapdyn_ctrl.h"
+
+static lfd_matrix *square(lua_State *L, int idx, const char *what) {
+  lfd_matrix *a = lfd_tomatrix(L, idx, 0);
+  if (a->rows != a->cols)
+    luaL_error(L, "%s is %I x %I, expected a square matrix", what, (lua_Integer)a->rows,
+               (lua_Integer)a->cols);
+  return a;
+}
+
+static void pushcvec(lua_State *L, const double *wr, const double *wi, size_t n) {
+  luaL_checkstack(L, 4, NULL);
+  lua_createtable(L, (int)n, 0);
+  for (size_t k = 0; k < n; k++) {
+    lfd_pushcomplex(L, wr[k], wi[k]);
+    lua_rawseti(L, -2, (lua_Integer)k + 1);
+  }
+}
+
+/* _sweep(A0, {D1..Dk}, {values1..valuesk}, threads, general)
+   -> re (npts x n Matrix), im, abscissa (npts x 1), info */
+static int l_sweep(lua_State *L) {
+  lfd_matrix *A0 = square(L, 1, "A");
+  luaL_checktype(L, 2, LUA_TTABLE);
+  luaL_checktype(L, 3, LUA_TTABLE);
+  lua_Integer threads = luaL_optinteger(L, 4, 0);
+  int general = lua_toboolean(L, 5);
+  lua_Integer k = luaL_len(L, 2);
+  if (k < 1 || k > FLAPDYN_SWEEP_MAXDIR || luaL_len(L, 3) != k)
+    return luaL_error(L, "sweep: %I directions, expected 1..%d with as many value lists", k,
+                      FLAPDYN_SWEEP_MAXDIR);
+  if (threads < 0 || threads > 256)
+    return luaL_error(L, "sweep: threads is %I, expected 0 (all cores) or 1..256", threads);
+  flapdyn_sweep_spec s;
+  memset(&s, 0, sizeof s);
+  s.n = A0->rows;
+  s.A0 = A0->d;
+  s.ndir = (size_t)k;
+  s.threads = (int)threads;
+  s.general = general;
+  size_t npts = 1;
+  for (lua_Integer i = 1; i <= k; i++) {
+    lua_geti(L, 2, i);
+    lfd_matrix *D = lfd_tomatrix(L, -1, 0);
+    if (D->rows != A0->rows || D->cols != A0->cols)
+      return luaL_error(L, "sweep: direction %I is %I x %I, expected %I x %I", i,
+                        (lua_Integer)D->rows, (lua_Integer)D->cols, (lua_Integer)A0->rows,
+                        (lua_Integer)A0->cols);
+    s.D[i - 1] = D->d;
+    lua_geti(L, 3, i);
+    size_t nv;
+    s.val[i - 1] = lfd_tovector(L, -1, &nv);
+    s.nval[i - 1] = nv;
+    if (npts > LFD_MAXELEMS / nv) return luaL_error(L, "sweep: too many points");
+    npts *= nv;
+  }
+  if (npts > LFD_MAXELEMS / s.n)
+    return luaL_error(L, "sweep: %I points x %I eigenvalues is too large", (lua_Integer)npts,
+                      (lua_Integer)s.n);
+  lfd_matrix *re = lfd_newmatrix(L, npts, s.n);
+  lfd_matrix *im = lfd_newmatrix(L, npts, s.n);
+  lfd_matrix *ab = lfd_newmatrix(L, npts, 1);
+  flapdyn_progress prog;
+  lfd_progress_ctx pctx;
+  lfd_progress_init(L, &prog, &pctx, "sweep");
+  flapdyn_sweep_info info;
+  flapdyn_err err;
+  int st = flapdyn_sweep(&s, re->d, im->d, ab->d, &info, &prog, &err);
+  lfd_progress_done(&prog);
+  if (st) return lfd_error(L, st, &err);
+  lua_createtable(L, 0, 5);
+  lua_pushinteger(L, (lua_Integer)info.npoints);
+  lua_setfield(L, -2, "npoints");
+  lua_pushinteger(L, (lua_Integer)info.nblocks);
+  lua_setfield(L, -2, "nblocks");
+  lua_pushinteger(L, (lua_Integer)info.largest_block);
+  lua_setfield(L, -2, "largest_block");
+  lua_pushinteger(L, info.threads_used);
+  lua_setfield(L, -2, "threads");
+  lua_pushinteger(L, info.fallbacks);
+  lua_setfield(L, -2, "fallbacks");
+  return 4;
+}
+
+static const char *const trkind[] = {"", "oscillatory", "real", "unstable", "stable"};
+
+/* _transitions(A0, D, values, zero_tol) -> {{kind=, value=, re=, im=, block=}, ...} */
+static int l_transitions(lua_State *L) {
+  lfd_matrix *A0 = square(L, 1, "A");
+  lfd_matrix *D = lfd_tomatrix(L, 2, 0);
+  if (D->rows != A0->rows || D->cols != A0->cols)
+    return luaL_error(L, "transitions: direction is %I x %I, expected %I x %I",
+                      (lua_Integer)D->rows, (lua_Integer)D->cols, (lua_Integer)A0->rows,
+                      (lua_Integer)A0->cols);
+  size_t nv;
+  double *v = lfd_tovector(L, 3, &nv);
+  double ztol = luaL_optnumber(L, 4, 1e-12);
+  size_t maxout = 4 * A0->rows * (nv < 64 ? nv : 64) + 16;
+  flapdyn_transition *out = (flapdyn_transition *)(void *)lfd_newbuf(
+      L, (maxout * sizeof(flapdyn_transition) + sizeof(double) - 1) / sizeof(double));
+  size_t nout = 0;
+  flapdyn_err err;
+  int st = flapdyn_transitions(A0->rows, A0->d, D->d, nv, v, ztol, out, maxout, &nout, &err);
+  if (st) return lfd_error(L, st, &err);
+  if (nout > maxout) nout = maxout;
+  lua_createtable(L, (int)nout, 0);
+  for (size_t i = 0; i < nout; i++) {
+    lua_createtable(L, 0, 5);
+    lua_pushstring(L, trkind[out[i].kind]);
+    lua_setfield(L, -2, "kind");
+    lua_pushnumber(L, out[i].p);
+    lua_setfield(L, -2, "value");
+    lfd_pushcomplex(L, out[i].re, out[i].im);
+    lua_setfield(L, -2, "lambda");
+    lua_pushinteger(L, (lua_Integer)out[i].block + 1);
+    lua_setfield(L, -2, "block");
+    lua_rawseti(L, -2, (lua_Integer)i + 1);
+  }
+  return 1;
+}
+
+static lfd_matrix *inputs(lua_State *L, int idx, size_t n) {
+  lfd_matrix *B = lfd_tomatrix(L, idx, 0);
+  if (B->rows != n)
+    luaL_error(L, "B has %I rows, expected %I (the states)", (lua_Integer)B->rows, (lua_Integer)n);
+  return B;
+}
+
+/* _pbh(A, B) -> eigenvalues (complex array), s (array of relative sigma_min) */
+static int l_pbh(lua_State *L) {
+  lfd_matrix *A = square(L, 1, "A");
+  lfd_matrix *B = inputs(L, 2, A->rows);
+  size_t n = A->rows;
+  double *w = lfd_newbuf(L, 3 * n);
+  flapdyn_err err;
+  int st = flapdyn_pbh(n, B->cols, A->d, B->d, w, w + n, w + 2 * n, &err);
+  if (st) return lfd_error(L, st, &err);
+  pushcvec(L, w, w + n, n);
+  lfd_pushvector(L, w + 2 * n, n);
+  return 2;
+}
+
+/* _care(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */
+static int l_care(lua_State *L) {
+  lfd_matrix *A = square(L, 1, "A");
+  size_t n = A->rows;
+  lfd_matrix *B = inputs(L, 2, n);
+  size_t m = B->cols;
+  lfd_matrix *Q = lfd_tomatrix(L, 3, 0);
+  if (Q->rows != n || Q->cols != n)
+    return luaL_error(L, "Q is %I x %I, expected %I x %I", (lua_Integer)Q->rows,
+                      (lua_Integer)Q->cols, (lua_Integer)n, (lua_Integer)n);
+  lfd_matrix *R = lfd_tomatrix(L, 4, 0);
+  if (R->rows != m || R->cols != m)
+    return luaL_error(L, "R is %I x %I, expected %I x %I", (lua_Integer)R->rows,
+                      (lua_Integer)R->cols, (lua_Integer)m, (lua_Integer)m);
+  lua_Integer refine = luaL_optinteger(L, 5, 2);
+  luaL_argcheck(L, refine >= 0 && refine <= 50, 5, "refine steps out of range 0..50");
+  lfd_matrix *P = lfd_newmatrix(L, n, n);
+  int iP = lua_gettop(L);
+  lfd_matrix *K = lfd_newmatrix(L, m, n);
+  int iK = lua_gettop(L);
+  double *w = lfd_newbuf(L, 2 * n);
+  double resid = 0;
+  flapdyn_err err;
+  int st = flapdyn_care(n, m, A->d, B->d, Q->d, R->d, (int)refine, P->d, K->d, w, w + n, &resid, &err);
+  if (st) return lfd_error(L, st, &err);
+  lua_pushvalue(L, iP);
+  lua_pushvalue(L, iK);
+  pushcvec(L, w, w + n, n);
+  lua_pushnumber(L, resid);
+  return 4;
+}
+
+/* lyap(A, C) -> X with A'X + XA + C = 0 */
+static int l_lyap(lua_State *L) {
+  lfd_matrix *A = square(L, 1, "A");
+  size_t n = A->rows;
+  lfd_matrix *C = lfd_tomatrix(L, 2, 0);
+  if (C->rows != n || C->cols != n)
+    return luaL_error(L, "bad argument #2 to 'lyap' (C is %I x %I, expected %I x %I)",
+                      (lua_Integer)C->rows, (lua_Integer)C->cols, (lua_Integer)n, (lua_Integer)n);
+  lfd_matrix *X = lfd_newmatrix(L, n, n);
+  flapdyn_err err;
+  int st = flapdyn_lyap(n, A->d, C->d, X->d, &err);
+  if (st) return lfd_error(L, st, &err);
+  return 1;
+}
+
+/* _place(A, B, poles, maxiter) -> K, achieved poles, cond */
+static int l_place(lua_State *L) {
+  lfd_matrix *A = square(L, 1, "A");
+  size_t n = A->rows;
+  lfd_matrix *B = inputs(L, 2, n);
+  size_t m = B->cols;
+  luaL_checktype(L, 3, LUA_TTABLE);
+  if ((size_t)luaL_len(L, 3) != n)
+    return luaL_error(L, "place: %I poles given, expected %I (the states)", luaL_len(L, 3),
+                      (lua_Integer)n);
+  lua_Integer maxiter = luaL_optinteger(L, 4, 50);
+  double *p = lfd_newbuf(L, 4 * n);
+  for (size_t i = 0; i < n; i++) {
+    lua_geti(L, 3, (lua_Integer)i + 1);
+    if (!lfd_tocomplex(L, -1, &p[i], &p[n + i]))
+      return luaL_error(L, "place: pole %I is a %s, expected a number or complex",
+                        (lua_Integer)i + 1, luaL_typename(L, -1));
+    lua_pop(L, 1);
+  }
+  if (maxiter < 0 || maxiter > 10000)
+    return luaL_error(L, "place: maxiter is %I, expected 0..10000", maxiter);
+  lfd_matrix *K = lfd_newmatrix(L, m, n);
+  int iK = lua_gettop(L);
+  double cond = 0;
+  flapdyn_err err;
+  int st = flapdyn_place(n, m, A->d, B->d, p, p + n, (int)maxiter, K->d, p + 2 * n, p + 3 * n,
+                         &cond, &err);
+  if (st) return lfd_error(L, st, &err);
+  lua_pushvalue(L, iK);
+  pushcvec(L, p + 2 * n, p + 3 * n, n);
+  lua_pushnumber(L, cond);
+  return 3;
+}
+
+static const luaL_Reg funcs[] = {
+  {"_sweep", l_sweep}, {"_transitions", l_transitions}, {"_pbh", l_pbh},
+  {"_care", l_care},   {"lyap", l_lyap},                {"_place", l_place},
+  {NULL, NULL}};
+
+void lflapdyn_open_ctrl(lua_State *L) { luaL_setfuncs(L, funcs, 0); }
