@@ -1,0 +1,231 @@
+/* flapdyn_insect.c -- stroke factors and analytic derivatives (see flapdyn_insect.h). */
+#include "flapdyn_insect.h"
+
+#include <math.h>
+#include <string.h>
+
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_integration.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+double flapdyn_ellington_r2(double r1) { return 0.929 * pow(r1, 0.732); }
+double flapdyn_ellington_r3(double r1) { return 0.900 * pow(r1, 0.581); }
+
+int flapdyn_beta_chord(double r1, double r2, double *p, double *q, double *r3,
+                       flapdyn_err *err) {
+  double m = r1, s2 = r2 * r2;
+  if (!(isfinite(r1) && isfinite(r2) && m * m < s2 && s2 < m))
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "wing shape r1 = %g, r2 = %g admits no chord distribution, expected "
+                        "r1^2 < r2^2 < r1", r1, r2);
+  /* r1 = p/s, r2^2 = p(p+1)/(s(s+1)) with s = p+q */
+  double s = (m - s2) / (s2 - m * m);
+  double pp = m * s, qq = s - pp;
+  if (p) *p = pp;
+  if (q) *q = qq;
+  if (r3) *r3 = cbrt(pp * (pp + 1) * (pp + 2) / (s * (s + 1) * (s + 2)));
+  return FLAPDYN_OK;
+}
+
+#define CHECKPOS(field, what)                                                                  \
+  if (!(isfinite(ins->field) && ins->field > 0))                                               \
+    return flapdyn_fail(err, isfinite(ins->field) ? FLAPDYN_EINVAL : FLAPDYN_EDOM,            \
+                        "insect: field '" #field "' is %g, expected %s", ins->field, what);
+
+int flapdyn_insect_check(const flapdyn_insect *ins, flapdyn_err *err) {
+  if (ins == NULL) return flapdyn_fail(err, FLAPDYN_EINVAL, "insect: NULL");
+  CHECKPOS(rho, "a positive air density in kg/m^3");
+  CHECKPOS(g, "a positive gravity in m/s^2");
+  CHECKPOS(mass, "a positive mass in kg");
+  CHECKPOS(Ixx, "a positive moment of inertia in kg m^2");
+  CHECKPOS(Iyy, "a positive moment of inertia in kg m^2");
+  CHECKPOS(Izz, "a positive moment of inertia in kg m^2");
+  if (!isfinite(ins->Ixz))
+    return flapdyn_fail(err, FLAPDYN_EDOM, "insect: field 'Ixz' is %g, expected a finite "
+                        "product of inertia in kg m^2", ins->Ixz);
+  if (!(ins->Ixx * ins->Izz - ins->Ixz * ins->Ixz > 0))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "insect: field 'Ixz' is %g, expected "
+                        "|Ixz| < sqrt(Ixx Izz) = %g (a positive-definite inertia)", ins->Ixz,
+                        sqrt(ins->Ixx * ins->Izz));
+  if (!isfinite(ins->l1))
+    return flapdyn_fail(err, FLAPDYN_EDOM, "insect: field 'l1' is %g, expected a finite "
+                        "length in m", ins->l1);
+  CHECKPOS(R, "a positive length in m");
+  CHECKPOS(cbar, "a positive length in m");
+  CHECKPOS(n, "a positive frequency in Hz");
+  CHECKPOS(rcp, "a centre of pressure in (0, 1]");
+  if (ins->rcp > 1)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "insect: field 'rcp' is %g, expected a "
+                        "centre of pressure in (0, 1]", ins->rcp);
+  CHECKPOS(r1, "a radius of the first moment in (0, 1)");
+  CHECKPOS(r2, "a radius of the second moment in (0, 1)");
+  CHECKPOS(r3, "a radius of the third moment in (0, 1)");
+  if (!(ins->r1 < ins->r2 && ins->r2 < ins->r3 && ins->r3 < 1))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "insect: wing shape r1 = %g, r2 = %g, r3 = %g, "
+                        "expected 0 < r1 < r2 < r3 < 1", ins->r1, ins->r2, ins->r3);
+  if (!(ins->r2 * ins->r2 < ins->r1))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "insect: field 'r2' is %g, expected r2^2 < r1 "
+                        "= %g (no chord distribution has these moments)", ins->r2, ins->r1);
+  CHECKPOS(Phi, "a stroke amplitude in (0, 2 pi) rad");
+  if (ins->Phi >= 2 * M_PI)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "insect: field 'Phi' is %g rad, expected a "
+                        "stroke amplitude in (0, 2 pi) rad", ins->Phi);
+  if (!(isfinite(ins->Psi_a) && ins->Psi_a >= 0 && ins->Psi_a <= M_PI / 2))
+    return flapdyn_fail(err, isfinite(ins->Psi_a) ? FLAPDYN_EINVAL : FLAPDYN_EDOM,
+                        "insect: field 'Psi_a' is %g rad, expected a rotation amplitude in "
+                        "[0, pi/2] rad", ins->Psi_a);
+  if (ins->aero.kind != FLAPDYN_AERO_DLS99 && ins->aero.kind != FLAPDYN_AERO_TABLE)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "insect: aero kind %d unknown", ins->aero.kind);
+  return FLAPDYN_OK;
+}
+
+/* ---------------------------------------------------------- stroke factors */
+
+enum { F_LP, F_MQ, F_NR, F_L, F_M, F_XU, F_YV, F_ZW, F_N };
+
+typedef struct fparams {
+  double Phi, Psi_a;
+  const flapdyn_aero *aero;
+  int which;
+} fparams;
+
+/* Integrand on the first quarter stroke t^ in [0, 1/4], where w^ >= 0. */
+static double integrand(double t, void *vp) {
+  const fparams *p = vp;
+  double c = cos(2 * M_PI * t);
+  double w = 2 * M_PI * c;                    /* w^ */
+  double phi = 0.5 * p->Phi * sin(2 * M_PI * t);
+  double alpha = M_PI / 2 - p->Psi_a * fabs(c);
+  double cl, cd, dcl;
+  flapdyn_aero_eval(p->aero, alpha, &cl, &cd, &dcl);
+  double c2 = cos(phi) * cos(phi), s2 = sin(phi) * sin(phi);
+  switch (p->which) {
+  case F_LP: return fabs(dcl) * c2 * w;
+  case F_MQ: return fabs(dcl) * s2 * w;
+  case F_NR: return cd * w;
+  case F_L: return cl * w * w * cos(phi);
+  case F_M: return cl * w * w;
+  case F_XU: return cd * c2 * w;
+  case F_YV: return cd * s2 * w;
+  default: return fabs(dcl) * w;
+  }
+}
+
+int flapdyn_stroke_factors(double Phi, double Psi_a, const flapdyn_aero *aero,
+                           flapdyn_factors *G, flapdyn_err *err) {
+  if (!(isfinite(Phi) && Phi > 0 && Phi < 2 * M_PI))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "stroke factors: Phi is %g rad, expected (0, 2 pi)", Phi);
+  if (!(isfinite(Psi_a) && Psi_a >= 0 && Psi_a <= M_PI / 2))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "stroke factors: Psi_a is %g rad, expected [0, pi/2]",
+                        Psi_a);
+  if (aero == NULL || G == NULL) return flapdyn_fail(err, FLAPDYN_EINVAL, "stroke factors: NULL");
+  gsl_set_error_handler_off(); /* GSL's default handler aborts; we return codes */
+  gsl_integration_workspace *ws = gsl_integration_workspace_alloc(200);
+  if (ws == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "stroke factors: out of memory");
+  double v[F_N], emax = 0;
+  fparams fp = {Phi, Psi_a, aero, 0};
+  gsl_function F = {integrand, &fp};
+  /* The |dC_L/dalpha| integrands have a kink where dC_L/dalpha = 0: splitting
+     there would help, QAG's bisection copes with it at 1e-11. */
+  for (int k = 0; k < F_N; k++) {
+    double r, e;
+    fp.which = k;
+    int st = gsl_integration_qag(&F, 0.0, 0.25, 1e-14, 1e-11, 200, GSL_INTEG_GAUSS21, ws, &r, &e);
+    if (st != GSL_SUCCESS) {
+      gsl_integration_workspace_free(ws);
+      return flapdyn_fail(err, FLAPDYN_ENOCONV, "stroke factors: quadrature %d failed (%s)", k,
+                          gsl_strerror(st));
+    }
+    v[k] = 4 * r;
+    if (4 * e > emax) emax = 4 * e;
+  }
+  gsl_integration_workspace_free(ws);
+  G->Lp = v[F_LP]; G->Mq = v[F_MQ]; G->Nr = v[F_NR]; G->L = v[F_L]; G->M = v[F_M];
+  G->Xu = v[F_XU]; G->Yv = v[F_YV]; G->Zw = v[F_ZW];
+  G->abserr = emax;
+  return FLAPDYN_OK;
+}
+
+/* ---------------------------------------------------------- derivatives */
+
+static void derivs_from(const flapdyn_insect *s, const flapdyn_factors *G, flapdyn_derivs *d) {
+  double K = s->rho * pow(s->R, 4) * s->cbar * s->r2 * s->r2 * s->rcp;
+  double K1 = s->rho * s->R * s->R * s->cbar * s->r1;
+  double Phi = s->Phi, n = s->n;
+  d->K = K;
+  d->K1 = K1;
+  d->Lp = -0.5 * K * Phi * n * G->Lp;
+  d->Mq = -0.5 * K * Phi * n * G->Mq;
+  d->Nr = -K * Phi * n * G->Nr;
+  d->L_dPhi = 0.5 * K * n * n * Phi * G->L;
+  d->M_barPhi = 0.25 * K * n * n * Phi * Phi * G->M;
+  d->N_dTheta = d->M_barPhi;
+  d->Xu = -K1 * Phi * n * G->Xu;
+  d->Yv = -K1 * Phi * n * G->Yv;
+  d->Zw = -0.5 * K1 * Phi * n * G->Zw;
+  d->Mu = s->l1 * d->Xu;
+  d->Lv = -s->l1 * d->Yv;
+  d->lift = 0.25 * s->rho * pow(s->R, 3) * s->cbar * s->r2 * s->r2 * Phi * Phi * n * n * G->M;
+}
+
+int flapdyn_insect_derivatives(const flapdyn_insect *ins, const flapdyn_factors *G,
+                               flapdyn_derivs *d, flapdyn_err *err) {
+  int st = flapdyn_insect_check(ins, err);
+  if (st) return st;
+  if (d == NULL) return flapdyn_fail(err, FLAPDYN_EINVAL, "derivatives: NULL output");
+  flapdyn_factors g;
+  if (G == NULL) {
+    st = flapdyn_stroke_factors(ins->Phi, ins->Psi_a, &ins->aero, &g, err);
+    if (st) return st;
+    G = &g;
+  }
+  derivs_from(ins, G, d);
+  return FLAPDYN_OK;
+}
+
+const char *const flapdyn_batch_fields[FLAPDYN_B_NFIELDS] = {
+  "rho", "mass", "l1", "R", "cbar", "r1", "r2", "r3", "rcp", "Phi", "n", "Psi_a"};
+
+int flapdyn_derivatives_batch(const flapdyn_insect *base, size_t count,
+                              const double *const cols[FLAPDYN_B_NFIELDS], flapdyn_derivs *d,
+                              const flapdyn_progress *prog, flapdyn_err *err) {
+  if (base == NULL || cols == NULL || (count > 0 && d == NULL))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "derivatives batch: NULL argument");
+  int st = flapdyn_insect_check(base, err);
+  if (st) return st;
+  flapdyn_insect s = *base;
+  double *field[FLAPDYN_B_NFIELDS] = {&s.rho, &s.mass, &s.l1, &s.R, &s.cbar, &s.r1,
+                                      &s.r2, &s.r3, &s.rcp, &s.Phi, &s.n, &s.Psi_a};
+  int r3follows = (cols[FLAPDYN_B_R1] || cols[FLAPDYN_B_R2]) && !cols[FLAPDYN_B_R3];
+  flapdyn_factors G;
+  double gPhi = NAN, gPsi = NAN;
+  for (size_t i = 0; i < count; i++) {
+    if ((i & 1023) == 0) {
+      if (flapdyn_interrupted()) return flapdyn_fail(err, FLAPDYN_EINTR, "interrupted");
+      if (prog && prog->fn && i > 0) prog->fn(prog->ctx, i, count);
+    }
+    for (int f = 0; f < FLAPDYN_B_NFIELDS; f++)
+      if (cols[f]) *field[f] = cols[f][i];
+    st = r3follows ? flapdyn_beta_chord(s.r1, s.r2, NULL, NULL, &s.r3, err) : FLAPDYN_OK;
+    if (st == FLAPDYN_OK) st = flapdyn_insect_check(&s, err);
+    if (st == FLAPDYN_OK && (s.Phi != gPhi || s.Psi_a != gPsi)) {
+      st = flapdyn_stroke_factors(s.Phi, s.Psi_a, &s.aero, &G, err);
+      gPhi = s.Phi;
+      gPsi = s.Psi_a;
+    }
+    if (st) {
+      if (err) {
+        char tmp[FLAPDYN_ERRMSG];
+        memcpy(tmp, err->msg, sizeof tmp);
+        return flapdyn_fail(err, st, "item %zu: %s", i + 1, tmp);
+      }
+      return st;
+    }
+    derivs_from(&s, &G, &d[i]);
+  }
+  if (prog && prog->fn) prog->fn(prog->ctx, count, count);
+  return FLAPDYN_OK;
+}
