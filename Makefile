@@ -55,7 +55,7 @@ MANPAGES   := man/flapdyn.1 $(BUILD)/man/flapdyn-lua.7 man/flapdyn-species.5
 # Debian packages needed to build and test (bench peers: see bench-deps).
 DEB_PKGS = gcc make pkg-config lua5.4 liblua5.4-dev libreadline-dev \
            liblapack-dev liblapacke-dev libgsl-dev gnuplot-nox libcmocka-dev \
-           groff-base expect valgrind
+           groff-base expect valgrind parallel
 BENCH_PKGS = python3 python3-numpy python3-scipy octave octave-control hyperfine
 
 .PHONY: all deps bench-deps demo check test test-unit test-lua test-cli test-repl \
@@ -163,8 +163,16 @@ test-doc: $(OUT) man
 	$(FLAPDYN_BIN) tests/lua/doc_examples.lua $(BUILD)/man/flapdyn-lua.7 man/flapdyn.1 man/flapdyn-species.5
 
 FUZZ_ITER ?= 100000
+FUZZ_SEED ?= 12345
+# Run in a scratch directory (calls that write files get random names), stdin
+# closed; FUZZ_LOG=1 prints every call (the last one before a crash is it).
 fuzz: $(OUT)
-	$(FLAPDYN_BIN) tests/fuzz/fuzz.lua $(FUZZ_ITER) 12345
+	@d=$$(mktemp -d "$${TMPDIR:-/tmp}/flapdyn-fuzz.XXXXXX"); bin='$(FLAPDYN_BIN)'; \
+	case $$bin in /*) ;; *) bin="$(CURDIR)/$$bin" ;; esac; \
+	(cd "$$d" && "$$bin" "$(CURDIR)/tests/fuzz/fuzz.lua" $(FUZZ_ITER) $(FUZZ_SEED) \
+	  "$(CURDIR)/tests/fuzz/corpus" </dev/null); st=$$?; rm -rf "$$d"; \
+	if [ $$st -ne 0 ]; then echo "fuzz: FAILED (status $$st); rerun with FUZZ_LOG=1 to find the call"; fi; \
+	exit $$st
 
 lint: man
 	@out=$$(for m in $(MANPAGES); do LC_ALL=C.UTF-8 groff -k -man -ww -z -t $$m 2>&1; done); \
@@ -176,12 +184,16 @@ lint: man
 	@echo "lint: ok"
 
 SAN_FLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+# Any report fails the run (exitcode 23 is distinct from a test failure's 1).
+SAN_ASAN_OPTIONS = detect_leaks=1:abort_on_error=0:halt_on_error=1:exitcode=23:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1
 check-sanitize:
 	$(MAKE) BUILD=build/asan OUT=build/asan/flapdyn CFLAGS="$(SAN_FLAGS)" LDFLAGS="$(SAN_FLAGS)" \
 	  build/asan/flapdyn
-	ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	ASAN_OPTIONS=$(SAN_ASAN_OPTIONS) UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/fuzz/lsan.supp:print_suppressions=0 \
 	$(MAKE) BUILD=build/asan OUT=build/asan/flapdyn CFLAGS="$(SAN_FLAGS)" LDFLAGS="$(SAN_FLAGS)" \
-	  FLAPDYN_BIN=build/asan/flapdyn FUZZ_ITER=20000 test-unit test-lua test-cli fuzz
+	  FLAPDYN_BIN=build/asan/flapdyn FUZZ_ITER=20000 test-unit test-lua test-cli test-repl fuzz
+	@echo "check-sanitize: ASan+UBSan+LSan clean"
 
 check-valgrind: $(OUT)
 	sh tests/cli/valgrind.sh

@@ -826,7 +826,10 @@ for _, t in ipairs(targets) do
   if t.calls > 0 and t.ok == 0 then never[#never + 1] = t.name end
   if t.slow > 0 or t.budget > 0 then slow[#slow + 1] = t end
 end
-if #raw > 0 then
+if #raw > 0 and not VERBOSE then
+  say(("fuzz: note: %d targets raised raw Lua errors on some bad input (FUZZ_VERBOSE=1 lists them)\n")
+    :format(#raw))
+elseif #raw > 0 then
   say(("fuzz: note: %d targets raised raw Lua errors (missing argument checks):\n"):format(#raw))
   for _, t in ipairs(raw) do
     say(("  %-28s %5d of %d calls%s\n"):format(t.name, t.raw, t.calls,
