@@ -287,7 +287,7 @@ for _, variant in ipairs {"kin", "fixed"} do
     id = fixed and "W5f" or "W5",
     title = ("stroke-averaged derivatives of %d random morphologies%s"):format(N,
       fixed and " (paper kinematics: stroke factors shared)" or " with random Phi, Psi_a (stroke factors per item)"),
-    unit = "morphology", tol = 1e-9,
+    unit = "morphology", tol = 1e-9, item_tol = 1e-9,
     inputs = function(dir)
       local u = lcg(fixed and 5 or 3)
       local rows = {}
@@ -318,9 +318,10 @@ for _, variant in ipairs {"kin", "fixed"} do
     flops_note = fixed and "40 flop/item (derivative formulas; stroke factors shared)"
       or "32 nodes x 130 flop + 40 = 4200 flop/item (Gauss-Legendre stroke factors + formulas)",
     impls = {
-      {name = "flapdyn", cmd = FD .. " " .. B("w5_deriv.lua") .. " " .. q(tmp .. "/w5_" .. variant .. ".csv")},
-      {name = "numpy (vectorised Gauss-Legendre)", peer = "py",
-       cmd = PYC(1) .. " " .. B("w5_deriv.py") .. " " .. q(tmp .. "/w5_" .. variant .. ".csv")},
+      {name = "flapdyn", out = tmp .. "/w5_fd.csv",
+       cmd = FD .. " " .. B("w5_deriv.lua") .. " " .. q(tmp .. "/w5_" .. variant .. ".csv") .. " " .. q(tmp .. "/w5_fd.csv")},
+      {name = "numpy (vectorised Gauss-Legendre)", peer = "py", out = tmp .. "/w5_np.csv",
+       cmd = PYC(1) .. " " .. B("w5_deriv.py") .. " " .. q(tmp .. "/w5_" .. variant .. ".csv") .. " 16 " .. q(tmp .. "/w5_np.csv")},
     },
   }
 end
@@ -406,6 +407,44 @@ local function run_workload(w)
   both("")
   for _, im in ipairs(impls) do
     if im.err then both(("- %s failed: `%s`"):format(im.name, (im.err:gsub("\n", " | ")))) end
+  end
+  -- item-by-item comparison of the outputs written by the implementations
+  if ref and ref.out and not ref.err then
+    for _, im in ipairs(impls) do
+      if im ~= ref and im.out and not im.err then
+        local worst, wi, wf, nbad, cols = 0, 0, "", 0, nil
+        local fa, fb = io.open(ref.out), io.open(im.out)
+        if fa and fb then
+          local ha = fa:read("l"); fb:read("l")
+          cols = {}
+          for c in ha:gmatch("[^,]+") do cols[#cols + 1] = c end
+          local i = 0
+          for la in fa:lines() do
+            local lb = fb:read("l")
+            if not lb then break end
+            i = i + 1
+            local va, vb = {}, {}
+            for v in la:gmatch("[^,]+") do va[#va + 1] = tonumber(v) end
+            for v in lb:gmatch("[^,]+") do vb[#vb + 1] = tonumber(v) end
+            local bad = false
+            for j = 1, #va do
+              local d = math.abs(va[j] - vb[j]) / math.max(math.abs(va[j]), math.abs(vb[j]), 1e-300)
+              if d > worst then worst, wi, wf = d, i, cols[j] end
+              if d > w.item_tol then bad = true end
+            end
+            if bad then nbad = nbad + 1 end
+          end
+          both(("- item by item, flapdyn vs %s: largest relative difference %.2g (item %d, %s); %d items differ by more than %g%s")
+            :format(im.name, worst, wi, wf, nbad, w.item_tol, nbad > 0 and " -> DISAGREE" or ""))
+          if nbad > 0 then
+            summary[#summary + 1] = ("%s: flapdyn and %s disagree on %d items (largest relative difference %.2g, item %d, %s)")
+              :format(w.id, im.name, nbad, worst, wi, wf)
+          end
+        end
+        if fa then fa:close() end
+        if fb then fb:close() end
+      end
+    end
   end
   -- fraction of peak
   if ref and ref.res and peak then

@@ -17,7 +17,8 @@ Per item (CSV columns rho, mass, l1, R, cbar, r1, r2, r3, rcp, Phi, n, Psi_a):
 Checksum: sum over items of log|d| for d in (Lp, Mq, Nr, Xu, Yv, Zw, Mu, Lv,
 L_dPhi, M_barPhi).  Timed: everything after reading the CSV.
 
-usage: w5_deriv.py MORPH.csv [NG]       (NG default 16)
+usage: w5_deriv.py MORPH.csv [NG [OUT.csv]]   (NG default 16; OUT: per-item
+       derivatives, written after the timing, compared by bench/harness.lua)
        w5_deriv.py --check              (prints the spec's G for the paper)
 """
 import sys
@@ -96,6 +97,9 @@ def main():
     D = derivatives(M, ng)
     s = float(np.log(np.abs(D)).sum())
     t = peers.now() - t0
+    if len(sys.argv) > 3:
+        np.savetxt(sys.argv[3], D.T, fmt="%.17g", delimiter=",",
+                   header="Lp,Mq,Nr,Xu,Yv,Zw,Mu,Lv,L_dPhi,M_barPhi", comments="")
     peers.result(M.shape[0], t, s, nodes=2 * ng)
 
 
