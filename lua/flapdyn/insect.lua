@@ -62,6 +62,7 @@ return function(flapdyn)
     cbar = true, r1 = true, r2 = true, r3 = true, rcp = true, Phi = true, Phi_deg = true,
     n = true, Psi_a = true, Psi_a_deg = true, alpha_mid = true, alpha_mid_deg = true,
     aero = true, given = true, given_source = true,
+    Ixx = true, Iyy = true, Izz = true, Ixz = true,
   }
   local function known_list()
     local t = {}
@@ -226,8 +227,14 @@ return function(flapdyn)
     if d.mass ~= nil or mp.mass == nil then
       mp.mass = check_number(d, "mass", "a positive mass in kg (or give body)", pos)
     end
-    if d.inertia ~= nil then
-      local I = d.inertia
+    local flatI = d.Ixx ~= nil or d.Iyy ~= nil or d.Izz ~= nil or d.Ixz ~= nil
+    if flatI and d.inertia ~= nil then
+      fail("fields 'inertia' and 'Ixx'/'Iyy'/'Izz'/'Ixz' are both given, expected one form")
+    end
+    local I_given = d.inertia
+    if flatI then I_given = {Ixx = d.Ixx, Iyy = d.Iyy, Izz = d.Izz, Ixz = d.Ixz} end
+    if I_given ~= nil then
+      local I = I_given
       if type(I) ~= "table" then fail("field 'inertia' is %s, expected {Ixx=, Iyy=, Izz=, Ixz=} in kg m^2", showv(I)) end
       for k in pairs(I) do
         if not ({Ixx = true, Iyy = true, Izz = true, Ixz = true})[k] then
@@ -371,8 +378,13 @@ flapdyn.insect(name | description) -> Insect
     }
     for k, v in pairs(changes) do
       for _, a in ipairs(alias[k] or {}) do d[a] = nil end
+      if (k == "Ixx" or k == "Iyy" or k == "Izz" or k == "Ixz") and type(d.inertia) == "table" then
+        d.inertia[k] = v
+        goto continue
+      end
       if v == false and (k == "given" or k == "body" or k == "inertia" or k == "source") then v = nil end
       d[k] = copy(v, true)
+      ::continue::
     end
     if changes.name == nil then d.name = (self.name or "insect") .. "'" end
     local ok, ins = pcall(build, d)
