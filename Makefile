@@ -56,7 +56,7 @@ MANPAGES   := man/flapdyn.1 $(BUILD)/man/flapdyn-lua.7 man/flapdyn-species.5
 DEB_PKGS = gcc make pkg-config lua5.4 liblua5.4-dev libreadline-dev \
            liblapack-dev liblapacke-dev libgsl-dev gnuplot-nox libcmocka-dev \
            groff-base expect valgrind parallel
-BENCH_PKGS = python3 python3-numpy python3-scipy octave octave-control hyperfine
+BENCH_PKGS = python3 python3-numpy python3-scipy python3-threadpoolctl octave octave-control hyperfine
 
 .PHONY: all deps bench-deps demo check test test-unit test-lua test-cli test-repl \
         test-doc lint check-sanitize check-valgrind fuzz bench \
@@ -198,8 +198,10 @@ check-sanitize:
 check-valgrind: $(OUT)
 	sh tests/cli/valgrind.sh
 
+# FLAPDYN_BIN (exported above) is the binary timed; BENCH_ARGS e.g. --quick,
+# --only W1,W4, --md bench/RESULTS.md (see bench/README.md).
 bench: all
-	sh bench/run.sh
+	BUILD=$(BUILD) sh bench/run.sh $(BENCH_ARGS)
 
 # ---------------------------------------------------------------- install
 INSTALL      ?= install
