@@ -24,13 +24,14 @@ local function total(a)
   return acc
 end
 if sys.sweep then
-  local spec = {gains = {k2 = k, k4 = k, k6 = k}, threads = threads, progress = false}
-  sys:sweep{gains = {k2 = {k[1], k[2]}, k4 = {k[1]}, k6 = {k[1]}}, threads = threads, progress = false}
+  local spec = {gains = {k2 = k, k4 = k, k6 = k}, order = {"k2", "k4", "k6"}, threads = threads}
+  sys:sweep{gains = {k2 = {k[1], k[2]}, k4 = {k[1]}, k6 = {k[1]}}, order = {"k2", "k4", "k6"}, threads = threads}
   local t0 = B.now()
   local res = sys:sweep(spec)
   t = B.now() - t0
   sum = total(res.abscissa)
   api = "sweep"
+  threads = res.info and res.info.threads or threads
 elseif flapdyn.core._sweep then
   -- the engine entry under sys:sweep: A(k) = A + k2 D2 + k4 D4 + k6 D6 with
   -- D = B S (S: the gain's entry of K), the first gain varying slowest
@@ -66,4 +67,4 @@ else
   t = B.now() - t0
   api = "eig-loop"
 end
-B.result(N, t, sum, {api = api, model = B.route})
+B.result(N, t, sum, {api = api, model = B.route, threads = threads or "all"})

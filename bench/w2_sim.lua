@@ -27,8 +27,24 @@ local N = #rows
 
 local run, api
 if flapdyn.simulate_batch then
+  -- the user's call: the paper insect (Eq. 1, Tables 3-4) as the body
+  local body = B.paper
+  if flapdyn.insect then
+    local ok, ins = pcall(flapdyn.insect, "paper")
+    if ok then body = ins end
+  end
   api = "simulate_batch"
-  run = function(x0) return flapdyn.simulate_batch(model, x0, {t = 1, threads = threads, method = "rk8pd", rtol = 1e-9, atol = 1e-12}) end
+  run = function(x0, b)
+    return flapdyn.simulate_batch {body = b or body, x0 = x0, t = 1, K = {k2 = k, k4 = k, k6 = k},
+      form = "euler", method = "rk8pd", rtol = 1e-9, atol = 1e-12, threads = threads}
+  end
+  -- an Insect body may be refused (its derivatives() carries the stroke
+  -- factors in a field G, which simulate_batch reads as the control-torque
+  -- matrix): then give the paper's numbers as a table, and say so
+  if body ~= B.paper and not pcall(run, flapdyn.matrix {rows[1]}) then
+    body = B.paper
+    api = "simulate_batch:table-body(Insect-body-refused)"
+  end
 else
   api = "core._rot3_batch"
   run = function(x0)
@@ -42,7 +58,7 @@ local t0 = B.now()
 local res = run(X0)
 local t = B.now() - t0
 
-local Xf = res.final or res.Xf or res[1]
+local Xf = res.final
 local per = {}
 local sum = 0
 for i = 1, N do

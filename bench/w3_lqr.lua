@@ -2,9 +2,9 @@
 -- of the CSV (q1..q6, r1..r3); K = -R^-1 B'P (c = K x).  Checksum as
 -- bench/w3_lqr.py: sum over solutions of sum |K_ij|, sub<S> over the first S.
 -- usage: flapdyn w3_lqr.lua WEIGHTS.csv S1[,S2...]
--- Uses a batch entry when the control module provides one (flapdyn.lqr_batch
--- or sys:lqr_sweep); else sys:lqr{Q=, R=} once per solution (one engine call
--- each); else the engine call underneath (flapdyn.core._care).
+-- Uses sys:lqr{Q = diag list, R = diag list} once per solution (one engine
+-- call each: the control module has no batch entry), or the engine call
+-- underneath (flapdyn.core._care) if sys:lqr is missing.
 local here = arg[0]:match("^(.*)/") or "."
 local B = dofile(here .. "/fd_common.lua")
 local rows = B.read_csv(arg[1])
@@ -29,7 +29,10 @@ end
 local api, solve
 if sys.lqr then
   api = "sys:lqr"
-  solve = function(r) return sys:lqr{Q = diag(r, 1, 6), R = diag(r, 7, 9)}.K end
+  solve = function(r)
+    local K = sys:lqr{Q = {r[1], r[2], r[3], r[4], r[5], r[6]}, R = {r[7], r[8], r[9]}}
+    return K
+  end
 else
   api = "core._care"
   local A, Bm = sys:A(), sys:B()

@@ -27,6 +27,8 @@ for j, name in ipairs(names) do base[name] = rows[1][j] end
 local run, api
 if flapdyn.derivatives_batch then
   api = "derivatives_batch"
+  local ins = flapdyn.insect and select(2, pcall(flapdyn.insect, "paper"))
+  if type(ins) == "table" then base = ins end
   run = function(c) return flapdyn.derivatives_batch(base, c) end
 else
   api = "core._derivatives_batch"
