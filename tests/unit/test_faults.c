@@ -1,0 +1,314 @@
+/*
+ * test_faults.c -- engine error paths that Lua cannot reach (cmocka).
+ *
+ *  - LAPACK non-convergence: LAPACKE_dgeev and LAPACKE_dgees are interposed
+ *    (a definition in the executable wins over the shared library's) so a
+ *    test can make them report info > 0 (QR failed) or info < 0 (illegal
+ *    argument); the engine must return ENOCONV / EINTERNAL with a message,
+ *    and the next call (real LAPACK again) must work.
+ *  - Interrupts: with flapdyn_interrupt() set, every long engine loop must
+ *    return FLAPDYN_EINTR (the ODE driver, 3-DOF simulation and batch,
+ *    sweeps, derivative batches).  Each run below would otherwise take
+ *    millions of steps, so a loop that does not poll fails the test.
+ *  - Non-finite input: named by row and column.
+ * Numbers asserted come from closed forms (eigenvalues of [[0,1],[-4,-0.4]]
+ * are -0.2 +- i sqrt(3.96)).
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "flapdyn_ctrl.h"
+#include "flapdyn_eig.h"
+#include "flapdyn_err.h"
+#include "flapdyn_ode.h"
+#include "flapdyn_rot.h"
+
+#include <lapacke.h>
+#undef I /* <complex.h>'s imaginary unit; flapdyn_rot3 has a field I */
+
+/* ------------------------------------------------------------ LAPACK fakes */
+
+static lapack_int force_info = 0; /* 0: call the real routine */
+static int fake_calls = 0;
+
+typedef lapack_int (*dgeev_fn)(int, char, char, lapack_int, double *, lapack_int, double *,
+                               double *, double *, lapack_int, double *, lapack_int);
+typedef lapack_int (*dgees_fn)(int, char, char, LAPACK_D_SELECT2, lapack_int, double *,
+                               lapack_int, lapack_int *, double *, double *, double *,
+                               lapack_int);
+
+lapack_int LAPACKE_dgeev(int layout, char jobvl, char jobvr, lapack_int n, double *a,
+                         lapack_int lda, double *wr, double *wi, double *vl, lapack_int ldvl,
+                         double *vr, lapack_int ldvr) {
+  if (force_info != 0) {
+    fake_calls++;
+    return force_info;
+  }
+  dgeev_fn real = (dgeev_fn)(uintptr_t)dlsym(RTLD_NEXT, "LAPACKE_dgeev");
+  if (real == NULL) return -1000;
+  return real(layout, jobvl, jobvr, n, a, lda, wr, wi, vl, ldvl, vr, ldvr);
+}
+
+lapack_int LAPACKE_dgees(int layout, char jobvs, char sort, LAPACK_D_SELECT2 select,
+                         lapack_int n, double *a, lapack_int lda, lapack_int *sdim, double *wr,
+                         double *wi, double *vs, lapack_int ldvs) {
+  if (force_info != 0) {
+    fake_calls++;
+    return force_info;
+  }
+  dgees_fn real = (dgees_fn)(uintptr_t)dlsym(RTLD_NEXT, "LAPACKE_dgees");
+  if (real == NULL) return -1000;
+  return real(layout, jobvs, sort, select, n, a, lda, sdim, wr, wi, vs, ldvs);
+}
+
+static int teardown(void **state) {
+  (void)state;
+  force_info = 0;
+  flapdyn_interrupt_clear();
+  return 0;
+}
+
+static void assert_msg(const flapdyn_err *err, const char *needle) {
+  if (strstr(err->msg, needle) == NULL)
+    fail_msg("message '%s' lacks '%s'", err->msg, needle);
+}
+
+static const double A2[4] = {0, 1, -4, -0.4};
+
+static void check_A2(const double *wr, const double *wi) {
+  /* closed form: -0.2 +- i sqrt(4 - 0.04) */
+  assert_true(fabs(wr[0] + 0.2) < 1e-12 && fabs(wr[1] + 0.2) < 1e-12);
+  assert_true(fabs(fabs(wi[0]) - sqrt(3.96)) < 1e-12);
+  assert_true(fabs(wi[0] + wi[1]) < 1e-15);
+}
+
+/* ------------------------------------------------------------ eig */
+
+static void eig_noconv(void **state) {
+  (void)state;
+  double wr[2], wi[2], vre[4], vim[4];
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  force_info = 2;
+  fake_calls = 0;
+  int st = flapdyn_eig(2, A2, wr, wi, vre, vim, &err);
+  force_info = 0;
+  assert_int_equal(fake_calls, 1);
+  assert_int_equal(st, FLAPDYN_ENOCONV);
+  assert_int_equal(err.code, FLAPDYN_ENOCONV);
+  assert_msg(&err, "converge");
+  /* the next call is real again and right */
+  flapdyn_err_clear(&err);
+  assert_int_equal(flapdyn_eig(2, A2, wr, wi, vre, vim, &err), FLAPDYN_OK);
+  check_A2(wr, wi);
+}
+
+static void eig_illegal_argument(void **state) {
+  (void)state;
+  double wr[2], wi[2];
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  force_info = -4;
+  int st = flapdyn_eig(2, A2, wr, wi, NULL, NULL, &err);
+  force_info = 0;
+  assert_int_equal(st, FLAPDYN_EINTERNAL);
+  assert_msg(&err, "4");
+}
+
+static void eig_nonfinite(void **state) {
+  (void)state;
+  double A[4] = {1, 0, NAN, 1}, wr[2], wi[2];
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  assert_int_equal(flapdyn_eig(2, A, wr, wi, NULL, NULL, &err), FLAPDYN_EDOM);
+  assert_msg(&err, "2"); /* row 2 */
+  A[2] = INFINITY;
+  flapdyn_err_clear(&err);
+  assert_int_equal(flapdyn_eig(2, A, wr, wi, NULL, NULL, &err), FLAPDYN_EDOM);
+}
+
+/* ------------------------------------------------------------ Schur-based */
+
+static void care_schur_fails(void **state) {
+  (void)state;
+  double A[1] = {1}, B[1] = {1}, Q[1] = {1}, R[1] = {1}, P[1], K[1], wr[1], wi[1], res;
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  force_info = 3;
+  int st = flapdyn_care(1, 1, A, B, Q, R, 2, P, K, wr, wi, &res, &err);
+  force_info = 0;
+  assert_int_equal(st, FLAPDYN_ENOCONV);
+  assert_true(err.msg[0] != '\0');
+  /* real again: P = 1 + sqrt(2) (scalar CARE 2P - P^2 + 1 = 0) */
+  flapdyn_err_clear(&err);
+  assert_int_equal(flapdyn_care(1, 1, A, B, Q, R, 2, P, K, wr, wi, &res, &err), FLAPDYN_OK);
+  assert_true(fabs(P[0] - (1 + sqrt(2.0))) < 1e-12);
+}
+
+static void care_no_stabilising_solution(void **state) {
+  (void)state;
+  /* (A, B) = (1, 0): the unstable mode cannot be stabilised */
+  double A[1] = {1}, B[1] = {0}, Q[1] = {1}, R[1] = {1}, P[1], K[1], wr[1], wi[1], res;
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  assert_int_equal(flapdyn_care(1, 1, A, B, Q, R, 2, P, K, wr, wi, &res, &err), FLAPDYN_ENOCONV);
+  assert_msg(&err, "stabilising");
+}
+
+static void lyap_schur_fails(void **state) {
+  (void)state;
+  double A[4] = {-1, 0, 0, -2}, C[4] = {1, 0, 0, 1}, X[4];
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  force_info = 1;
+  int st = flapdyn_lyap(2, A, C, X, &err);
+  force_info = 0;
+  assert_int_equal(st, FLAPDYN_ENOCONV);
+  assert_true(err.msg[0] != '\0');
+  /* real again: diagonal A gives X = diag(1/2, 1/4) */
+  flapdyn_err_clear(&err);
+  assert_int_equal(flapdyn_lyap(2, A, C, X, &err), FLAPDYN_OK);
+  assert_true(fabs(X[0] - 0.5) < 1e-14 && fabs(X[3] - 0.25) < 1e-14);
+}
+
+static void sweep_general_noconv(void **state) {
+  (void)state;
+  double D[4] = {0, 0, 1, 0}, vals[3] = {0, 1, 2}, wr[6], wi[6], ab[3];
+  flapdyn_sweep_spec s;
+  memset(&s, 0, sizeof s);
+  s.n = 2;
+  s.A0 = A2;
+  s.ndir = 1;
+  s.D[0] = D;
+  s.nval[0] = 3;
+  s.val[0] = vals;
+  s.threads = 1;
+  s.general = 1; /* dgeev path */
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  force_info = 1;
+  int st = flapdyn_sweep(&s, wr, wi, ab, NULL, NULL, &err);
+  force_info = 0;
+  assert_int_equal(st, FLAPDYN_ENOCONV);
+  assert_true(err.msg[0] != '\0');
+}
+
+/* ------------------------------------------------------------ interrupts */
+
+static int rhs_decay(double t, const double *y, double *dydt, void *ctx) {
+  (void)t;
+  (void)ctx;
+  dydt[0] = -y[0];
+  return FLAPDYN_OK;
+}
+
+static void ode_polls_interrupt(void **state) {
+  (void)state;
+  flapdyn_ode_opts o;
+  flapdyn_ode_defaults(&o);
+  o.hmax = 1e-4;         /* 1e8 steps to the end: only an interrupt stops it */
+  o.max_steps = 1000000000;
+  double y0[1] = {1}, t[2] = {0, 1e4}, Y[2];
+  flapdyn_ode_stats stats;
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  flapdyn_interrupt();
+  int st = flapdyn_ode_solve(1, rhs_decay, NULL, y0, 2, t, Y, &o, &stats, NULL, &err);
+  flapdyn_interrupt_clear();
+  assert_int_equal(st, FLAPDYN_EINTR);
+  assert_true(stats.steps < 1000); /* stopped at once, not at the end */
+}
+
+static flapdyn_rot3 rot_model(void) {
+  flapdyn_rot3 m;
+  flapdyn_rot3_init(&m);
+  for (int i = 0; i < 3; i++) {
+    m.I[4 * i] = 1e-9;
+    m.D[4 * i] = -1e-9;
+  }
+  return m;
+}
+
+static void rot3_polls_interrupt(void **state) {
+  (void)state;
+  flapdyn_rot3 m = rot_model();
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  assert_int_equal(flapdyn_rot3_check(&m, &err), FLAPDYN_OK);
+  flapdyn_ode_opts o;
+  flapdyn_ode_defaults(&o);
+  o.hmax = 1e-4;
+  o.max_steps = 1000000000;
+  double x0[6] = {1, 0, 0, 0, 0, 0}, t[2] = {0, 1e4}, X[12];
+  flapdyn_ode_stats stats;
+  flapdyn_interrupt();
+  int st = flapdyn_rot3_simulate(&m, x0, 2, t, &o, X, NULL, &stats, NULL, &err);
+  flapdyn_interrupt_clear();
+  assert_int_equal(st, FLAPDYN_EINTR);
+}
+
+static void rot3_batch_polls_interrupt(void **state) {
+  (void)state;
+  flapdyn_rot3 m = rot_model();
+  flapdyn_ode_opts o;
+  flapdyn_ode_defaults(&o);
+  o.hmax = 1e-4;
+  o.max_steps = 1000000000;
+  double X0[4 * 6] = {1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 1, 1, 0, 0, 0};
+  double Xf[4 * 6];
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  flapdyn_interrupt();
+  int st = flapdyn_rot3_batch(&m, 4, X0, 0, 1e4, &o, 2, 0.02, Xf, NULL, NULL, NULL, NULL, &err);
+  flapdyn_interrupt_clear();
+  assert_int_equal(st, FLAPDYN_EINTR);
+}
+
+static void sweep_polls_interrupt(void **state) {
+  (void)state;
+  enum { NP = 20000 };
+  static double vals[NP], wr[2 * NP], wi[2 * NP], ab[NP];
+  for (int i = 0; i < NP; i++) vals[i] = i;
+  double D[4] = {0, 0, 1, 0};
+  flapdyn_sweep_spec s;
+  memset(&s, 0, sizeof s);
+  s.n = 2;
+  s.A0 = A2;
+  s.ndir = 1;
+  s.D[0] = D;
+  s.nval[0] = NP;
+  s.val[0] = vals;
+  s.threads = 2;
+  flapdyn_err err;
+  flapdyn_err_clear(&err);
+  flapdyn_interrupt();
+  int st = flapdyn_sweep(&s, wr, wi, ab, NULL, NULL, &err);
+  flapdyn_interrupt_clear();
+  assert_int_equal(st, FLAPDYN_EINTR);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+    cmocka_unit_test_teardown(eig_noconv, teardown),
+    cmocka_unit_test_teardown(eig_illegal_argument, teardown),
+    cmocka_unit_test_teardown(eig_nonfinite, teardown),
+    cmocka_unit_test_teardown(care_schur_fails, teardown),
+    cmocka_unit_test_teardown(care_no_stabilising_solution, teardown),
+    cmocka_unit_test_teardown(lyap_schur_fails, teardown),
+    cmocka_unit_test_teardown(sweep_general_noconv, teardown),
+    cmocka_unit_test_teardown(ode_polls_interrupt, teardown),
+    cmocka_unit_test_teardown(rot3_polls_interrupt, teardown),
+    cmocka_unit_test_teardown(rot3_batch_polls_interrupt, teardown),
+    cmocka_unit_test_teardown(sweep_polls_interrupt, teardown),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
