@@ -32,6 +32,7 @@ return function(flapdyn)
   local function check_number(d, k, what, pred, default)
     local v = d[k]
     if v == nil then
+      if default == false then return nil end -- optional
       if default ~= nil then return default end
       fail("field '%s' is missing, expected %s", k, what)
     end
@@ -206,7 +207,7 @@ return function(flapdyn)
     ins.rho = check_number(d, "rho", "a positive air density in kg/m^3", pos, 1.225)
     ins.g = check_number(d, "g", "a positive gravity in m/s^2", pos, 9.80665)
     ins.chi0 = angle(d, "chi0", "a body angle in [-pi/2, pi/2]",
-      function(x) return x >= -pi / 2 and x <= pi / 2 end, nil)
+      function(x) return x >= -pi / 2 and x <= pi / 2 end, false)
     -- mass properties
     local mp = {}
     if d.body ~= nil then
@@ -323,7 +324,10 @@ return function(flapdyn)
     }
     -- final check by the engine (also validates the aero table)
     local ok, e = pcall(core._insect_derivs, ins._pack)
-    if not ok then error((tostring(e):gsub("^insect: ", "insect: ")), 0) end
+    if not ok then
+      e = tostring(e)
+      error(e:find("^insect: ") and e or "insect: " .. e, 0)
+    end
     return setmetatable(ins, Insect)
   end
 
@@ -382,7 +386,7 @@ flapdyn.insect(name | description) -> Insect
         d.inertia[k] = v
         goto continue
       end
-      if v == false and (k == "given" or k == "body" or k == "inertia" or k == "source") then v = nil end
+      if v == false then v = nil end -- false removes a field (back to its default)
       d[k] = copy(v, true)
       ::continue::
     end
@@ -394,8 +398,9 @@ flapdyn.insect(name | description) -> Insect
   doc(Insect.with, "Insect:with", [[
 ins:with{field = value, ...} -> Insect
   A modified copy, re-validated.  Fields as in flapdyn.insect; a field
-  replaces its aliases (Phi replaces Phi_deg ...).  given = false drops
-  published derivatives (compute everything from the morphology).]])
+  replaces its aliases (Phi replaces Phi_deg ...).  field = false removes
+  a field (back to its default): given = false drops published derivatives,
+  rcp = false restores rcp = r3^3/r2^2.]])
 
   local function chk(self, m)
     if getmetatable(self) ~= Insect then error(("Insect:%s: self is not an Insect (use ins:%s())"):format(m, m), 3) end

@@ -114,6 +114,57 @@ static double integrand(double t, void *vp) {
   }
 }
 
+/* Break points of the integrands in t^ on (0, 1/4): where alpha(t^) crosses a
+   table knot or a zero of dC_L/dalpha (the kink of |dC_L/dalpha|).  alpha(t^)
+   = pi/2 - Psi_a cos(2 pi t^) is increasing there. */
+static size_t breakpoints(double Psi_a, const flapdyn_aero *a, double *bp, size_t max) {
+  size_t nb = 0;
+  bp[nb++] = 0.0;
+  if (Psi_a > 0) {
+    double alo = M_PI / 2 - Psi_a, ahi = M_PI / 2;
+    double cand[2 * FLAPDYN_AERO_MAXPTS + 8];
+    size_t nc = 0;
+    if (a->kind == FLAPDYN_AERO_DLS99) {
+      cand[nc++] = (90.0 + 7.2) / 2.13 * M_PI / 180; /* dC_L/dalpha = 0 */
+    } else {
+      for (size_t k = 0; k < a->n; k++) cand[nc++] = a->alpha[k];
+      /* zeros of the spline derivative: scan each knot interval, bisect */
+      for (size_t k = 0; k + 1 < a->n && nc + 4 < sizeof cand / sizeof *cand; k++) {
+        double x0 = a->alpha[k], x1 = a->alpha[k + 1], d0;
+        flapdyn_aero_eval(a, x0 + 1e-12 * (x1 - x0), NULL, NULL, &d0);
+        for (int j = 1; j <= 8; j++) {
+          double xj = x0 + (x1 - x0) * j / 8.0, dj;
+          flapdyn_aero_eval(a, j == 8 ? x1 - 1e-12 * (x1 - x0) : xj, NULL, NULL, &dj);
+          if ((d0 < 0) != (dj < 0)) {
+            double lo = xj - (x1 - x0) / 8.0, hi = xj;
+            for (int it = 0; it < 60; it++) {
+              double mid = 0.5 * (lo + hi), dm, dl;
+              flapdyn_aero_eval(a, mid, NULL, NULL, &dm);
+              flapdyn_aero_eval(a, lo, NULL, NULL, &dl);
+              if ((dl < 0) == (dm < 0)) lo = mid; else hi = mid;
+            }
+            cand[nc++] = 0.5 * (lo + hi);
+            if (nc + 4 >= sizeof cand / sizeof *cand) break;
+          }
+          d0 = dj;
+        }
+      }
+    }
+    /* sort candidates (insertion; few) and map to t^ */
+    for (size_t i = 1; i < nc; i++)
+      for (size_t j = i; j > 0 && cand[j - 1] > cand[j]; j--) {
+        double tmp = cand[j]; cand[j] = cand[j - 1]; cand[j - 1] = tmp;
+      }
+    for (size_t i = 0; i < nc && nb + 1 < max; i++) {
+      if (!(cand[i] > alo && cand[i] < ahi)) continue;
+      double t = acos((M_PI / 2 - cand[i]) / Psi_a) / (2 * M_PI);
+      if (t > bp[nb - 1] + 1e-12 && t < 0.25 - 1e-12) bp[nb++] = t;
+    }
+  }
+  bp[nb++] = 0.25;
+  return nb;
+}
+
 int flapdyn_stroke_factors(double Phi, double Psi_a, const flapdyn_aero *aero,
                            flapdyn_factors *G, flapdyn_err *err) {
   if (!(isfinite(Phi) && Phi > 0 && Phi < 2 * M_PI))
@@ -123,21 +174,26 @@ int flapdyn_stroke_factors(double Phi, double Psi_a, const flapdyn_aero *aero,
                         Psi_a);
   if (aero == NULL || G == NULL) return flapdyn_fail(err, FLAPDYN_EINVAL, "stroke factors: NULL");
   gsl_set_error_handler_off(); /* GSL's default handler aborts; we return codes */
-  gsl_integration_workspace *ws = gsl_integration_workspace_alloc(200);
+  enum { LIMIT = 4 * FLAPDYN_AERO_MAXPTS + 200 };
+  double bp[3 * FLAPDYN_AERO_MAXPTS + 4];
+  size_t nb = breakpoints(Psi_a, aero, bp, sizeof bp / sizeof *bp);
+  gsl_integration_workspace *ws = gsl_integration_workspace_alloc(LIMIT);
   if (ws == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "stroke factors: out of memory");
   double v[F_N], emax = 0;
   fparams fp = {Phi, Psi_a, aero, 0};
   gsl_function F = {integrand, &fp};
-  /* The |dC_L/dalpha| integrands have a kink where dC_L/dalpha = 0: splitting
-     there would help, QAG's bisection copes with it at 1e-11. */
+  static const char *names[F_N] = {"G_Lp", "G_Mq", "G_Nr", "G_L", "G_M", "G_Xu", "G_Yv", "G_Zw"};
   for (int k = 0; k < F_N; k++) {
     double r, e;
     fp.which = k;
-    int st = gsl_integration_qag(&F, 0.0, 0.25, 1e-14, 1e-11, 200, GSL_INTEG_GAUSS21, ws, &r, &e);
+    /* QAGP: adaptive Gauss-Kronrod with the kinks as break points */
+    int st = gsl_integration_qagp(&F, bp, nb, 1e-15, 1e-11, LIMIT, ws, &r, &e);
+    /* a roundoff report at this tolerance still has a tiny error estimate */
+    if (st == GSL_EROUND && e <= 1e-8 * fabs(r) + 1e-15) st = GSL_SUCCESS;
     if (st != GSL_SUCCESS) {
       gsl_integration_workspace_free(ws);
-      return flapdyn_fail(err, FLAPDYN_ENOCONV, "stroke factors: quadrature %d failed (%s)", k,
-                          gsl_strerror(st));
+      return flapdyn_fail(err, FLAPDYN_ENOCONV, "stroke factors: quadrature of %s failed (%s)",
+                          names[k], gsl_strerror(st));
     }
     v[k] = 4 * r;
     if (4 * e > emax) emax = 4 * e;

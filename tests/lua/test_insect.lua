@@ -1,0 +1,330 @@
+-- tests/lua/test_insect.lua: the insect model (issue 3).
+-- Every expected number comes from the paper's tables, the spec's independent
+-- values (/work/shared/spec/model.md, numpy/scipy), or a closed form computed
+-- here in plain Lua -- never from flapdyn's earlier output.
+local fd = flapdyn
+local pi = math.pi
+local rad = fd.rad
+
+local function drosophila() return fd.insect("drosophila") end
+
+-- plain-Lua Bessel J_k by its power series (independent of flapdyn)
+local function besselj(k, x)
+  local s, term = 0, (x / 2) ^ k
+  for j = 1, k do term = term / j end
+  for m = 0, 40 do
+    s = s + term
+    term = -term * (x / 2) ^ 2 / ((m + 1) * (m + 1 + k))
+  end
+  return s
+end
+
+------------------------------------------------------------------ stroke factors
+test("stroke factors match the spec's table (Phi 130, Psi_a 60, DLS99)", function()
+  local G = drosophila():derivatives().G
+  local spec = {G_Lp = 3.62779260, G_Mq = 1.81111783, G_Nr = 6.37840857, G_L = 27.54511518,
+    G_M = 32.51305144, G_Xu = 3.58396911, G_Yv = 2.79443946, G_Zw = 5.43891043}
+  for k, v in pairs(spec) do T.rel(G[k], v, 2e-9, k) end
+  local G2 = fd.stroke_factors{Phi_deg = 130, Psi_a_deg = 60}
+  for k, v in pairs(spec) do T.rel(G2[k], v, 2e-9, k) end
+  T.ok(G2.abserr < 1e-8, "abserr " .. G2.abserr)
+end)
+
+test("stroke factors: closed forms with constant and linear coefficients", function()
+  -- CD = 1 and CL = alpha (|dCL/da| = 1): the kinematic weights
+  local al, cl, cd, cl1 = {}, {}, {}, {}
+  for i = 0, 18 do al[#al + 1] = 5 * i; cl[#cl + 1] = rad(5 * i); cd[#cd + 1] = 1; cl1[#cl1 + 1] = 1 end
+  for _, Phid in ipairs {60, 90, 130, 170} do
+    local Phi = rad(Phid)
+    local G = fd.stroke_factors{Phi_deg = Phid, Psi_a_deg = 60, aero = {alpha_deg = al, CL = cl, CD = cd}}
+    local c2 = 2 * (1 + math.sin(Phi) / Phi)     -- <cos^2 phi |w|>
+    local s2 = 2 * (1 - math.sin(Phi) / Phi)     -- <sin^2 phi |w|>
+    T.rel(G.G_Xu, c2, 1e-9, "G_Xu " .. Phid); T.rel(G.G_Lp, c2, 1e-9, "G_Lp " .. Phid)
+    T.rel(G.G_Yv, s2, 1e-9, "G_Yv " .. Phid); T.rel(G.G_Mq, s2, 1e-9, "G_Mq " .. Phid)
+    T.rel(G.G_Nr, 4, 1e-9, "<|w|> = 4"); T.rel(G.G_Zw, 4, 1e-9, "<|w|> = 4")
+    local H = fd.stroke_factors{Phi_deg = Phid, Psi_a_deg = 60, aero = {alpha_deg = al, CL = cl1, CD = cd}}
+    T.rel(H.G_M, 2 * pi ^ 2, 1e-9, "<w^2> = 2 pi^2")
+    T.rel(H.G_L, 2 * pi ^ 2 * (besselj(0, Phi / 2) + besselj(2, Phi / 2)), 1e-9, "<w^2 cos phi>")
+  end
+  -- spec: J0 + J2 at Phi/2 = 65 deg is 0.847523
+  T.near(besselj(0, rad(65)) + besselj(2, rad(65)), 0.847523, 1e-6)
+end)
+
+test("aero curves as functions are tabulated and give the same factors", function()
+  local G = fd.stroke_factors{Phi_deg = 130, Psi_a_deg = 60, aero = {
+    CL = function(a) return 0.225 + 1.58 * math.sin(rad(2.13 * fd.deg(a) - 7.2)) end,
+    CD = function(a) return 1.92 - 1.55 * math.cos(rad(2.04 * fd.deg(a) - 9.82)) end}}
+  -- cubic spline on a 0.5 deg grid: the spec's values to ~1e-5
+  T.rel(G.G_Nr, 6.37840857, 1e-5); T.rel(G.G_M, 32.51305144, 1e-5); T.rel(G.G_Lp, 3.62779260, 1e-4)
+end)
+
+test("DLS99 coefficients at 45 deg (closed form)", function()
+  local cl, cd, dcl = fd.aero(rad(45))
+  T.near(cl, 0.225 + 1.58 * math.sin(rad(2.13 * 45 - 7.2)), 1e-14)
+  T.near(cd, 1.92 - 1.55 * math.cos(rad(2.04 * 45 - 9.82)), 1e-14)
+  T.near(dcl, 1.58 * 2.13 * math.cos(rad(2.13 * 45 - 7.2)), 1e-13)
+  -- slope changes sign at alpha = 45.6 deg (spec section 3)
+  local _, _, d1 = fd.aero(rad(45.5)); local _, _, d2 = fd.aero(rad(45.7))
+  T.ok(d1 > 0 and d2 < 0)
+end)
+
+------------------------------------------------------------------ Tables 3-4
+test("drosophila reproduces Tables 3 and 4 within 0.5 %", function()
+  local d = drosophila():derivatives()
+  T.rel(d.Lp, -7.55e-12, 0.005); T.rel(d.Mq, -3.77e-12, 0.005); T.rel(d.Nr, -26.55e-12, 0.005)
+  T.rel(d.L_dPhi, 1.22e-8, 0.005); T.rel(d.M_barPhi, 1.63e-8, 0.005); T.rel(d.N_dTheta, 1.63e-8, 0.005)
+  -- the spec's model values (section 5, K = 8.653576e-15; ours 8.65412e-15 from the nominal set)
+  local s = d.K / 8.653576e-15
+  T.rel(d.Lp, -7.5503e-12 * s, 1e-4); T.rel(d.Mq, -3.7694e-12 * s, 1e-4)
+  T.rel(d.L_dPhi, 1.2154e-8 * s, 1e-4); T.rel(d.M_barPhi, 1.6274e-8 * s, 1e-4)
+  -- translational derivatives, spec section 8 (K1 = 3.078e-9 kg)
+  T.rel(d.K1, 3.078e-9, 1e-4)
+  T.rel(d.Xu, -5.3063e-6, 1e-4); T.rel(d.Yv, -4.1373e-6, 1e-4); T.rel(d.Zw, -4.0263e-6, 1e-4)
+  T.rel(d.Mu, -1.592e-9, 1e-3); T.rel(d.Lv, 1.241e-9, 1e-3)
+  -- hover: mean lift 0.973 x weight (spec section 5)
+  T.near(drosophila():hover().ratio, 0.973, 5e-4)
+end)
+
+test("paper preset returns Eq. 1 and Tables 3-4 exactly", function()
+  local p = fd.insect("paper")
+  local d = p:derivatives()
+  T.eq(d.Lp, -7.55e-12); T.eq(d.Mq, -3.77e-12); T.eq(d.Nr, -26.55e-12)
+  T.eq(d.L_dPhi, 1.22e-8); T.eq(d.M_barPhi, 1.63e-8); T.eq(d.N_dTheta, 1.63e-8)
+  T.eq(d.Xu, -5.3063e-6); T.eq(d.Lv, 1.241e-9)
+  T.eq(d.source.Lp, "paper Table 3"); T.eq(d.source.Xu, "spec 8 nominal set")
+  local I = p:inertia()
+  T.eq(I[1][1], 0.3058e-12); T.eq(I[2][2], 0.5060e-12); T.eq(I[3][3], 0.3058e-12)
+  T.eq(I[1][3], -0.1913e-12); T.eq(I[3][1], -0.1913e-12); T.eq(I[1][2], 0); T.eq(I[2][3], 0)
+  local mp = p:mass_properties()
+  T.rel(mp.C1, 3.360978e12, 1e-6); T.rel(mp.C2, 5.372646e12, 1e-6)
+  T.rel(mp.C3, 1.976285e12, 1e-6); T.rel(mp.C4, 5.372646e12, 1e-6)
+  T.eq(p.mass, 0.96e-6); T.eq(p.l1, 0.3e-3)
+  -- given = false: computed from the morphology
+  local q = p:with{given = false}
+  T.ok(q:derivatives().Lp ~= -7.55e-12 and q:derivatives().source == nil)
+  local s = tostring(d)
+  T.ok(s:find("N m s", 1, true) and s:find("paper Table 3", 1, true) and s:find("G_Lp", 1, true))
+end)
+
+------------------------------------------------------------------ mass properties
+test("Eq. 1 principal axes: I_long 0.1145, I_perp 0.4971 at 45 deg (spec section 2)", function()
+  local I = fd.insect("paper"):inertia()
+  local vals, vecs = fd.eig(I)
+  local ev = {}
+  for k = 1, 3 do ev[k] = vals[k].re end
+  table.sort(ev)
+  T.rel(ev[1], 0.1145e-12, 1e-9); T.rel(ev[2], 0.4971e-12, 1e-9); T.rel(ev[3], 0.5060e-12, 1e-9)
+  for k = 1, 3 do
+    if math.abs(vals[k].re - 0.1145e-12) < 1e-16 then
+      local x, z = vecs[k][1].re, vecs[k][3].re
+      T.near(math.abs(math.deg(math.atan(z, x))) % 180, 45, 1e-9, "long axis at 45 deg")
+    end
+  end
+end)
+
+-- second method: inertia tensor of the rotated ellipsoids summed directly
+local function tensor(parts, chi)
+  local c, s = math.cos(chi), math.sin(chi)
+  local m, mx, mz = 0, 0, 0
+  for _, p in ipairs(parts) do m = m + p.m; mx = mx + p.m * p.s * c; mz = mz + p.m * p.s * s end
+  local gx, gz = mx / m, mz / m
+  local T_ = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}
+  for _, p in ipairs(parts) do
+    -- principal inertia in the ellipsoid frame (long axis e1 = (c, 0, s), e2 = y, e3 = (-s, 0, c))
+    local J = {p.m * (p.b ^ 2 + p.c ^ 2) / 5, p.m * (p.a ^ 2 + p.c ^ 2) / 5, p.m * (p.a ^ 2 + p.b ^ 2) / 5}
+    local E = {{c, 0, s}, {0, 1, 0}, {-s, 0, c}}
+    local r = {p.s * c - gx, 0, p.s * s - gz}
+    local r2 = r[1] ^ 2 + r[2] ^ 2 + r[3] ^ 2
+    for i = 1, 3 do
+      for j = 1, 3 do
+        local v = 0
+        for k = 1, 3 do v = v + J[k] * E[k][i] * E[k][j] end
+        T_[i][j] = T_[i][j] + v + p.m * ((i == j and r2 or 0) - r[i] * r[j])
+      end
+    end
+  end
+  return T_, m
+end
+
+test("ellipsoid body: mass, CG and inertia against a direct tensor sum", function()
+  local parts = {
+    {m = 0.1e-6, a = 0.25e-3, b = 0.2e-3, c = 0.22e-3, s = 0.9e-3},
+    {m = 0.5e-6, a = 0.5e-3, b = 0.3e-3, c = 0.35e-3, s = 0.2e-3},
+    {m = 0.4e-6, a = 0.6e-3, b = 0.25e-3, c = 0.28e-3, s = -0.6e-3}}
+  for _, chid in ipairs {0, 30, 45, 60} do
+    local body = {}
+    for i, p in ipairs(parts) do body[i] = {mass = p.m, a = p.a, b = p.b, c = p.c, s = p.s} end
+    local ins = fd.insect("drosophila"):with{body = body, chi0_deg = chid, mass = false, inertia = false}
+    local Tt, m = tensor(parts, rad(chid))
+    local mp = ins:mass_properties()
+    T.rel(mp.mass, m, 1e-14)
+    local sbar = (0.1 * 0.9 + 0.5 * 0.2 - 0.4 * 0.6) / 1.0 * 1e-3
+    T.rel(mp.s_cg, sbar, 1e-12)
+    T.rel(mp.Ixx, Tt[1][1], 1e-12); T.rel(mp.Iyy, Tt[2][2], 1e-12); T.rel(mp.Izz, Tt[3][3], 1e-12)
+    T.near(-mp.Ixz, Tt[1][3], 1e-12 * Tt[2][2], "Ixz = -T_xz")
+    local I = ins:inertia()
+    T.near(I[1][3], Tt[1][3], 1e-12 * Tt[2][2])
+  end
+end)
+
+test("ellipsoid body: hand-computed sphere and dumbbell", function()
+  -- one sphere: 2/5 m a^2 about every axis, no product of inertia
+  local m, a = 1e-6, 0.4e-3
+  local ins = drosophila():with{body = {{mass = m, a = a, b = a, c = a}}, chi0_deg = 30, mass = false, inertia = false}
+  T.rel(ins.Ixx, 0.4 * m * a * a, 1e-14); T.rel(ins.Iyy, 0.4 * m * a * a, 1e-14)
+  T.near(ins.Ixz, 0, 1e-30)
+  -- density form: rho 4/3 pi a b c
+  local ins2 = drosophila():with{body = {{density = 1000, a = a, b = a, c = a}}, chi0_deg = 0, mass = false, inertia = false}
+  T.rel(ins2.mass, 1000 * 4 / 3 * pi * a ^ 3, 1e-14)
+  -- dumbbell of two point-like spheres at +-d, chi0 = 45: Ixx = Izz, Ixz = (I_vert - I_long)/2
+  local d = 1e-3
+  local db = drosophila():with{body = {{mass = m, a = a, b = a, c = a, s = d}, {mass = m, a = a, b = a, c = a, s = -d}},
+    chi0_deg = 45, mass = false, inertia = false}
+  local Il, Iv = 2 * 0.4 * m * a * a, 2 * (0.4 * m * a * a + m * d * d)
+  T.rel(db.Ixx, (Il + Iv) / 2, 1e-13); T.rel(db.Izz, (Il + Iv) / 2, 1e-13)
+  T.rel(db.Ixz, (Iv - Il) / 2, 1e-13); T.rel(db.Iyy, Iv, 1e-13)
+end)
+
+------------------------------------------------------------------ blade elements
+test("blade elements: stroke-mean lift equals 1/4 rho R^3 cbar r2^2 Phi^2 n^2 G_M", function()
+  local ins = drosophila()
+  local l = ins:loads()
+  local G = ins:derivatives().G
+  local lift = 0.25 * 1.2 * 2.5e-3 ^ 3 * 0.8e-3 * 0.57 ^ 2 * rad(130) ^ 2 * 212 ^ 2 * G.G_M
+  T.rel(l.Z, lift, 1e-10)
+  T.near(l.X, 0, 1e-12 * lift); T.near(l.Y, 0, 1e-12 * lift)
+  T.near(l.L, 0, 1e-14 * lift); T.near(l.M, 0, 1e-14 * lift); T.near(l.N, 0, 1e-14 * lift)
+end)
+
+test("blade elements: instantaneous loads at mid-stroke (closed form)", function()
+  local ins = drosophila()
+  local l = ins:loads{t = 0}
+  local phidot = rad(130) / 2 * 2 * pi * 212
+  local q = 1.2 * 0.8e-3 * 2.5e-3 ^ 3 * 0.57 ^ 2 * phidot ^ 2 -- two wings x 1/2 rho c R^3 r2^2 phidot^2
+  local cl, cd = fd.aero(rad(30))
+  T.rel(l.Z, q * cl, 1e-12); T.rel(l.X, q * cd, 1e-12)   -- wings sweep backward at t = 0
+  T.near(l.Y, 0, 1e-12 * q)
+  T.rel(l.M, 0.3e-3 * l.X, 1e-10)                        -- drag at the hinge height l1
+  -- one period later: the same
+  local l2 = ins:loads{t = 1 / 212}
+  T.rel(l2.Z, l.Z, 1e-9)
+  T.err("expected a finite number", ins.loads, ins, {u = 0 / 0})
+  T.err("unknown field 'x'", ins.loads, ins, {x = 1})
+end)
+
+test("linearise: Jacobian equals the analytic derivatives where the models agree", function()
+  local ins = drosophila():with{rcp = false}   -- rcp = r3^3/r2^2 of the beta wing
+  local lin = ins:linearise()
+  for _, k in ipairs {"Xu", "Yv", "Mu", "Lv", "Nr"} do
+    T.rel(lin.numeric[k], lin.analytic[k], 1e-7, k)
+    T.ok(lin.abserr[k] < 1e-6 * math.abs(lin.analytic[k]), k .. " abserr")
+  end
+  -- control derivatives of the blade elements: the lever arm cos(phi) is kept,
+  -- so M_barPhi = N_dTheta = 1/4 K n^2 Phi^2 G_L (G_L = <CL w^2 cos phi>)
+  local d = ins:derivatives()
+  local bem = 0.25 * d.K * 212 ^ 2 * rad(130) ^ 2 * d.G.G_L
+  T.rel(lin.numeric.M_barPhi, bem, 1e-7); T.rel(lin.numeric.N_dTheta, bem, 1e-7)
+  -- the Jacobian's structure: no X force from roll rate, no L from u
+  T.near(lin.J[1][4], 0, 1e-9 * math.abs(d.Xu)); T.near(lin.J[4][1], 0, 1e-9 * math.abs(d.Lv))
+  T.ok(tostring(lin):find("analytic", 1, true))
+end)
+
+test("trim: lift = weight, against the closed form for n and Phi", function()
+  local ins = drosophila()
+  local G = ins:derivatives().G
+  local W = 0.96e-6 * 9.81
+  local c = 0.25 * 1.2 * 2.5e-3 ^ 3 * 0.8e-3 * 0.57 ^ 2 * G.G_M
+  local t, rep = ins:trim{vary = "n"}
+  T.rel(t.n, math.sqrt(W / (c * rad(130) ^ 2)), 1e-9)
+  T.rel(rep.lift, W, 1e-10)
+  T.near(rep.residual.Z, 0, 1e-9 * W)
+  local t2 = ins:trim{vary = "Phi"}
+  T.rel(t2.Phi, math.sqrt(W / (c * 212 ^ 2)), 1e-9)
+  T.rel(t2:hover().ratio, 1, 1e-9)
+  T.err("expected \"n\" or \"Phi\"", ins.trim, ins, {vary = "R"})
+  T.ok(tostring(rep):find("unbalanced", 1, true))
+end)
+
+------------------------------------------------------------------ batch
+test("derivatives_batch: scaling laws K ~ R^4 cbar, K1 ~ R^2 cbar, rates ~ n", function()
+  local ins = drosophila()
+  local d0 = ins:derivatives()
+  local R0 = ins.R
+  local b = fd.derivatives_batch(ins, {R = {R0, 2 * R0, R0}, n = {212, 212, 424}})
+  T.eq(b.n, 3)
+  T.rel(b.Lp[1], d0.Lp, 1e-14)
+  T.rel(b.Lp[2], 16 * d0.Lp, 1e-13); T.rel(b.Xu[2], 4 * d0.Xu, 1e-13)
+  T.rel(b.Nr[3], 2 * d0.Nr, 1e-13); T.rel(b.L_dPhi[3], 4 * d0.L_dPhi, 1e-13)
+  -- Phi changes: factors recomputed; Xu from the closed-form weights is not
+  -- needed, compare with the spec's G factors at 130 for the first item
+  local b2 = fd.derivatives_batch("drosophila", {Phi_deg = {130, 90, 130}})
+  T.rel(b2.Nr[1], d0.Nr, 1e-12); T.rel(b2.Nr[3], d0.Nr, 1e-12)
+  T.ok(math.abs(b2.Nr[2]) < math.abs(d0.Nr))
+  T.err("item 2: insect: field 'R' is -1", fd.derivatives_batch, ins, {R = {R0, -1}})
+  T.err("has 1 values, expected 2", fd.derivatives_batch, ins, {R = {R0, R0}, n = {1}})
+  T.err("unknown field 'Rr'", fd.derivatives_batch, ins, {Rr = {1}})
+end)
+
+------------------------------------------------------------------ description and errors
+test("description: degrees, aliases, defaults, with", function()
+  local ins = drosophila()
+  T.rel(ins.Phi, rad(130), 1e-15); T.rel(ins.Psi_a, rad(60), 1e-15)
+  local w = ins:with{Phi = rad(120), alpha_mid_deg = 40}
+  T.rel(w.Phi, rad(120), 1e-15); T.rel(w.Psi_a, rad(50), 1e-15)
+  T.eq(ins.Phi, rad(130)) -- unchanged
+  T.eq(w.name, "drosophila'")
+  -- Ellington's relation when r2 is absent
+  local e = ins:with{r2 = false, rcp = false, r1 = 0.5}
+  T.rel(e.r2, 0.929 * 0.5 ^ 0.732, 1e-14)
+  T.rel(e.rcp, e.r3 ^ 3 / e.r2 ^ 2, 1e-14)
+  T.ok(tostring(ins):find("mg", 1, true) and tostring(ins):find("Hz", 1, true))
+  T.eq(getmetatable(ins), fd.Insect); T.eq(fd.Insect.__name, "flapdyn.Insect")
+  T.eq(ins.g, 9.81); T.eq(ins.rho, 1.2)
+end)
+
+test("validation: one clear error for each bad description", function()
+  local ins = drosophila()
+  T.err("insect: field 'R' is -0.0025, expected a positive length in m", ins.with, ins, {R = -0.0025})
+  T.err("field 'n' is 0, expected a positive frequency in Hz", ins.with, ins, {n = 0})
+  T.err("field 'cbar' is nan, expected a positive length", ins.with, ins, {cbar = 0 / 0})
+  T.err("field 'rho' is inf", ins.with, ins, {rho = math.huge})
+  T.err("field 'R' is 'big', expected a positive length", ins.with, ins, {R = "big"})
+  T.err("unknown field 'Rr' (a typo?)", ins.with, ins, {Rr = 1})
+  T.err("unknown preset 'bee', expected one of: drosophila, paper", fd.insect, "bee")
+  T.err("expected a preset name", fd.insect, 42)
+  local d = {}
+  for k, v in pairs(require "flapdyn.species.drosophila") do d[k] = v end
+  d.R = nil
+  T.err("field 'R' is missing, expected a positive length in m", fd.insect, d)
+  local d2 = {}
+  for k, v in pairs(d) do d2[k] = v end
+  d2.R, d2.Phi = 2.5e-3, 2
+  T.err("fields 'Phi' and 'Phi_deg' are both given", fd.insect, d2)
+  T.err("field 'Phi_deg' is 400", ins.with, ins, {Phi_deg = 400})
+  T.err("field 'Psi_a_deg' is 100", ins.with, ins, {Psi_a_deg = 100})
+  T.err("expected r1 < r2 < sqrt(r1)", ins.with, ins, {r2 = 0.9})
+  T.err("field 'r3' is 0.5", ins.with, ins, {r3 = 0.5})
+  T.err("field 'rcp' is 1.5", ins.with, ins, {rcp = 1.5})
+  T.err("inertia: field 'Ixx' is -1", ins.with, ins, {inertia = {Ixx = -1, Iyy = 1, Izz = 1}})
+  T.err("expected |Ixz| < sqrt(Ixx Izz)", ins.with, ins, {inertia = {Ixx = 1, Iyy = 1, Izz = 1, Ixz = 2}})
+  T.err("body[1]: field 'a' is -1", ins.with, ins, {body = {{mass = 1, a = -1, b = 1, c = 1}}, chi0_deg = 0})
+  T.err("field 'chi0_deg' (or 'chi0') is missing", ins.with, ins, {body = {{mass = 1, a = 1, b = 1, c = 1}}, chi0_deg = false})
+  T.err("field 'aero' is 'xfoil'", ins.with, ins, {aero = "xfoil"})
+  T.err("insect: aero table: CD[2] is -1, expected a drag coefficient >= 0", ins.with, ins, {aero = {alpha_deg = {0, 30, 60, 90}, CL = {0, 1, 1, 0}, CD = {0, -1, 1, 2}}})
+  T.err("insect: aero table covers 10..90 deg, expected it to cover 0..90 deg", ins.with, ins, {aero = {alpha_deg = {10, 30, 60, 90}, CL = {0, 1, 1, 0}, CD = {0, 1, 1, 2}}})
+  T.err("aero: CL(0) raised", ins.with, ins, {aero = {CL = function() error("boom") end, CD = function() return 1 end}})
+  T.err("aero: CL(0 rad) returned nan", ins.with, ins, {aero = {CL = function() return 0 / 0 end, CD = function() return 1 end}})
+  T.err("expected a table of changed fields", ins.with, ins, 3)
+  -- nothing was changed by the failures
+  T.eq(ins.R, 2.5e-3)
+end)
+
+test("every public insect function is documented", function()
+  for _, name in ipairs {"insect", "stroke_factors", "aero", "derivatives_batch", "ellington_r2", "ellington_r3"} do
+    T.ok(fd._docs[fd[name]], "flapdyn." .. name)
+  end
+  for _, m in ipairs {"with", "derivatives", "inertia", "mass_properties", "loads", "linearise",
+    "linearize", "hover", "trim"} do
+    T.ok(fd._docs[fd.Insect[m]], "Insect:" .. m)
+  end
+end)
