@@ -202,7 +202,9 @@ do
     flops = 10 * 6 ^ 3, flops_note = "10 n^3 = 2160 flop/matrix (Hessenberg + Francis QR, eigenvalues only)",
     impls = {
       {name = "flapdyn", cmd = FD .. " " .. B("w1_sweep.lua") .. " " .. n},
-      {name = "numpy eigvals, 1 core", peer = "py", target = 3, cmd = PYC(1) .. " " .. B("w1_sweep.py") .. " " .. n .. " 1"},
+      {name = "flapdyn, 1 thread", fd = true, cmd = FD .. " " .. B("w1_sweep.lua") .. " " .. n .. " 1"},
+      {name = "numpy eigvals, 1 core", peer = "py", target = 3, vs = "flapdyn, 1 thread",
+       cmd = PYC(1) .. " " .. B("w1_sweep.py") .. " " .. n .. " 1"},
       {name = ("numpy eigvals, %d threads"):format(NCPU), peer = "py", target = 5,
        cmd = PYC(NCPU) .. " " .. B("w1_sweep.py") .. " " .. n .. " " .. NCPU},
       {name = "Octave eig loop", peer = "oct", target = 50, max_reps = 3, cmd = OCT .. " " .. B("w1_sweep.m") .. " " .. n},
@@ -235,6 +237,8 @@ do
     flops_note = "280 flop per right-hand-side evaluation x evaluations per run (reported by flapdyn, else scipy DOP853)",
     impls = {
       {name = "flapdyn", cmd = FD .. " " .. B("w2_sim.lua") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. S .. "," .. So},
+      {name = "flapdyn, 1 thread", fd = true,
+       cmd = FD .. " " .. B("w2_sim.lua") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. S .. "," .. So .. " 1"},
       {name = "scipy solve_ivp DOP853 per run", peer = "py", target = 100, max_reps = 3, subset = S,
        cmd = PYC(1) .. " " .. B("w2_sim.py") .. " " .. q(tmp .. "/w2_x0.csv") .. " per-run " .. S},
       {name = "scipy solve_ivp DOP853 stacked", peer = "py", target = 10,
@@ -369,6 +373,13 @@ local function run_workload(w)
   local ref = impls[1]
   if ref and ref.name ~= "flapdyn" then ref = nil end
   local fd_per = ref and not ref.err and ref.res and median(ref.times) / ref.res.n or nil
+  -- a peer may be compared with another flapdyn row (vs = its name), e.g.
+  -- numpy on one core with flapdyn on one thread
+  local function per_of(name)
+    for _, im in ipairs(impls) do
+      if im.name == name and im.res and not im.err then return median(im.times) / im.res.n end
+    end
+  end
   both("| implementation | items | median time | per " .. w.unit .. " | peer/flapdyn | target | checksum | agrees |")
   both("|---|---|---|---|---|---|---|---|")
   for _, im in ipairs(impls) do
@@ -379,13 +390,16 @@ local function run_workload(w)
       local t = median(im.times)
       local per = t / r.n
       local ratio, verdict = "-", "-"
-      if im ~= ref and fd_per then
-        local x = per / fd_per
-        ratio = ("%.3gx"):format(x)
+      local base = im.vs and per_of(im.vs) or fd_per
+      if im.fd then
+        ratio = ("%.3gx (vs flapdyn)"):format(per / fd_per)
+      elseif im ~= ref and base then
+        local x = per / base
+        ratio = ("%.3gx%s"):format(x, im.vs and (" vs " .. im.vs) or "")
         if im.target then
           verdict = (x >= im.target and "met" or "MISSED") .. (" (>= %gx)"):format(im.target)
-          summary[#summary + 1] = ("%s vs %s: %.3gx, target %gx: %s"):format(w.id, im.name, x, im.target,
-            x >= im.target and "met" or "MISSED")
+          summary[#summary + 1] = ("%s: %s vs %s: %.3gx, target %gx: %s"):format(w.id, im.name, im.vs or "flapdyn", x,
+            im.target, x >= im.target and "met" or "MISSED")
         end
       elseif im.target then
         verdict = (">= %gx (no flapdyn figure)"):format(im.target)
@@ -462,9 +476,11 @@ local function run_workload(w)
     end
     if flops then
       local lb = flops / peak
-      both(("- fraction of peak (flapdyn): %s; lower bound %s per %s at %.1f Gflop/s -> %.2g%% of one core's peak%s")
-        :format(w.flops_note, fmt_time(lb), w.unit, peak / 1e9, 100 * lb / fd_per,
-          ref.res.threads and ("; flapdyn used %s threads"):format(ref.res.threads) or ""))
+      local one = per_of("flapdyn, 1 thread")
+      local which = one and "flapdyn on 1 thread" or
+        ("flapdyn" .. (ref.res.threads and (" on %s threads"):format(ref.res.threads) or ""))
+      both(("- fraction of peak (%s): %s; lower bound %s per %s at %.1f Gflop/s -> %.2g%% of one core's peak")
+        :format(which, w.flops_note, fmt_time(lb), w.unit, peak / 1e9, 100 * lb / (one or fd_per)))
     end
   end
   both("- commands:")
