@@ -31,6 +31,7 @@ static void pushcvec(lua_State *L, const double *wr, const double *wi, size_t n)
 /* _sweep(A0, {D1..Dk}, {values1..valuesk}, threads, general)
    -> re (npts x n Matrix), im, abscissa (npts x 1), info */
 static int l_sweep(lua_State *L) {
+  lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A0 = square(L, 1, "A");
   luaL_checktype(L, 2, LUA_TTABLE);
   luaL_checktype(L, 3, LUA_TTABLE);
@@ -97,6 +98,7 @@ static const char *const trkind[] = {"", "oscillatory", "real", "unstable", "sta
 
 /* _transitions(A0, D, values, zero_tol) -> {{kind=, value=, re=, im=, block=}, ...} */
 static int l_transitions(lua_State *L) {
+  lua_settop(L, 4); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A0 = square(L, 1, "A");
   lfd_matrix *D = lfd_tomatrix(L, 2, 0);
   if (D->rows != A0->rows || D->cols != A0->cols)
@@ -153,6 +155,7 @@ static int l_pbh(lua_State *L) {
 
 /* _care(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */
 static int l_care(lua_State *L) {
+  lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A = square(L, 1, "A");
   size_t n = A->rows;
   lfd_matrix *B = inputs(L, 2, n);
@@ -200,6 +203,7 @@ static int l_lyap(lua_State *L) {
 
 /* _place(A, B, poles, maxiter) -> K, achieved poles, cond */
 static int l_place(lua_State *L) {
+  lua_settop(L, 4); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A = square(L, 1, "A");
   size_t n = A->rows;
   lfd_matrix *B = inputs(L, 2, n);
