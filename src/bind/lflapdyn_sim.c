@@ -306,6 +306,16 @@ static void getmat(lua_State *L, int idx, const char *field, size_t r, size_t c,
     return;
   }
   int top = lua_gettop(L);
+  if (c == 1) { /* a vector: flat table or n x 1 / 1 x n Matrix */
+    size_t nv;
+    double *v = lfd_tovector(L, top, &nv);
+    if (nv != r)
+      luaL_error(L, "model field '%s' has %I elements, expected %I", field, (lua_Integer)nv,
+                 (lua_Integer)r);
+    memcpy(out, v, sizeof(double) * r);
+    lua_settop(L, top - 1);
+    return;
+  }
   lfd_matrix *m = lfd_tomatrix(L, top, 0);
   if (m->rows * m->cols == r * c && (m->rows == r || c == 1 || r == 1))
     memcpy(out, m->d, sizeof(double) * r * c);
@@ -467,7 +477,7 @@ static int l_rot3_batch(lua_State *L) {
 static int l_uniform(lua_State *L) {
   lua_Integer seed = luaL_checkinteger(L, 1), n = luaL_checkinteger(L, 2);
   luaL_argcheck(L, seed >= 0, 1, "seed must be >= 0");
-  luaL_argcheck(L, n >= 1 && n <= (lua_Integer)LFD_MAXELEMS, 2, "count out of range");
+  luaL_argcheck(L, n >= 1 && n <= 10000000, 2, "count out of range 1..10000000");
   double lo = luaL_checknumber(L, 3), hi = luaL_checknumber(L, 4);
   lfd_matrix *m = lfd_newmatrix(L, (size_t)n, 1);
   flapdyn_err err;

@@ -72,6 +72,10 @@ int flapdyn_delay_roots(size_t n, const double *A0, const double *A1, double tau
   if (N < 2 || N > 200)
     return flapdyn_fail(err, FLAPDYN_EINVAL, "collocation degree is %zu, expected 2..200", N);
   size_t M = n * (N + 1);
+  if (M > 1200)
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "order %zu x (degree %zu + 1) = %zu exceeds 1200, expected a smaller N",
+                        n, N, M);
   double *w = malloc(sizeof(double) * 2 * M);
   if (w == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory");
   size_t Mo;
@@ -116,6 +120,10 @@ int flapdyn_delay_margin(size_t n, const double *A0, const double *A1, double ta
   if (N < 2 || N > 200)
     return flapdyn_fail(err, FLAPDYN_EINVAL, "collocation degree is %zu, expected 2..200", N);
   size_t M = n * (N + 1);
+  if (M > 400)
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "order %zu x (degree %zu + 1) = %zu exceeds 400, expected a smaller N",
+                        n, N, M);
   double *w = malloc(sizeof(double) * 2 * M);
   if (w == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory");
   double a, om;

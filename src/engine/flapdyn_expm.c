@@ -98,11 +98,10 @@ int flapdyn_expm(size_t n, const double *A, double *E, flapdyn_err *err) {
 int flapdyn_lsim(size_t n, size_t m, const double *A, const double *B, const double *x0,
                  size_t nt, const double *t, const double *U, int foh, double *X,
                  flapdyn_err *err) {
-  if (n == 0 || n > FLAPDYN_EXPM_MAXN / 3)
-    return flapdyn_fail(err, FLAPDYN_EINVAL, "system order is %zu, expected 1..%d", n,
-                        FLAPDYN_EXPM_MAXN / 3);
+  if (n == 0 || n > 200)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "system order is %zu, expected 1..200", n);
   if (U == NULL || B == NULL) m = 0;
-  if (m > n + FLAPDYN_EXPM_MAXN / 3)
+  if (m > 200)
     return flapdyn_fail(err, FLAPDYN_EINVAL, "input count %zu is too large", m);
   if (nt < 1) return flapdyn_fail(err, FLAPDYN_EINVAL, "times is empty, expected >= 1 time");
   int st = flapdyn_check_finite("A", n, n, A, err);

@@ -176,7 +176,11 @@ int flapdyn_ode_run(flapdyn_ode *w, flapdyn_ode_fn f, void *ctx, const double *y
   double span = t[nt - 1] - t[0];
   double h = o->h > 0 ? o->h : (o->method == FLAPDYN_ODE_RK4 ? span / 10000 : 1e-6 * span);
   if (o->hmax > 0 && h > o->hmax) h = o->hmax;
-  size_t max_steps = o->max_steps ? o->max_steps : 100000000;
+  size_t max_steps = o->max_steps ? o->max_steps : 10000000;
+  if (o->method == FLAPDYN_ODE_RK4 && span / h > (double)max_steps)
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "rk4 with h = %g s over %g s needs %.3g steps, more than max_steps = %zu",
+                        h, span, span / h, max_steps);
   size_t ib = 0; /* next breakpoint */
   while (ib < o->nbreaks && o->breaks[ib] <= t[0]) ib++;
   double tc = t[0];

@@ -43,7 +43,7 @@ typedef struct flapdyn_ode_opts {
   double h;          /* fixed step of rk4, and first trial step of the others
                         (0: rk4 uses span/10000, adaptive ones 1e-6 * span) */
   double hmax;       /* largest step (0: unlimited) */
-  size_t max_steps;  /* 0: 10^8 */
+  size_t max_steps;  /* 0: 10^7 */
   const double *breaks; /* optional sorted breakpoints */
   size_t nbreaks;
   flapdyn_ode_stepfn on_step; /* may be NULL; gets the ctx of the rhs */

@@ -128,14 +128,21 @@ typedef struct rot_run {
   /* batch statistics */
   int want_stats;
   double peak[3], thr, settle, prev_t, prev_w;
+  double ref[3]; /* last accepted angles: branch of phi, psi for quaternions */
+  int fast;       /* c = c0 + K x without law, delay or saturation: tau += GK x + Gc0 */
+  double GK[18], Gc0[3];
 } rot_run;
 
 static void y_to_x(const rot_run *r, const double *y, double *x) {
   x[0] = y[0];
   x[1] = y[1];
   x[2] = y[2];
-  if (r->n == 7) flapdyn_quat_to_euler(y + 3, x + 3);
-  else {
+  if (r->n == 7) {
+    flapdyn_quat_to_euler(y + 3, x + 3);
+    /* continuous angles: the 2 pi branch nearest the last accepted step */
+    x[3] += TWO_PI * round((r->ref[0] - x[3]) / TWO_PI);
+    x[5] += TWO_PI * round((r->ref[2] - x[5]) / TWO_PI);
+  } else {
     x[3] = y[3];
     x[4] = y[4];
     x[5] = y[5];
@@ -176,10 +183,20 @@ static void hist_at(const rot_run *r, double ts, double *x) {
     if (r->ht[mid] <= ts) lo = mid;
     else hi = mid;
   }
-  size_t a = lo > 0 ? lo - 1 : 0, b = a + 3;
-  if (b > nh - 1) {
-    b = nh - 1;
-    a = b >= 3 ? b - 3 : 0;
+  /* stencil of up to 4 points inside the delay segment [t0 + k tau, t0 + (k+1) tau]
+     that holds ts: the history's derivatives jump at the multiples of tau */
+  double tau = r->m->delay;
+  double kseg = floor((ts - r->t0) / tau);
+  double s0 = kseg >= 3 ? -INFINITY : r->t0 + kseg * tau - 1e-12 * tau;
+  double s1 = kseg >= 3 ? INFINITY : r->t0 + (kseg + 1) * tau + 1e-12 * tau;
+  size_t first = lo, last = hi;
+  while (first > 0 && r->ht[first - 1] >= s0 && lo - (first - 1) <= 3) first--;
+  while (last + 1 < nh && r->ht[last + 1] <= s1 && (last + 1) - hi <= 3) last++;
+  if (r->ht[first] < s0) first = lo; /* lo itself is before the segment: linear */
+  size_t a = lo > first ? lo - 1 : first, b = a + 3;
+  if (b > last) {
+    b = last;
+    a = b >= first + 3 ? b - 3 : first;
   }
   for (int i = 0; i < 6; i++) x[i] = 0;
   for (size_t j = a; j <= b; j++) {
@@ -225,7 +242,19 @@ static int rot_rhs(double t, const double *y, double *dy, void *ctx) {
   double tau[3];
   for (int i = 0; i < 3; i++)
     tau[i] = m->D[i * 3] * w[0] + m->D[i * 3 + 1] * w[1] + m->D[i * 3 + 2] * w[2];
-  if (r->control) {
+  if (r->fast) {
+    double xq[6];
+    const double *x = y;
+    if (r->n == 7) {
+      y_to_x(r, y, xq);
+      x = xq;
+    }
+    for (int i = 0; i < 3; i++) {
+      const double *g = r->GK + 6 * i;
+      tau[i] += r->Gc0[i] + g[0] * x[0] + g[1] * x[1] + g[2] * x[2] + g[3] * x[3] +
+                g[4] * x[4] + g[5] * x[5];
+    }
+  } else if (r->control) {
     double x[6], c[3];
     y_to_x(r, y, x);
     int st = control_at(r, t, x, c);
@@ -258,7 +287,8 @@ static int rot_rhs(double t, const double *y, double *dy, void *ctx) {
     dy[5] = w[2];
     break;
   case FLAPDYN_ROT_EULER: {
-    double sp = sin(y[3]), cp = cos(y[3]), ct = cos(y[4]), tt = tan(y[4]);
+    double sp = sin(y[3]), cp = cos(y[3]), st = sin(y[4]), ct = cos(y[4]);
+    double tt = st / ct;
     double a = w[1] * sp + w[2] * cp;
     dy[3] = w[0] + a * tt;
     dy[4] = w[1] * cp - w[2] * sp;
@@ -281,6 +311,9 @@ static int rot_step(double t, const double *y, void *ctx) {
   rot_run *r = ctx;
   double x[6];
   y_to_x(r, y, x);
+  r->ref[0] = x[3];
+  r->ref[1] = x[4];
+  r->ref[2] = x[5];
   if (r->m->delay > 0 && hist_push(r, t, x)) {
     r->status = FLAPDYN_ENOMEM;
     return 1;
@@ -306,8 +339,20 @@ static int run_init(rot_run *r, const flapdyn_rot3 *m, flapdyn_err *err) {
   inv3(m->I, r->Iinv);
   r->n = m->form == FLAPDYN_ROT_QUATERNION ? 7 : 6;
   r->control = m->has_K || m->law != NULL || m->c0[0] != 0 || m->c0[1] != 0 || m->c0[2] != 0;
+  int sat = 0;
   for (int i = 0; i < 3; i++)
-    if (isfinite(m->cmin[i]) || isfinite(m->cmax[i])) r->control = 1;
+    if (isfinite(m->cmin[i]) || isfinite(m->cmax[i])) sat = r->control = 1;
+  r->fast = r->control && !sat && m->law == NULL && m->delay == 0;
+  for (int i = 0; i < 3; i++) {
+    r->Gc0[i] = 0;
+    for (int k = 0; k < 3; k++) r->Gc0[i] += m->G[3 * i + k] * m->c0[k];
+    for (int j = 0; j < 6; j++) {
+      double s = 0;
+      if (m->has_K)
+        for (int k = 0; k < 3; k++) s += m->G[3 * i + k] * m->K[6 * k + j];
+      r->GK[6 * i + j] = s;
+    }
+  }
   return FLAPDYN_OK;
 }
 
@@ -320,6 +365,7 @@ static void run_free(rot_run *r) {
 /* Reset r for a run from x0 at t0; fill y0 (n). */
 static int run_start(rot_run *r, const double *x0, double t0, double *y0) {
   for (int i = 0; i < 6; i++) r->x0[i] = x0[i];
+  for (int i = 0; i < 3; i++) r->ref[i] = x0[3 + i];
   r->t0 = t0;
   r->nh = 0;
   r->status = FLAPDYN_OK;
@@ -412,13 +458,10 @@ int flapdyn_rot3_simulate(const flapdyn_rot3 *m, const double *x0, size_t nt,
     goto done;
   }
   if (st) goto done;
-  for (size_t k = 0; k < nt; k++) {
+  for (int i = 0; i < 3; i++) r.ref[i] = x0[3 + i];
+  for (size_t k = 0; k < nt; k++) { /* continuous angles, sample to sample */
     y_to_x(&r, Y + k * r.n, X + k * 6);
-    if (k > 0 && r.n == 7) /* continuous angles */
-      for (int i = 3; i < 6; i += 2) {
-        double d = X[k * 6 + i] - X[(k - 1) * 6 + i];
-        X[k * 6 + i] -= TWO_PI * round(d / TWO_PI);
-      }
+    for (int i = 0; i < 3; i++) r.ref[i] = X[k * 6 + 3 + i];
   }
   if (C != NULL) {
     for (size_t k = 0; k < nt; k++) {

@@ -1,0 +1,399 @@
+-- tests/lua/test_sim.lua: integrators, exact LTI responses, 3-DOF rotation,
+-- delay, saturation, batches, Floquet, trajectories.  Every expected number
+-- comes from the paper (Eq. 1, Table 3-4), the spec (model.md section 7) or a
+-- closed form written out here -- never from flapdyn's earlier output.
+local fd = flapdyn
+local pi = math.pi
+local exp = math.exp
+
+-- Paper Eq. 1 and Tables 3-4 (SI)
+local Ixx, Iyy, Izz, Ixz = 0.3058e-12, 0.5060e-12, 0.3058e-12, 0.1913e-12
+local Lp, Mq, Nr = -7.55e-12, -3.77e-12, -26.55e-12
+local LdP, MbP, NdT = 1.22e-8, 1.63e-8, 1.63e-8
+local body = {Ixx = Ixx, Iyy = Iyy, Izz = Izz, Ixz = Ixz, Lp = Lp, Mq = Mq, Nr = Nr,
+  L_dPhi = LdP, M_barPhi = MbP, N_dTheta = NdT}
+local det = Ixx * Izz - Ixz * Ixz
+local C1, C2, C3, C4 = Ixz / det, Ixx / det, 1 / Iyy, Izz / det
+
+-- attitude model A_a, B_a (spec section 6), built here from the C-constants
+local function attitude_ss()
+  return fd.ss {
+    A = {{C4 * Lp, 0, C1 * Nr, 0, 0, 0}, {0, C3 * Mq, 0, 0, 0, 0}, {C1 * Lp, 0, C2 * Nr, 0, 0, 0},
+      {1, 0, 0, 0, 0, 0}, {0, 1, 0, 0, 0, 0}, {0, 0, 1, 0, 0, 0}},
+    B = {{C4 * LdP, C1 * NdT, 0}, {0, 0, C3 * MbP}, {C1 * LdP, C2 * NdT, 0},
+      {0, 0, 0}, {0, 0, 0}, {0, 0, 0}},
+    states = {"p", "q", "r", "phi", "theta", "psi"}, inputs = {"dPhi", "dTheta", "barPhi"},
+  }
+end
+
+local tight = {rtol = 1e-12, atol = 1e-15}
+
+local function final_closed_form(p0, q0, r0)
+  return (Ixx * p0 - Ixz * r0) / math.abs(Lp), Iyy * q0 / math.abs(Mq), (Izz * r0 - Ixz * p0) / math.abs(Nr)
+end
+
+----------------------------------------------------------------- linear runs
+test("linear runs reach -D^-1 I w0 within 1e-8 rad (ODE and expm)", function()
+  local sys = attitude_ss()
+  for _, w in ipairs {{10, 0, 0}, {0, 10, 0}, {0, 0, 10}, {5, -5, 5}} do
+    local ephi, eth, epsi = final_closed_form(w[1], w[2], w[3])
+    local tr = fd.simulate {body = body, omega0 = w, t = 4, n = 3, form = "linear",
+      rtol = 1e-12, atol = 1e-15}
+    local f = tr:final()
+    T.near(f.phi, ephi, 1e-8, "phi (ode)")
+    T.near(f.theta, eth, 1e-8, "theta (ode)")
+    T.near(f.psi, epsi, 1e-8, "psi (ode)")
+    local li = sys:initial({w[1], w[2], w[3], 0, 0, 0}, 4, {n = 3}):final()
+    T.near(li.phi, ephi, 1e-8, "phi (expm)")
+    T.near(li.theta, eth, 1e-8, "theta (expm)")
+    T.near(li.psi, epsi, 1e-8, "psi (expm)")
+  end
+end)
+
+test("linear final angles match the spec's printed degrees", function()
+  local f = fd.simulate {body = body, omega0 = {10, 0, 0}, t = 4, n = 2, form = "linear", rtol = 1e-12, atol = 1e-15}:final()
+  T.near(fd.deg(f.phi), 23.2067, 1e-4)
+  T.near(fd.deg(f.psi), -4.1283, 1e-4)
+  f = fd.simulate {body = body, omega0 = {0, 10, 0}, t = 4, n = 2, form = "linear", rtol = 1e-12, atol = 1e-15}:final()
+  T.near(fd.deg(f.theta), 76.9010, 1e-4)
+  f = fd.simulate {body = body, omega0 = {0, 0, 10}, t = 4, n = 2, form = "linear", rtol = 1e-12, atol = 1e-15}:final()
+  T.near(fd.deg(f.phi), -14.5175, 1e-4)
+  T.near(fd.deg(f.psi), 6.5993, 1e-4)
+end)
+
+test("rate-block decay: time constants 6.196, 45.825, 134.218 ms", function()
+  -- pitch: q(t) = q0 exp(C3 Mq t)
+  local tr = fd.simulate {body = body, omega0 = {0, 10, 0}, t = {0, 0.05, 0.1}, form = "linear", rtol = 1e-12, atol = 1e-15}
+  local tau_q = -0.1 / math.log(tr.q[3] / 10)
+  T.near(tau_q * 1e3, 134.218, 1e-3)
+  -- roll/yaw block M = [[C4 Lp, C1 Nr], [C1 Lp, C2 Nr]]: closed-form 2x2 exponential
+  local a, b, c, d = C4 * Lp, C1 * Nr, C1 * Lp, C2 * Nr
+  local tr2, dt = (a + d) / 2, math.sqrt(((a - d) / 2) ^ 2 + b * c)
+  local l1, l2 = tr2 + dt, tr2 - dt
+  T.near(-1e3 / l1, 45.825, 1e-3)
+  T.near(-1e3 / l2, 6.196, 1e-3)
+  local ts = {0, 0.002, 0.01, 0.05, 0.2}
+  local run = fd.simulate {body = body, omega0 = {10, 0, 0}, t = ts, form = "linear", rtol = 1e-12, atol = 1e-15}
+  for k, t in ipairs(ts) do
+    local e1, e2 = exp(l1 * t), exp(l2 * t)
+    -- e^{Mt} = (e1 (M - l2 I) - e2 (M - l1 I)) / (l1 - l2), applied to (10, 0)
+    local p = (e1 * (a - l2) - e2 * (a - l1)) / (l1 - l2) * 10
+    local r = (e1 * c - e2 * c) / (l1 - l2) * 10
+    T.near(run.p[k], p, 1e-9 * 10, "p at t=" .. t)
+    T.near(run.r[k], r, 1e-9 * 10, "r at t=" .. t)
+  end
+end)
+
+----------------------------------------------------------------- nonlinear
+test("Euler-angle and quaternion runs agree within 1e-7 rad", function()
+  for _, w in ipairs {{10, 0, 0}, {0, 0, 10}, {5, -5, 5}} do
+    local ts = {0, 0.01, 0.05, 0.2, 0.5, 1, 2}
+    local e = fd.simulate {body = body, omega0 = w, t = ts, form = "euler", rtol = 1e-12, atol = 1e-15}
+    local q = fd.simulate {body = body, omega0 = w, t = ts, form = "quaternion", rtol = 1e-12, atol = 1e-15}
+    for k = 1, #ts do
+      for _, s in ipairs {"phi", "theta", "psi"} do T.near(q[s][k], e[s][k], 1e-7, s) end
+      for _, s in ipairs {"p", "q", "r"} do T.near(q[s][k], e[s][k], 1e-7, s) end
+    end
+  end
+end)
+
+test("nonlinear roll: gyroscopic pitch rate reaches -0.473 rad/s (spec section 7)", function()
+  local tr = fd.simulate {body = body, omega0 = {10, 0, 0}, t = 0.3, n = 3001, rtol = 1e-12, atol = 1e-15}
+  local qmin = 0
+  for i = 1, #tr.q do qmin = math.min(qmin, tr.q[i]) end
+  T.near(qmin, -0.473, 0.0005)
+end)
+
+test("pure pitch is exactly linear (nonlinear = closed form)", function()
+  local tr = fd.simulate {body = body, omega0 = {0, 10, 0}, t = {0, 0.1, 1}, rtol = 1e-12, atol = 1e-15}
+  for k, t in ipairs {0, 0.1, 1} do
+    T.near(tr.q[k], 10 * exp(C3 * Mq * t), 1e-9)
+    T.near(tr.theta[k], 10 / (C3 * -Mq) * (1 - exp(C3 * Mq * t)), 1e-9)
+  end
+end)
+
+test("rk8pd vs rkf45 vs rk4 agree within their tolerances", function()
+  local ts = {0, 0.1, 0.5, 2}
+  local a = fd.simulate {body = body, omega0 = {5, -5, 5}, t = ts, rtol = 1e-12, atol = 1e-15}
+  local b = fd.simulate {body = body, omega0 = {5, -5, 5}, t = ts, method = "rkf45", rtol = 1e-10, atol = 1e-12}
+  local c = fd.simulate {body = body, omega0 = {5, -5, 5}, t = ts, method = "rk4", h = 1e-5}
+  T.ok(a.method == "rk8pd" and b.steps > a.steps, "rkf45 needs more steps than rk8pd")
+  for k = 1, #ts do
+    for _, s in ipairs {"phi", "theta", "psi"} do
+      T.near(b[s][k], a[s][k], 1e-7, s .. " rkf45")
+      T.near(c[s][k], a[s][k], 1e-6, s .. " rk4 h=1e-5 (spec: better than 1e-6 rad)")
+    end
+  end
+end)
+
+test("exact exponential and ODE of the same closed loop agree within 1e-9", function()
+  local sys = attitude_ss()
+  local K = {k1 = -1e-4, k2 = -1e-3, k3 = -2e-4, k4 = -1e-3, k5 = -1e-4, k6 = -1e-3}
+  local cl = sys:feedback(K)
+  local ts = {0, 0.01, 0.1, 0.5, 1}
+  local x0 = {3, -2, 1, 0.1, -0.05, 0.02}
+  local ex = cl:initial(x0, ts)
+  local od = fd.simulate {body = body, x0 = x0, t = ts, form = "linear", K = K, rtol = 1e-12, atol = 1e-15}
+  for k = 1, #ts do
+    for _, s in ipairs(sys.states) do T.near(od[s][k], ex[s][k], 1e-9, s) end
+  end
+  -- the applied controls are c = K x
+  local Km = fd.paper_gains(K)
+  local f = od:final()
+  T.near(f.dPhi, Km[1][1] * f.p + Km[1][4] * f.phi, 1e-15)
+end)
+
+----------------------------------------------------------------- delay, saturation, torques
+test("sensing delay: pure pitch with rate feedback follows the method of steps", function()
+  -- Iyy q' = Mq' q(t - tau) with Mq' = M_barPhi k3 (D's Mq = 0), history q0
+  local k3, tau = -2e-4, 0.01
+  local b2 = {Ixx = Ixx, Iyy = Iyy, Izz = Izz, Ixz = Ixz, Lp = Lp, Mq = 0, Nr = Nr, M_barPhi = MbP}
+  local a = MbP * k3 / Iyy
+  local ts = {0, 0.005, 0.01, 0.015, 0.02}
+  local tr = fd.simulate {body = b2, omega0 = {0, 1, 0}, t = ts, K = {k3 = k3}, delay = tau,
+    history = "initial", rtol = 1e-12, atol = 1e-15}
+  for k, t in ipairs(ts) do
+    local q = 1 + a * t
+    if t > tau then q = q + a * a * (t - tau) ^ 2 / 2 end
+    T.near(tr.q[k], q, 1e-9, "t=" .. t)
+  end
+  -- zero history: no control until tau
+  local z = fd.simulate {body = b2, omega0 = {0, 1, 0}, t = {0, 0.005, 0.015}, K = {k3 = k3}, delay = tau, rtol = 1e-12, atol = 1e-15}
+  T.near(z.q[2], 1, 1e-12)
+  T.near(z.q[3], 1 + a * 0.005, 1e-9)
+end)
+
+test("saturation clamps the control (closed form)", function()
+  local lim = 0.01
+  local tr = fd.simulate {body = body, t = {0, 0.05, 0.3}, c0 = {0, 0, 1}, saturation = {barPhi = lim}, rtol = 1e-12, atol = 1e-15}
+  T.near(tr.barPhi[2], lim, 0)
+  local qinf = -MbP * lim / Mq
+  for k, t in ipairs {0, 0.05, 0.3} do T.near(tr.q[k], qinf * (1 - exp(C3 * Mq * t)), 1e-9) end
+  local tr2 = fd.simulate {body = body, t = 0.1, n = 3, c0 = {0, 0, -1}, saturation = {barPhi_deg = {-2, 5}}}
+  T.near(tr2.barPhi[3], fd.rad(-2), 1e-15)
+end)
+
+test("torque pulse and angular impulse (closed forms)", function()
+  local M0, t_on, t_off = 1e-11, 0.1, 0.2
+  local ts = {0, 0.1, 0.15, 0.2, 0.5}
+  local tr = fd.simulate {body = body, t = ts, torque = {0, M0, 0}, t_on = t_on, t_off = t_off, rtol = 1e-12, atol = 1e-15}
+  local qinf, lam = -M0 / Mq, C3 * Mq
+  local q_off = qinf * (1 - exp(lam * (t_off - t_on)))
+  local expect = {0, 0, qinf * (1 - exp(lam * 0.05)), q_off, q_off * exp(lam * 0.3)}
+  for k = 1, #ts do T.near(tr.q[k], expect[k], 1e-9, "t=" .. ts[k]) end
+  local H = 2e-12 -- N m s about y: q0 = H / Iyy
+  local ti = fd.simulate {body = body, t = {0, 0.1}, impulse = {0, H, 0}}
+  T.near(ti.q[1], H / Iyy, 1e-12)
+end)
+
+test("feedback law function: same as the gain matrix; errors rethrown", function()
+  local Km = fd.paper_gains {k2 = -1e-3, k4 = -1e-3, k6 = -1e-3}
+  local law = function(t, x)
+    local c = {}
+    for i = 1, 3 do
+      local s = 0
+      for j = 1, 6 do s = s + Km[i][j] * x[j] end
+      c[i] = s
+    end
+    return c
+  end
+  local ts = {0, 0.1, 0.5}
+  local a = fd.simulate {body = body, omega0 = {5, -5, 5}, t = ts, K = Km, rtol = 1e-11, atol = 1e-14}
+  local b = fd.simulate {body = body, omega0 = {5, -5, 5}, t = ts, law = law, rtol = 1e-11, atol = 1e-14}
+  for k = 1, 3 do T.near(b.phi[k], a.phi[k], 1e-9) end
+  T.err("boom at 0.25", fd.simulate, {body = body, omega0 = {1, 0, 0}, t = 1,
+    law = function(t) if t > 0.25 then error("boom at 0.25") end return {0, 0, 0} end})
+  T.err("expected 3", fd.simulate, {body = body, omega0 = {1, 0, 0}, t = 1, law = function() return {1, 2} end})
+  T.err("re-entry", fd.simulate, {body = body, omega0 = {1, 0, 0}, t = 1,
+    law = function() fd.simulate {body = body, t = 1} return {0, 0, 0} end})
+end)
+
+----------------------------------------------------------------- delay analysis
+test("delay margin of x' = -k x(t - tau) is tau k = pi/2 within 1e-6", function()
+  for _, k in ipairs {1, 2, 7.5} do
+    local tau, om = fd.delay_margin({{0}}, {{-k}}, {tau_max = 5 / k})
+    T.near(tau * k, pi / 2, 1e-6)
+    T.near(om, k, 1e-6)
+  end
+  local roots = fd.delay_roots({{0}}, {{-1}}, pi / 2)
+  T.near(roots[1].re, 0, 1e-9)
+  T.near(math.abs(roots[1].im), 1, 1e-9)
+  -- no delay: the roots of A0 + A1
+  local r0 = fd.delay_roots({{-1, 0}, {0, -3}}, {{0, 0}, {0, 0}}, 0)
+  T.near(r0[1].re, -1, 1e-12)
+  local tau = fd.delay_margin({{0}}, {{-1}}, {tau_max = 1})
+  T.eq(tau, math.huge, "stable up to tau_max")
+end)
+
+test("delayed closed loop: margin consistent with the delay-free gains", function()
+  local sys = attitude_ss()
+  local K = {k2 = -1, k4 = -1, k6 = -1} -- the paper's second gain set (oscillatory)
+  local tau, om = sys:delay_margin(K, {tau_max = 0.05})
+  T.ok(tau > 0 and tau < 0.05, "finite margin " .. tostring(tau))
+  -- at the margin the rightmost root is on the imaginary axis at omega
+  local r = sys:delay_roots(K, tau)
+  T.near(r[1].re, 0, 1e-6 * om)
+  T.near(math.abs(r[1].im), om, 1e-6 * om)
+end)
+
+----------------------------------------------------------------- Floquet
+test("monodromy of a diagonal periodic system: exp of the integral", function()
+  local T_ = 0.25
+  local w = 2 * pi / T_
+  local M = fd.monodromy(function(t) return {{-1 + 0.5 * math.cos(w * t), 0}, {0, 0.3 + math.sin(w * t)}} end, 2, T_)
+  T.near(M[1][1], exp(-T_), 1e-10)
+  T.near(M[2][2], exp(0.3 * T_), 1e-10)
+  T.near(M[1][2], 0, 1e-12)
+  local mu, ex = fd.floquet(M, T_)
+  T.near(ex[1].re, -1, 1e-8)
+  T.near(ex[2].re, 0.3, 1e-8)
+  -- constant coupled system: multipliers exp(eig(A) T)
+  local M2 = fd.monodromy(function() return {{0, 1}, {-4, 0}} end, 2, 1)
+  T.near(M2[1][1], math.cos(2), 1e-9)
+  T.near(M2[1][2], math.sin(2) / 2, 1e-9)
+end)
+
+----------------------------------------------------------------- general ODE, expm, lsim
+test("ode: methods on the harmonic oscillator; blow-up reported with its time", function()
+  for _, m in ipairs {"rk8pd", "rkf45", "rkck"} do
+    local tr = fd.ode(function(t, x) return {x[2], -x[1]} end, {1, 0}, {0, 1, 2 * pi}, {method = m, rtol = 1e-11, atol = 1e-13})
+    T.near(tr.x1[2], math.cos(1), 1e-8, m)
+    T.near(tr.x1[3], 1, 1e-8, m)
+  end
+  local r4 = fd.ode(function(t, x) return {x[2], -x[1]} end, {1, 0}, 1, {method = "rk4", h = 1e-3, n = 2})
+  T.near(r4.x1[2], math.cos(1), 1e-11) -- O(h^4) global error
+  -- x' = x^2, x(0) = 1: x = 1/(1 - t) blows up at t = 1
+  local msg = T.err("at t = ", fd.ode, function(t, x) return {x[1] * x[1]} end, {1}, 2)
+  local tb = tonumber(msg:match("at t = ([%d%.e%-]+)"))
+  T.ok(tb and math.abs(tb - 1) < 1e-3, "blow-up time near 1: " .. msg)
+  T.err("method is 'euler'", fd.ode, function(t, x) return x end, {1}, 1, {method = "euler"})
+  T.err("expected 2", fd.ode, function(t, x) return {1} end, {1, 2}, 1)
+  T.err("my rhs error", fd.ode, function() error("my rhs error") end, {1}, 1)
+  T.err("strictly increasing", fd.ode, function(t, x) return x end, {1}, {0, 1, 1})
+  T.err("max_steps", fd.ode, function(t, x) return x end, {1}, 1, {method = "rk4", h = 1e-9})
+end)
+
+test("expm: closed forms", function()
+  local E = fd.expm {{0, 2}, {-2, 0}}
+  T.near(E[1][1], math.cos(2), 1e-15)
+  T.near(E[1][2], math.sin(2), 1e-15)
+  local N = fd.expm {{0, 1, 0}, {0, 0, 1}, {0, 0, 0}}
+  T.near(N[1][3], 0.5, 1e-15)
+  local D = fd.expm {{-50, 0}, {0, 3}} -- large norm: scaling and squaring
+  T.rel(D[1][1], exp(-50), 1e-13)
+  T.rel(D[2][2], exp(3), 1e-14)
+  T.err("square", fd.expm, {{1, 2}})
+end)
+
+test("step, impulse and lsim of a first-order system (closed forms)", function()
+  local a, b = 4, 2
+  local sys = fd.ss {A = {{-a}}, B = {{b}}, states = {"x"}, inputs = {"u"}}
+  local st = sys:step("u", {0, 0.1, 1})
+  for k, t in ipairs {0, 0.1, 1} do T.near(st.x[k], b / a * (1 - exp(-a * t)), 1e-14) end
+  T.near(st.u[2], 1, 0)
+  local im = sys:impulse(1, {0, 0.3})
+  T.near(im.x[2], b * exp(-a * 0.3), 1e-14)
+  -- ramp u = t, exact with foh: x = b (t/a - (1 - e^{-at})/a^2)
+  local ts = {0, 0.25, 0.5, 1.5}
+  local ls = sys:lsim(function(t) return t end, ts)
+  for k, t in ipairs(ts) do T.near(ls.x[k], b * (t / a - (1 - exp(-a * t)) / a ^ 2), 1e-14) end
+  -- zoh of a ramp: each interval holds u(t_k)
+  local lz = sys:lsim({{0}, {1}}, {0, 1}, nil, {method = "zoh"})
+  T.near(lz.x[2], 0, 0)
+  T.near(sys:horizon(), 5 / a, 1e-12)
+  T.err("an input name", sys.step, sys, "nope")
+end)
+
+----------------------------------------------------------------- batches
+test("batch: thread count does not change results; linear batch = expm", function()
+  local K = {k2 = -1e-3, k4 = -1e-3, k6 = -1e-3}
+  local X0 = {}
+  for i = 1, 8 do X0[i] = {i, -i / 2, 3 - i / 3, 0, 0.1, 0} end
+  local a = fd.simulate_batch {body = body, x0 = X0, t = 0.5, K = K, threads = 1, rtol = 1e-10}
+  local b = fd.simulate_batch {body = body, x0 = X0, t = 0.5, K = K, threads = 3, rtol = 1e-10}
+  for i = 1, 8 do for j = 1, 6 do T.eq(a.final[i][j], b.final[i][j]) end end
+  -- a single run of the same state
+  local s = fd.simulate {body = body, x0 = X0[5], t = 0.5, n = 2, K = K, rtol = 1e-10}:final()
+  T.near(a.final[5][4], s.phi, 1e-12)
+  -- linear form against the closed-loop exponential
+  local cl = attitude_ss():feedback(K)
+  local lin = fd.simulate_batch {body = body, x0 = X0, t = 0.5, K = K, form = "linear", rtol = 1e-12, atol = 1e-15}
+  for i = 1, 8 do
+    local e = cl:initial(X0[i], {0, 0.5}):final()
+    for j, n in ipairs(cl.states) do T.near(lin.final[i][j], e[n], 1e-9) end
+  end
+  T.ok(tostring(a):find("BatchResult: 8 runs", 1, true))
+end)
+
+test("monte_carlo: seeded, rates within rate_max, summary statistics", function()
+  local K = {k2 = -1, k4 = -1, k6 = -1}
+  local r1 = fd.monte_carlo {body = body, runs = 20, seed = 7, rate_max = 20, t = 0.2, K = K, rtol = 1e-9}
+  local r2 = fd.monte_carlo {body = body, runs = 20, seed = 7, rate_max = 20, t = 0.2, K = K, rtol = 1e-9, threads = 1}
+  local r3 = fd.monte_carlo {body = body, runs = 20, seed = 8, rate_max = 20, t = 0.2, K = K, rtol = 1e-9}
+  local same, differ = true, false
+  for i = 1, 20 do
+    for j = 1, 3 do
+      T.ok(math.abs(r1.x0[i][j]) <= 20, "rate within rate_max")
+      same = same and r1.x0[i][j] == r2.x0[i][j] and r1.final[i][j] == r2.final[i][j]
+      differ = differ or r1.x0[i][j] ~= r3.x0[i][j]
+    end
+    T.eq(r1.x0[i][4], 0)
+  end
+  T.ok(same and differ, "seed reproducibility")
+  T.ok(r1.summary.runs == 20 and r1.summary.peak_angle.max > 0)
+  local csv = r1:csv()
+  T.ok(csv:find("run,p0,q0", 1, true))
+  T.err("law", fd.simulate_batch, {body = body, x0 = {{1, 0, 0, 0, 0, 0}}, law = function() return {0, 0, 0} end})
+end)
+
+----------------------------------------------------------------- trajectories
+test("Trajectory: at, final, series, csv (atomic), plot", function()
+  local tr = fd.ode(function(t, x) return {1, 2} end, {0, 0}, {0, 1, 2}, {states = {"a", "b"}})
+  T.near(tr:at(1.5).a, 1.5, 1e-12)
+  T.near(tr:at(0.25)[2], 0.5, 1e-12)
+  T.eq(tr:final().t, 2)
+  T.eq(#tr:series("b"), 3)
+  T.eq(#tr, 3)
+  T.err("expected a time in", tr.at, tr, 3)
+  T.err("one of t, a, b", tr.series, tr, "zz")
+  local dir = os.tmpname()
+  os.remove(dir)
+  os.execute("mkdir -p " .. dir)
+  local path = dir .. "/tr.csv"
+  tr:csv(path)
+  local f = assert(io.open(path))
+  local text = f:read("a")
+  f:close()
+  T.ok(text:find("t,a,b\n0,0,0\n1,1,2\n2,2,4\n", 1, true), text)
+  local ls = io.popen("ls " .. dir):read("a")
+  T.ok(not ls:find("tmp", 1, true), "no temporary file left: " .. ls)
+  local rot = fd.simulate {body = body, omega0 = {10, 0, 0}, t = 0.5, n = 51}
+  local svg = rot:plot {vars = {"phi", "theta", "psi"}, file = dir .. "/p.svg"}
+  local sf = assert(io.open(svg))
+  T.ok(sf:read("a"):find("<svg", 1, true))
+  sf:close()
+  local prev = rot:plot {vars = "phi", quiet = true, size = {60, 15}}
+  T.ok(prev:find("phi", 1, true), "terminal preview")
+  T.err("vars[1]", rot.plot, rot, {vars = {"nope"}, quiet = true})
+  T.err(".svg or .png", rot.plot, rot, {file = dir .. "/x.pdf"})
+  os.execute("rm -rf " .. dir)
+  T.ok(tostring(rot):find("Trajectory: 51 samples", 1, true))
+end)
+
+----------------------------------------------------------------- errors
+test("clear errors for bad input", function()
+  T.err("body.Ixx", fd.simulate, {body = {Iyy = 1, Izz = 1, Lp = -1, Mq = -1, Nr = -1}})
+  T.err("body.Lp", fd.simulate, {body = {Ixx = 1, Iyy = 1, Izz = 1, Mq = -1, Nr = -1}})
+  T.err("positive definite", fd.simulate, {body = {Ixx = 1, Iyy = 1, Izz = 1, Ixz = 2, Lp = -1, Mq = -1, Nr = -1}})
+  T.err("form is 'fast'", fd.simulate, {body = body, form = "fast"})
+  T.err("x0 is", fd.simulate, {body = body, x0 = {1, 2}})
+  T.err("expected a 3x6 matrix", fd.simulate, {body = body, K = {{1, 2, 3, 4, 5, 6}, {1, 2, 3, 4, 5, 6}}})
+  T.err("unknown gain", fd.simulate, {body = body, K = {k9 = 1}})
+  T.err("delay is -1", fd.simulate, {body = body, delay = -1})
+  T.err("field is 'omega'", fd.simulate, {body = body, omega = {1, 2, 3}})
+  T.err("saturation.dPhi", fd.simulate, {body = body, saturation = {dPhi = -1}})
+  T.err("rtol", fd.simulate, {body = body, rtol = -1})
+  T.err("t is", fd.simulate, {body = body, t = -1})
+  T.err("runs is 0", fd.monte_carlo, {body = body, runs = 0})
+  T.err("tau is", fd.delay_roots, {{0}}, {{-1}}, -1)
+end)
