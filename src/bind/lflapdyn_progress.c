@@ -122,17 +122,22 @@ typedef struct lprogress {
   char label[48];
 } lprogress;
 
-static lprogress *checkprogress(lua_State *L, int idx) {
-  return (lprogress *)luaL_checkudata(L, idx, LFD_PROGRESS_MT);
+/* self of bar:method(...), or an error that names the method and the value */
+static lprogress *checkprogress(lua_State *L, const char *method) {
+  lprogress *b = (lprogress *)luaL_testudata(L, 1, LFD_PROGRESS_MT);
+  if (b == NULL)
+    luaL_error(L, "Progress:%s: self is %s, expected a Progress (use bar:%s(...))", method,
+               luaL_typename(L, 1), method);
+  return b;
 }
 
-static size_t checkcount(lua_State *L, int idx, const char *what) {
+static size_t checkcount(lua_State *L, int idx, const char *fname, const char *what) {
   int isnum = 0;
   lua_Integer n = lua_tointegerx(L, idx, &isnum);
   if (!isnum || n < 0) {
     const char *v = luaL_tolstring(L, idx, NULL);
-    return (size_t)luaL_error(L, "bad argument #%d (%s is %s, expected a non-negative integer)",
-                              idx, what, v);
+    return (size_t)luaL_error(L, "bad argument #%d to '%s' (%s is %s, expected a non-negative integer)",
+                              idx, fname, what, v);
   }
   return (size_t)n;
 }
@@ -141,7 +146,7 @@ static size_t checkcount(lua_State *L, int idx, const char *what) {
 static int p_new(lua_State *L) {
   size_t len;
   const char *label = luaL_checklstring(L, 1, &len);
-  size_t total = checkcount(L, 2, "total");
+  size_t total = checkcount(L, 2, "progress", "total");
   lprogress *b = (lprogress *)lua_newuserdatauv(L, sizeof *b, 0);
   memset(b, 0, sizeof *b);
   if (len >= sizeof b->label) len = sizeof b->label - 1;
@@ -161,8 +166,8 @@ static void redraw(lprogress *b) {
 
 /* bar:update(done) -> bar */
 static int p_update(lua_State *L) {
-  lprogress *b = checkprogress(L, 1);
-  size_t n = checkcount(L, 2, "done");
+  lprogress *b = checkprogress(L, "update");
+  size_t n = checkcount(L, 2, "update", "done");
   b->done = n > b->total ? b->total : n;
   redraw(b);
   lua_settop(L, 1);
@@ -171,8 +176,8 @@ static int p_update(lua_State *L) {
 
 /* bar:step([n]) -> bar */
 static int p_step(lua_State *L) {
-  lprogress *b = checkprogress(L, 1);
-  size_t n = lua_isnoneornil(L, 2) ? 1 : checkcount(L, 2, "n");
+  lprogress *b = checkprogress(L, "step");
+  size_t n = lua_isnoneornil(L, 2) ? 1 : checkcount(L, 2, "step", "n");
   b->done = n > b->total - b->done ? b->total : b->done + n;
   redraw(b);
   lua_settop(L, 1);
@@ -181,7 +186,7 @@ static int p_step(lua_State *L) {
 
 /* bar:count() -> done, total */
 static int p_count(lua_State *L) {
-  lprogress *b = checkprogress(L, 1);
+  lprogress *b = checkprogress(L, "count");
   lua_pushinteger(L, (lua_Integer)b->done);
   lua_pushinteger(L, (lua_Integer)b->total);
   return 2;
@@ -189,7 +194,7 @@ static int p_count(lua_State *L) {
 
 /* bar:done(): clear the bar (idempotent; also __close and __gc) */
 static int p_done(lua_State *L) {
-  lprogress *b = checkprogress(L, 1);
+  lprogress *b = checkprogress(L, "done");
   if (!b->closed) {
     b->closed = 1;
     lfd_progress_done(&b->p);
@@ -198,7 +203,7 @@ static int p_done(lua_State *L) {
 }
 
 static int p_tostring(lua_State *L) {
-  lprogress *b = checkprogress(L, 1);
+  lprogress *b = checkprogress(L, "__tostring");
   lua_pushfstring(L, "Progress(%s: %I/%I%s)", b->label, (lua_Integer)b->done,
                   (lua_Integer)b->total, b->closed ? ", done" : "");
   return 1;

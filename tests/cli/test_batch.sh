@@ -30,6 +30,18 @@ run "$FD" "$SW" --quick n=3 trials=2
 check_status "override runs" 0
 check_out "text output" "Largest closed-loop real part, 3 gains x 2 models"
 
+# every script under scripts/ declares its parameters (helper modules that
+# `return function` are loaded by scripts, not run)
+for f in scripts/*.lua scripts/*/*.lua; do
+  [ -f "$f" ] || continue
+  if grep -q '^return function' "$f"; then continue; fi
+  run "$FD" "$f" --help
+  check_status "$f --help" 0
+  check_out "$f --help prints usage" "usage: flapdyn"
+  run "$FD" "$f" no_such_parameter=1
+  check_status "$f rejects an unknown parameter" 2
+done
+
 # ---- CSV and JSON carry the same numbers (an independent parser: python3)
 run "$FD" "$T5" --csv; check_status "table5 --csv" 0; cp "$OUT" "$TMP/t5.csv"
 run "$FD" "$T5" --json; check_status "table5 --json" 0; cp "$OUT" "$TMP/t5.json"

@@ -293,7 +293,7 @@ test("progress: counts, caps, errors, idempotent done", function()
   T.err("bad argument #1", flapdyn.progress, nil, 3)
   T.err("n is -2", bar.step, bar, -2)
   T.err("(done is ", bar.update, bar, 0 / 0)
-  T.err("flapdyn.Progress expected", bar.step, {}, 1)
+  T.err("Progress:step: self is table, expected a Progress", bar.step, {}, 1)
   do local b <close> = flapdyn.progress("c", 3); b:step() end
   T.eq(flapdyn.progress("z", 0):count(), 0)
 end)
