@@ -177,7 +177,7 @@ return function(flapdyn)
     end
     return path
   end
-  flapdyn._atomic_write = atomic_write
+
 
   function Tmeth.csv(self, path, opts)
     checktraj(self, "csv")
@@ -255,7 +255,6 @@ return function(flapdyn)
     else out[#out + 1] = fmt("set terminal dumb size %d,%d", w, h) end
     out[#out + 1] = "set output " .. gp_quote(tmpout)
     out[#out + 1] = "set grid"
-    out[#out + 1] = "set key top right"
     local data = {}
     local multi = #panels > 1
     if multi then
@@ -268,6 +267,11 @@ return function(flapdyn)
         argerr("plot", fmt("panels[%d]", ip), p, "a table {series = {{x = ..., y = ..., label = ...}, ...}}")
       end
       if multi then out[#out + 1] = "set title " .. gp_quote(p.title or "") end
+      local key = p.key or "top right"
+      if type(key) ~= "string" or not key:match("^[%a ]+$") then
+        argerr("plot", fmt("panels[%d].key", ip), key, "a gnuplot key position such as 'top right' or 'off'")
+      end
+      out[#out + 1] = key == "off" and "unset key" or ("set key " .. key)
       out[#out + 1] = "set xlabel " .. gp_quote(p.xlabel or "t (s)")
       out[#out + 1] = "set ylabel " .. gp_quote(p.ylabel or "")
       local plots = {}
@@ -288,8 +292,15 @@ return function(flapdyn)
         lines[#lines + 1] = "EOD"
         data[#data + 1] = table.concat(lines, "\n")
         local style = s.style == "points" and "points" or "lines"
-        plots[#plots + 1] = fmt("%s using 1:2 with %s %s title %s", name, style,
-          s.dash and "dt 2" or "", gp_quote(s.label or ""))
+        local color = ""
+        if s.color ~= nil then
+          if type(s.color) ~= "string" or not s.color:match("^#%x%x%x%x%x%x$") then
+            argerr("plot", fmt("panels[%d].series[%d].color", ip, is), s.color, "an RGB colour '#rrggbb'")
+          end
+          color = "lc rgb " .. gp_quote(s.color)
+        end
+        plots[#plots + 1] = fmt("%s using 1:2 with %s %s %s lw %g title %s", name, style,
+          s.dash and "dt 2" or "", color, isnum(s.width) and s.width or 1.5, gp_quote(s.label or ""))
       end
       out[#out + 1] = "plot " .. table.concat(plots, ", ")
     end
@@ -579,9 +590,10 @@ return function(flapdyn)
       if not isnum(v) then argerr(fname, "body." .. k, v, "a finite derivative (SI units)", 3) end
       return v
     end
-    local D = d.D and tomat(fname, "body.D", d.D, 3, 3) or
+    local plain = d == b -- a plain table may give D and G directly
+    local D = plain and d.D and tomat(fname, "body.D", d.D, 3, 3) or
       matrix {{get("Lp", true), 0, 0}, {0, get("Mq", true), 0}, {0, 0, get("Nr", true)}}
-    local G = d.G and tomat(fname, "body.G", d.G, 3, 3) or
+    local G = plain and d.G and tomat(fname, "body.G", d.G, 3, 3) or
       matrix {{get("L_dPhi"), 0, 0}, {0, 0, get("M_barPhi")}, {0, get("N_dTheta"), 0}}
     return {I = I, D = D, G = G, derivatives = d}
   end
@@ -951,7 +963,8 @@ flapdyn.monte_carlo{body =, runs = 1000, seed = 1, rate_max = 20, angle_max = 0,
   from GSL's mt19937 with the seed (same numbers whatever the thread count).]=])
   doc(Batch.csv, "BatchResult:csv", "res:csv([path]) -> CSV text, or writes path atomically")
   doc(flapdyn.plot, "flapdyn.plot", [=[
-flapdyn.plot{panels = {{series = {{x=, y=, label=, dash=}, ...}, title=, xlabel=, ylabel=}, ...},
+flapdyn.plot{panels = {{series = {{x=, y=, label=, dash=, color='#rrggbb', width=}, ...},
+                        title=, xlabel=, ylabel=, key='top right'|'off'}, ...},
              file = "f.svg"|"f.png"|nil, layout = {rows, cols}, title =, size = {w, h}}
   Plot through gnuplot: SVG or PNG (written atomically), or without file a
   terminal preview (gnuplot's dumb terminal) printed and returned.]=])
