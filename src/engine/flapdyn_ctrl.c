@@ -406,8 +406,16 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
         for (size_t k = 0; k < n; k++) s += Q[k * n + m + a] * (A[k * n + c] - (k == c ? lam : 0));
         Mz[a * n + c] = s;
       }
-    info = LAPACKE_zgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)r, (lapack_int)n, Mz, (lapack_int)n,
-                          sv, NULL, 1, Vt, (lapack_int)n, sv + n);
+    if (si[j] == 0) {
+      /* real pole: a real basis, so that the eigenvector stays real */
+      double *Mr = (double *)(void *)Y, *Vr = (double *)(void *)Wz;
+      for (size_t a = 0; a < r * n; a++) Mr[a] = creal(Mz[a]);
+      info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)r, (lapack_int)n, Mr, (lapack_int)n,
+                            sv, NULL, 1, Vr, (lapack_int)n, sv + n);
+      for (size_t a = 0; a < nn; a++) Vt[a] = Vr[a];
+    } else
+      info = LAPACKE_zgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)r, (lapack_int)n, Mz, (lapack_int)n,
+                            sv, NULL, 1, Vt, (lapack_int)n, sv + n);
     if (info != 0) {
       st = flapdyn_fail(err, FLAPDYN_ENOCONV, "place: SVD failed (zgesvd info=%d)", (int)info);
       goto done;
@@ -465,6 +473,15 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
         for (size_t k = 0; k < m; k++) s += S[(j * n + i) * m + k] * cc[k];
         xn[i] = s;
         nrm += creal(s * conj(s));
+      }
+      if (si[j] == 0) { /* keep real eigenvectors real */
+        double nre = 0, nim = 0;
+        for (size_t i = 0; i < n; i++) {
+          nre += creal(xn[i]) * creal(xn[i]);
+          nim += cimag(xn[i]) * cimag(xn[i]);
+        }
+        for (size_t i = 0; i < n; i++) xn[i] = nre >= nim ? creal(xn[i]) : cimag(xn[i]);
+        nrm = nre >= nim ? nre : nim;
       }
       nrm = sqrt(nrm);
       if (nrm < 1e-12) continue;

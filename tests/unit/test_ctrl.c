@@ -1,0 +1,331 @@
+/* test_ctrl.c -- unit tests of flapdyn_ctrl.h (sweeps, small eigenvalues,
+   transitions, PBH, Lyapunov, CARE, pole placement).  Reference values: LAPACK
+   dgeev (a second method), closed forms (2x2 discriminants, scalar and
+   double-integrator Riccati solutions), and residuals of the defining
+   equations. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include <lapacke.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "flapdyn_ctrl.h"
+#include "flapdyn_eig.h"
+
+static double urand(unsigned *s) {
+  *s = *s * 1103515245u + 12345u;
+  return ((*s >> 8) & 0xffffff) / 16777216.0;
+}
+
+/* the paper's attitude model from Eq. 1 and Tables 3-4 (spec s2, s6) */
+static void attitude(double *A, double *B) {
+  double Ixx = 0.3058e-12, Iyy = 0.5060e-12, Izz = 0.3058e-12, Ixz = 0.1913e-12;
+  double det = Ixx * Izz - Ixz * Ixz;
+  double C1 = Ixz / det, C2 = Ixx / det, C3 = 1 / Iyy, C4 = Izz / det;
+  double Lp = -7.55e-12, Mq = -3.77e-12, Nr = -26.55e-12, Ld = 1.22e-8, Mb = 1.63e-8, Nd = 1.63e-8;
+  memset(A, 0, 36 * sizeof *A);
+  memset(B, 0, 18 * sizeof *B);
+  A[0] = C4 * Lp; A[2] = C1 * Nr; A[7] = C3 * Mq; A[12] = C1 * Lp; A[14] = C2 * Nr;
+  A[18] = 1; A[25] = 1; A[32] = 1;
+  B[0] = C4 * Ld; B[1] = C1 * Nd; B[5] = C3 * Mb; B[6] = C1 * Ld; B[7] = C2 * Nd;
+}
+
+/* |mine - ref| <= 1e-10 |ref| + 1e-13 ||A|| for every eigenvalue whose
+   nearest other eigenvalue is farther than 1e-6 ||A|| (near-defective ones
+   are ill-conditioned for any method: checked to 1e-6 ||A||). */
+static void compare_eigs(size_t n, const double *wr, const double *wi, const double *rr,
+                         const double *ri, double nrm, int *nclose) {
+  for (size_t i = 0; i < n; i++) {
+    double gap = HUGE_VAL;
+    for (size_t j = 0; j < n; j++)
+      if (j != i) gap = fmin(gap, hypot(rr[i] - rr[j], ri[i] - ri[j]));
+    double d = hypot(wr[i] - rr[i], wi[i] - ri[i]);
+    if (gap > 1e-6 * nrm) {
+      if (!(d <= 1e-10 * hypot(rr[i], ri[i]) + 1e-13 * nrm))
+        fail_msg("eigenvalue %zu: %.17g%+.17gi vs dgeev %.17g%+.17gi", i, wr[i], wi[i], rr[i], ri[i]);
+    } else {
+      (*nclose)++;
+      assert_true(d <= 1e-6 * nrm);
+    }
+  }
+}
+
+static void dgeev_sorted(size_t n, const double *M, double *rr, double *ri) {
+  double c[FLAPDYN_SMALL_EIG_MAXN * FLAPDYN_SMALL_EIG_MAXN];
+  memcpy(c, M, sizeof(double) * n * n);
+  assert_int_equal(LAPACKE_dgeev(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)n, c, (lapack_int)n, rr,
+                                 ri, NULL, 1, NULL, 1), 0);
+  flapdyn_eig_sort(n, rr, ri);
+}
+
+static void test_small_eig_random(void **state) {
+  (void)state;
+  unsigned s = 7;
+  int nclose = 0;
+  for (int t = 0; t < 3000; t++) {
+    size_t n = 1 + (size_t)t % FLAPDYN_SMALL_EIG_MAXN;
+    double M[FLAPDYN_SMALL_EIG_MAXN * FLAPDYN_SMALL_EIG_MAXN], a[FLAPDYN_SMALL_EIG_MAXN * FLAPDYN_SMALL_EIG_MAXN];
+    double nrm = 0;
+    for (size_t i = 0; i < n * n; i++) {
+      /* entries spread over 6 decades, some zeros */
+      M[i] = urand(&s) < 0.2 ? 0 : (urand(&s) - 0.5) * pow(10, 6 * urand(&s) - 3);
+      nrm += M[i] * M[i];
+    }
+    nrm = sqrt(nrm);
+    if (nrm == 0) continue;
+    double wr[16], wi[16], rr[16], ri[16];
+    memcpy(a, M, sizeof(double) * n * n);
+    assert_int_equal(flapdyn_small_eig(n, a, wr, wi), FLAPDYN_OK);
+    flapdyn_eig_sort(n, wr, wi);
+    dgeev_sorted(n, M, rr, ri);
+    compare_eigs(n, wr, wi, rr, ri, nrm, &nclose);
+  }
+}
+
+/* Random Eq. 9 gains on the paper's attitude model: sweep path vs dgeev. */
+static void test_sweep_attitude_vs_dgeev(void **state) {
+  (void)state;
+  double A[36], B[18];
+  attitude(A, B);
+  /* directions of k2 (K[0][3]), k4 (K[2][4]), k6 (K[1][5]) */
+  double D[3][36];
+  memset(D, 0, sizeof D);
+  for (int i = 0; i < 6; i++) {
+    D[0][i * 6 + 3] = B[i * 3 + 0];
+    D[1][i * 6 + 4] = B[i * 3 + 2];
+    D[2][i * 6 + 5] = B[i * 3 + 1];
+  }
+  enum { NV = 23 };
+  double v[3][NV];
+  unsigned s = 11;
+  for (int d = 0; d < 3; d++)
+    for (int i = 0; i < NV; i++) v[d][i] = -pow(10, -7 + 7 * urand(&s)) * (urand(&s) < 0.1 ? -1 : 1);
+  flapdyn_sweep_spec sp;
+  memset(&sp, 0, sizeof sp);
+  sp.n = 6;
+  sp.A0 = A;
+  sp.ndir = 3;
+  sp.threads = 2;
+  for (int d = 0; d < 3; d++) {
+    sp.D[d] = D[d];
+    sp.nval[d] = NV;
+    sp.val[d] = v[d];
+  }
+  size_t np = NV * NV * NV;
+  double *wr = malloc(sizeof(double) * np * 6), *wi = malloc(sizeof(double) * np * 6);
+  double *ab = malloc(sizeof(double) * np);
+  assert_non_null(wr);
+  assert_non_null(wi);
+  assert_non_null(ab);
+  flapdyn_sweep_info info;
+  flapdyn_err err;
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, &info, NULL, &err), FLAPDYN_OK);
+  assert_int_equal(info.npoints, np);
+  assert_int_equal(info.nblocks, 2); /* pitch (q, theta) and roll/yaw (p, r, phi, psi) */
+  assert_int_equal(info.largest_block, 4);
+  int nclose = 0;
+  for (size_t j = 0; j < np; j++) {
+    size_t i1 = j / (NV * NV), i2 = (j / NV) % NV, i3 = j % NV;
+    double M[36], nrm = 0;
+    for (int k = 0; k < 36; k++) {
+      M[k] = A[k] + v[0][i1] * D[0][k] + v[1][i2] * D[1][k] + v[2][i3] * D[2][k];
+      nrm += M[k] * M[k];
+    }
+    nrm = sqrt(nrm);
+    double rr[6], ri[6];
+    dgeev_sorted(6, M, rr, ri);
+    compare_eigs(6, wr + 6 * j, wi + 6 * j, rr, ri, nrm, &nclose);
+    assert_true(ab[j] == wr[6 * j + 5]);
+  }
+  assert_true(nclose < (int)(np * 6 / 10)); /* few near-defective points */
+  free(wr);
+  free(wi);
+  free(ab);
+}
+
+static void test_sweep_errors(void **state) {
+  (void)state;
+  double A[4] = {1, 2, 3, NAN}, D[4] = {0}, v[2] = {0, 1}, wr[4], wi[4], ab[2];
+  flapdyn_sweep_spec sp;
+  memset(&sp, 0, sizeof sp);
+  sp.n = 2;
+  sp.A0 = A;
+  sp.ndir = 1;
+  sp.D[0] = D;
+  sp.nval[0] = 2;
+  sp.val[0] = v;
+  flapdyn_err err;
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_EDOM);
+  assert_non_null(strstr(err.msg, "A[2][2]"));
+  A[3] = 0;
+  sp.ndir = 4;
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_EINVAL);
+  sp.ndir = 1;
+  sp.threads = -1;
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_EINVAL);
+  sp.threads = 1;
+  D[0] = 1e308;
+  v[1] = 1e308; /* A + p D overflows */
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_ENONFINITE);
+  flapdyn_interrupt();
+  D[0] = 1;
+  v[1] = 1;
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_EINTR);
+  flapdyn_interrupt_clear();
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_OK);
+}
+
+/* s^2 + 2 s + p: roots -1 +- sqrt(1 - p): unstable for p < 0, merge at p = 1. */
+static void test_transitions_closed_form(void **state) {
+  (void)state;
+  double A0[4] = {-2, 0, 1, 0}, D[4] = {0, -1, 0, 0};
+  double v[101];
+  for (int i = 0; i <= 100; i++) v[i] = -1 + 3.0 * i / 100.0 + 0.0123;
+  flapdyn_transition tr[8];
+  size_t n = 0;
+  flapdyn_err err;
+  assert_int_equal(flapdyn_transitions(2, A0, D, 101, v, 1e-12, tr, 8, &n, &err), FLAPDYN_OK);
+  assert_int_equal(n, 2);
+  assert_int_equal(tr[0].kind, FLAPDYN_TR_STABLE);
+  assert_true(fabs(tr[0].p - 0) < 1e-12);
+  assert_int_equal(tr[1].kind, FLAPDYN_TR_OSCILLATORY);
+  assert_true(fabs(tr[1].p - 1) < 1e-10);
+  assert_true(fabs(tr[1].re + 1) < 1e-4); /* double root -1 (sqrt-sensitive) */
+  /* decreasing grid: the pair splits, then the system becomes unstable */
+  double w[101];
+  for (int i = 0; i <= 100; i++) w[i] = v[100 - i];
+  assert_int_equal(flapdyn_transitions(2, A0, D, 101, w, 1e-12, tr, 8, &n, &err), FLAPDYN_OK);
+  assert_int_equal(n, 2);
+  assert_int_equal(tr[0].kind, FLAPDYN_TR_REAL);
+  assert_int_equal(tr[1].kind, FLAPDYN_TR_UNSTABLE);
+  /* Hopf crossing: [[a, -1], [1, a]] with a = p: eigenvalues p +- i */
+  double H0[4] = {0, -1, 1, 0}, HD[4] = {1, 0, 0, 1}, h[3] = {-1, 0.3, 2};
+  assert_int_equal(flapdyn_transitions(2, H0, HD, 3, h, 1e-12, tr, 8, &n, &err), FLAPDYN_OK);
+  assert_int_equal(n, 1);
+  assert_int_equal(tr[0].kind, FLAPDYN_TR_UNSTABLE);
+  assert_true(fabs(tr[0].p) < 1e-13);
+  assert_true(fabs(tr[0].im - 1) < 1e-12);
+  double bad[3] = {0, 1, 1};
+  assert_int_equal(flapdyn_transitions(2, H0, HD, 3, bad, 1e-12, tr, 8, &n, &err), FLAPDYN_EINVAL);
+}
+
+static void test_pbh(void **state) {
+  (void)state;
+  /* diag(-1, -2, 3), B = (1, 0, 1)': mode -2 is uncontrollable */
+  double A[9] = {-1, 0, 0, 0, -2, 0, 0, 0, 3}, B[3] = {1, 0, 1};
+  double wr[3], wi[3], s[3];
+  flapdyn_err err;
+  assert_int_equal(flapdyn_pbh(3, 1, A, B, wr, wi, s, &err), FLAPDYN_OK);
+  assert_true(wr[0] == -2); /* sorted: -2, -1, 3 */
+  assert_true(s[0] < 1e-15);
+  assert_true(s[1] > 1e-3 && s[2] > 1e-3);
+  double Bn[3] = {1, 0, NAN};
+  assert_int_equal(flapdyn_pbh(3, 1, A, Bn, wr, wi, s, &err), FLAPDYN_EDOM);
+}
+
+static void test_lyap(void **state) {
+  (void)state;
+  double a = -3, c = 5, x;
+  flapdyn_err err;
+  assert_int_equal(flapdyn_lyap(1, &a, &c, &x, &err), FLAPDYN_OK);
+  assert_true(fabs(x - 5.0 / 6.0) < 1e-15);
+  /* random stable 5x5: residual */
+  unsigned s = 3;
+  double A[25], C[25], X[25];
+  for (int i = 0; i < 25; i++) A[i] = urand(&s) - 0.5;
+  for (int i = 0; i < 5; i++) A[i * 6] -= 3;
+  for (int i = 0; i < 5; i++)
+    for (int j = 0; j <= i; j++) C[i * 5 + j] = C[j * 5 + i] = urand(&s) + (i == j ? 2 : 0);
+  assert_int_equal(flapdyn_lyap(5, A, C, X, &err), FLAPDYN_OK);
+  for (int i = 0; i < 5; i++)
+    for (int j = 0; j < 5; j++) {
+      double r = C[i * 5 + j];
+      for (int k = 0; k < 5; k++) r += A[k * 5 + i] * X[k * 5 + j] + X[i * 5 + k] * A[k * 5 + j];
+      assert_true(fabs(r) < 1e-13);
+    }
+  double Z[4] = {0, 1, -1, 0}, C2[4] = {1, 0, 0, 1}, X2[4];
+  assert_int_equal(flapdyn_lyap(2, Z, C2, X2, &err), FLAPDYN_ESING);
+}
+
+static void test_care_closed_forms(void **state) {
+  (void)state;
+  flapdyn_err err;
+  /* scalar: P = r (a + sqrt(a^2 + b^2 q / r)) / b^2 */
+  double a = 2, b = 3, q = 5, r = 7, P, K, wr, wi, res;
+  assert_int_equal(flapdyn_care(1, 1, &a, &b, &q, &r, 2, &P, &K, &wr, &wi, &res, &err), FLAPDYN_OK);
+  double Pc = r * (a + sqrt(a * a + b * b * q / r)) / (b * b);
+  assert_true(fabs(P - Pc) < 1e-14 * Pc);
+  assert_true(fabs(K + b * Pc / r) < 1e-14 * fabs(b * Pc / r));
+  assert_true(fabs(wr + sqrt(a * a + b * b * q / r)) < 1e-13);
+  assert_true(res < 1e-14);
+  /* double integrator, Q = I, R = 1: P = [[sqrt3, 1], [1, sqrt3]], K = -[1, sqrt3] */
+  double A[4] = {0, 1, 0, 0}, B[2] = {0, 1}, Q[4] = {1, 0, 0, 1}, R = 1, P2[4], K2[2], w2r[2], w2i[2];
+  assert_int_equal(flapdyn_care(2, 1, A, B, Q, &R, 2, P2, K2, w2r, w2i, &res, &err), FLAPDYN_OK);
+  double s3 = sqrt(3.0);
+  assert_true(fabs(P2[0] - s3) < 1e-13 && fabs(P2[1] - 1) < 1e-13 && fabs(P2[2] - 1) < 1e-13 &&
+              fabs(P2[3] - s3) < 1e-13);
+  assert_true(fabs(K2[0] + 1) < 1e-13 && fabs(K2[1] + s3) < 1e-13);
+  assert_true(res < 1e-13);
+  /* closed loop s^2 + sqrt3 s + 1: -sqrt3/2 +- i/2 */
+  assert_true(fabs(w2r[0] + s3 / 2) < 1e-13 && fabs(fabs(w2i[0]) - 0.5) < 1e-13);
+  /* no stabilising solution: unstable and uncontrollable */
+  double a1 = 1, b0 = 0, q1 = 1, r1 = 1;
+  assert_int_equal(flapdyn_care(1, 1, &a1, &b0, &q1, &r1, 2, &P, &K, &wr, &wi, &res, &err),
+                   FLAPDYN_ENOCONV);
+  assert_non_null(strstr(err.msg, "stabilising"));
+  double rneg = -1;
+  assert_int_equal(flapdyn_care(1, 1, &a, &b, &q, &rneg, 2, &P, &K, &wr, &wi, &res, &err), FLAPDYN_EINVAL);
+  double Qns[4] = {1, 2, 0, 1};
+  assert_int_equal(flapdyn_care(2, 1, A, B, Qns, &R, 2, P2, K2, w2r, w2i, &res, &err), FLAPDYN_EINVAL);
+}
+
+static void test_place_attitude(void **state) {
+  (void)state;
+  double A[36], B[18], K[18], ar[6], ai[6], cond;
+  attitude(A, B);
+  double pr[6] = {-10, -20, -30, -5, -5, -40}, pi[6] = {0, 0, 0, 3, -3, 0};
+  flapdyn_err err;
+  int st = flapdyn_place(6, 3, A, B, pr, pi, 50, K, ar, ai, &cond, &err);
+  if (st) fail_msg("place: %s", err.msg);
+  /* independent check: eigenvalues of A + B K by dgeev */
+  double M[36], rr[6], ri[6];
+  for (int i = 0; i < 6; i++)
+    for (int j = 0; j < 6; j++) {
+      double s = A[i * 6 + j];
+      for (int k = 0; k < 3; k++) s += B[i * 3 + k] * K[k * 6 + j];
+      M[i * 6 + j] = s;
+    }
+  dgeev_sorted(6, M, rr, ri);
+  double er[6] = {-40, -30, -20, -10, -5, -5}, ei[6] = {0, 0, 0, 0, 3, -3};
+  for (int i = 0; i < 6; i++)
+    assert_true(hypot(rr[i] - er[i], ri[i] - ei[i]) <= 1e-8 * hypot(er[i], ei[i]));
+  assert_true(cond >= 1 && cond < 1e8);
+  /* a pole without its conjugate */
+  pi[4] = 1;
+  assert_int_equal(flapdyn_place(6, 3, A, B, pr, pi, 50, K, ar, ai, &cond, &err), FLAPDYN_EINVAL);
+  /* uncontrollable: only the barPhi column (pitch) */
+  double Bp[6] = {0, B[5], 0, 0, 0, 0}, Kp[6];
+  double qr[6] = {-1, -2, -3, -4, -5, -6}, qi[6] = {0};
+  assert_int_not_equal(flapdyn_place(6, 1, A, Bp, qr, qi, 50, Kp, ar, ai, &cond, &err), FLAPDYN_OK);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+    cmocka_unit_test(test_small_eig_random),
+    cmocka_unit_test(test_sweep_attitude_vs_dgeev),
+    cmocka_unit_test(test_sweep_errors),
+    cmocka_unit_test(test_transitions_closed_form),
+    cmocka_unit_test(test_pbh),
+    cmocka_unit_test(test_lyap),
+    cmocka_unit_test(test_care_closed_forms),
+    cmocka_unit_test(test_place_attitude),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
