@@ -25,6 +25,7 @@ local FLAPDYN = os.getenv("FLAPDYN_BIN") or "./flapdyn"
 local TOOLS = os.getenv("BENCH_TOOLS") or "build/bench-tools"
 local PY = os.getenv("PYTHON") or "/usr/bin/python3"
 local OCTAVE = os.getenv("OCTAVE") or "octave-cli"
+local REFBLAS = "/usr/lib/x86_64-linux-gnu" -- Debian's reference BLAS/LAPACK (libblas3, liblapack3)
 
 ---------------------------------------------------------------- options
 local opt = {quick = false, reps = nil, only = nil, md = nil, keep = nil}
@@ -62,7 +63,7 @@ local function capture(cmd)
   return out, ok and 0 or (code or 1)
 end
 
-local function sh_ok(cmd) return os.execute(cmd .. " >/dev/null 2>&1") == true end
+local function sh_ok(cmd) return os.execute("{ " .. cmd .. "; } >/dev/null 2>&1") == true end
 
 local function median(t)
   local s = {table.unpack(t)}
@@ -234,6 +235,17 @@ do
     -- per evaluation for DOP853): 280 flop per evaluation, times the number of
     -- evaluations reported by the implementation (nfev per run).
     flops_per_eval = 280,
+    -- what the right-hand side alone costs in plain C (bench/floor_w2.c)
+    floor = function(ref)
+      local o = capture(q(TOOLS .. "/floor_w2") .. (opt.quick and " 300000" or " 2000000"))
+      local s, v = o:match("rhs_scalar_ns=([%d.]+) rhs_lockstep_ns=([%d.]+)")
+      local nfev = ref and ref.res and ref.res.nfev
+      if s and nfev then
+        s, v = tonumber(s), tonumber(v)
+        both(("- floor (bench/floor_w2.c, one core): one right-hand side costs %.1f ns in scalar C and %.2f ns per run in a lock-step SIMD batch (libmvec); x %.0f evaluations/run = %s per run (scalar) and %s per run (lock-step), before the Runge-Kutta stage arithmetic")
+          :format(s, v, nfev, fmt_time(s * 1e-9 * nfev), fmt_time(v * 1e-9 * nfev)))
+      end
+    end,
     flops_note = "280 flop per right-hand-side evaluation x evaluations per run (reported by flapdyn, else scipy DOP853)",
     impls = {
       {name = "flapdyn", cmd = FD .. " " .. B("w2_sim.lua") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. S .. "," .. So},
@@ -483,6 +495,7 @@ local function run_workload(w)
         :format(which, w.flops_note, fmt_time(lb), w.unit, peak / 1e9, 100 * lb / (one or fd_per)))
     end
   end
+  if w.floor then w.floor(ref) end
   both("- commands:")
   for _, im in ipairs(impls) do
     both(("  - %s%s: `%s`"):format(im.name, im.subset and (" (first %d items)"):format(im.subset) or "",
@@ -534,6 +547,14 @@ local function run_startup(w)
   local octA = "[" .. table.concat(rows_str(A_CL, ";", "", "", " "), "; ") .. "]"
   local cmds = {
     {name = "flapdyn -e", argv = {FLAPDYN, "-e", lua_user}},
+    {name = "flapdyn -e '' (start-up alone, no work)", info = true, argv = {FLAPDYN, "-e", "print('RESULT n=1 t=0 sum=0')"}},
+    {name = "lua5.4 -e '' (the bare interpreter)", info = true, probe = "lua5.4",
+     argv = {"lua5.4", "-e", "print('RESULT n=1 t=0 sum=0')"}},
+    {name = "empty C program linked with LAPACKE, LAPACK, GSL", info = true, probe = TOOLS .. "/empty_linked",
+     argv = {TOOLS .. "/empty_linked"}, nocheck = true},
+    {name = "flapdyn -e '' with Debian's reference BLAS/LAPACK", info = true, probe = REFBLAS .. "/blas/libblas.so.3",
+     env = {"env", "LD_LIBRARY_PATH=" .. REFBLAS .. "/blas:" .. REFBLAS .. "/lapack"},
+     argv = {FLAPDYN, "-e", "print('RESULT n=1 t=0 sum=0')"}},
     {name = "python3 + numpy + scipy.linalg", peer = "py", target = 10, env = {"env", "-u", "OPENBLAS_CORETYPE", "-u", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS=1"},
      argv = {PY, "-c", "import numpy, scipy.linalg; w = scipy.linalg.eigvals(numpy.array(" .. npA ..
        ")); print('RESULT n=1 t=0 sum=%.17g' % w.real.max())"}},
@@ -544,6 +565,9 @@ local function run_startup(w)
   local list = {}
   for _, c in ipairs(cmds) do
     local ok, why = available(c)
+    if c.probe and not sh_ok("command -v " .. q(c.probe) .. " || test -e " .. q(c.probe)) then
+      ok, why = false, c.probe .. " not found"
+    end
     if ok then list[#list + 1] = c else both(("- %s: skipped, %s"):format(c.name, why)) end
   end
   for _, c in ipairs(list) do
@@ -552,7 +576,7 @@ local function run_startup(w)
     for _, a in ipairs(c.argv) do words[#words + 1] = q(a) end
     c.cmd = table.concat(words, " ")
     local text = capture(c.cmd)
-    c.res = parse_result(text)
+    c.res = parse_result(text) or (c.nocheck and {n = 1, t = 0, sum = 0})
     if not c.res then c.err = text:sub(-300) end
     c.times = {}
   end
@@ -608,7 +632,8 @@ local function run_startup(w)
         verdict = (t < 0.020 and "met" or "MISSED") .. " (< 20 ms)"
         summary[#summary + 1] = ("W4 flapdyn start-up %s, target < 20 ms: %s"):format(fmt_time(t), t < 0.020 and "met" or "MISSED")
       end
-      local ag = c == ref and "ref" or (ref.res and (agree(c.res.sum, ref.res.sum, w.tol) and "yes" or "NO") or "-")
+      if c.info then ratio, verdict = ("%.3gx"):format(t / tref), "(for reference)" end
+      local ag = c == ref and "ref" or c.info and "-" or (ref.res and (agree(c.res.sum, ref.res.sum, w.tol) and "yes" or "NO") or "-")
       both(("| %s | %d | %s | %s | %s | %.12g | %s |"):format(c.name, #c.times, fmt_time(t), ratio, verdict, c.res.sum, ag))
     end
   end

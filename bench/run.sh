@@ -21,6 +21,13 @@ if [ ! -x "$FLAPDYN_BIN" ]; then
 fi
 # one core's peak: FMA loop at the widest vector width of this CPU
 $CC -std=gnu11 -O2 -march=native -ffp-contract=fast -o "$tools/peak" bench/peak.c
+# W2's right-hand-side cost in plain C, scalar and lock-step SIMD (optional)
+$CC -std=gnu11 -O2 -march=native -o "$tools/floor_w2" bench/floor_w2.c -lmvec -lm 2>/dev/null ||
+  rm -f "$tools/floor_w2"
+# W4 reference: an empty C program linked with flapdyn's numerical libraries
+printf 'int main(void) { return 0; }\n' > "$tools/empty.c"
+$CC -o "$tools/empty_linked" "$tools/empty.c" -Wl,--no-as-needed \
+  $(pkg-config --libs lapacke gsl) -llapack -lm 2>/dev/null || rm -f "$tools/empty_linked"
 # wall clock for the Lua side (a C module loaded by require "bench_clock")
 $CC -std=c11 -O2 -fPIC -shared $(pkg-config --cflags lua5.4) -o "$tools/bench_clock.so" bench/lclock.c
 BENCH_TOOLS=$(cd "$tools" && pwd)
