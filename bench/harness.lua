@@ -364,8 +364,9 @@ local function run_workload(w)
   for _, im in ipairs(w.impls) do
     local ok, why = available(im)
     if ok then impls[#impls + 1] = im
-    else both(("- %s: skipped, %s"):format(im.name, why)) end
+    else both(("- %s: skipped, %s"):format(im.name, why)); impls.skipped = true end
   end
+  if impls.skipped then both("") end
   for _, im in ipairs(impls) do im.times, im.res, im.err = {}, nil, nil end
   for round = 1, REPS do
     for _, im in ipairs(impls) do
@@ -568,8 +569,9 @@ local function run_startup(w)
     if c.probe and not sh_ok("command -v " .. q(c.probe) .. " || test -e " .. q(c.probe)) then
       ok, why = false, c.probe .. " not found"
     end
-    if ok then list[#list + 1] = c else both(("- %s: skipped, %s"):format(c.name, why)) end
+    if ok then list[#list + 1] = c else both(("- %s: skipped, %s"):format(c.name, why)); list.skipped = true end
   end
+  if list.skipped then both("") end
   for _, c in ipairs(list) do
     local words = {}
     for _, a in ipairs(c.env or {}) do words[#words + 1] = q(a) end
