@@ -46,6 +46,51 @@ local function shquote(s)
   return "'" .. s:gsub("'", "'\\''") .. "'"
 end
 
+-- ------------------------------------------------------------ SHA-256
+-- FIPS 180-4 SHA-256 on Lua 5.4 integers, for the manifests (which script,
+-- which output bytes).  Slow-ish (~10 MB/s) but results are small.
+local K256 = {
+  0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5,
+  0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174,
+  0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da,
+  0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967,
+  0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85,
+  0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070,
+  0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
+  0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2}
+
+local function sha256(msg)
+  local M32 = 0xffffffff
+  local function rotr(x, n) return ((x >> n) | (x << (32 - n))) & M32 end
+  local len = #msg
+  msg = msg .. "\128" .. ("\0"):rep((55 - len) % 64) .. (">I8"):pack(len * 8)
+  local h = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19}
+  local w = {}
+  for chunk = 1, #msg, 64 do
+    for i = 1, 16 do w[i] = (">I4"):unpack(msg, chunk + (i - 1) * 4) end
+    for i = 17, 64 do
+      local a, b = w[i - 15], w[i - 2]
+      local s0 = rotr(a, 7) ~ rotr(a, 18) ~ (a >> 3)
+      local s1 = rotr(b, 17) ~ rotr(b, 19) ~ (b >> 10)
+      w[i] = (w[i - 16] + s0 + w[i - 7] + s1) & M32
+    end
+    local a, b, c, d, e, f, g, hh = h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]
+    for i = 1, 64 do
+      local S1 = rotr(e, 6) ~ rotr(e, 11) ~ rotr(e, 25)
+      local ch = (e & f) ~ (~e & g)
+      local t1 = (hh + S1 + ch + K256[i] + w[i]) & M32
+      local S0 = rotr(a, 2) ~ rotr(a, 13) ~ rotr(a, 22)
+      local maj = (a & b) ~ (a & c) ~ (b & c)
+      local t2 = (S0 + maj) & M32
+      hh, g, f, e, d, c, b, a = g, f, e, (d + t1) & M32, c, b, a, (t1 + t2) & M32
+    end
+    h[1], h[2], h[3], h[4] = (h[1] + a) & M32, (h[2] + b) & M32, (h[3] + c) & M32, (h[4] + d) & M32
+    h[5], h[6], h[7], h[8] = (h[5] + e) & M32, (h[6] + f) & M32, (h[7] + g) & M32, (h[8] + hh) & M32
+  end
+  return ("%08x%08x%08x%08x%08x%08x%08x%08x"):format(table.unpack(h))
+end
+M.sha256 = sha256
+
 -- ------------------------------------------------------------ JSON
 -- Arrays carry this metatable when decoded, so that an empty array is
 -- written back as [] (and not {}).
@@ -816,7 +861,15 @@ See flapdyn(1).]]
     return table.concat(parts, " ")
   end
 
-  local function manifest(p, si, r, files)
+  local function file_sha256(path)
+    local f = io.open(path, "rb")
+    if not f then return nil end
+    local text = f:read("a")
+    f:close()
+    return text and sha256(text) or nil
+  end
+
+  local function manifest(p, si, r, files, texts)
     local params = {}
     for _, name in ipairs(si.names) do
       local v = p[name]
@@ -832,7 +885,11 @@ See flapdyn(1).]]
       shard = p.shard and {i = p.shard.i, n = p.shard.n} or nil,
       outputs = outs, rows = #r.rows, columns = r.columns, units = r.units,
       created = os.date("!%Y-%m-%dT%H:%M:%SZ"),
+      script_sha256 = file_sha256(si.script),
     }
+    local sums = {}
+    for i, f in ipairs(files) do sums[f:match("[^/]*$")] = sha256(texts[i]) end
+    m.sha256 = sums
     return encode(m, "  ") .. "\n"
   end
 
@@ -850,9 +907,9 @@ See flapdyn(1).]]
       local files = {}
       if p.csv or not p.json then files[#files + 1] = {base .. ".csv", render_csv(r, shard)} end
       if p.json then files[#files + 1] = {base .. ".json", render_json(r, shard)} end
-      local names = {}
-      for _, f in ipairs(files) do names[#names + 1] = f[1] end
-      files[#files + 1] = {base .. ".manifest.json", manifest(p, si, r, names)}
+      local names, texts = {}, {}
+      for _, f in ipairs(files) do names[#names + 1] = f[1]; texts[#texts + 1] = f[2] end
+      files[#files + 1] = {base .. ".manifest.json", manifest(p, si, r, names, texts)}
       for _, f in ipairs(files) do
         local ok, err = write_atomic(f[1], f[2])
         if not ok then error(("flapdyn.emit: cannot write '%s': %s"):format(f[1], tostring(err)), 2) end
@@ -1082,6 +1139,7 @@ usage: flapdyn merge [-o FILE] SHARD...
         m.args, m.command, m.shard, m.rows = args, table.concat(parts, " "), nil, rows
         m.outputs = setmetatable({out:match("[^/]*$")}, ARRAY)
         m.merged_from = from
+        m.sha256 = {[out:match("[^/]*$")] = sha256(text)}
         m.created = os.date("!%Y-%m-%dT%H:%M:%SZ")
         local mpath = out:gsub("%.[%w]+$", "") .. ".manifest.json"
         if mpath ~= out then write_atomic(mpath, encode(m, "  ") .. "\n") end
@@ -1121,7 +1179,8 @@ flapdyn.emit(p, {name =, columns = {...}, units = {...}, rows = {...},
   (fixed key order, one row per line, units as a list parallel to columns,
   NaN/inf as null).  With -o DIR writes DIR/NAME.csv and/or DIR/NAME.json
   and DIR/NAME.manifest.json (version, script, command, parameters, seed,
-  shard) atomically, and returns the file names.  units is a list parallel
+  shard, SHA-256 of the script and outputs) atomically, and returns the
+  file names.  units is a list parallel
   to columns or a table by column name; a row is a list or keyed by column.
   A sharded run (--shard i/N) marks its output "# shard i/N" (CSV) or
   "shard" (JSON) and names its files NAME.shard-i-of-N.*.]==])

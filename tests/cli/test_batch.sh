@@ -112,6 +112,8 @@ check_out "merged manifest has no shard option" '"command": "flapdyn'
 check_no_out "merged manifest has no shard option" "--shard"
 check_out "merged manifest lists shards" '"merged_from": ["sweep.shard-1-of-4.json"'
 check_out "merged manifest row count" '"rows": 27'
+sum=$(sha256sum res/sweep.json | cut -d' ' -f1)
+check_out "merged manifest sha256" "\"sweep.json\": \"$sum\""
 
 # merge errors
 run "$FD" merge s1.csv s2.csv s3.csv
@@ -141,6 +143,13 @@ check_out "manifest seed" '"seed": 7'
 check_out "manifest parameter" '"kmax": -0.5'
 check_out "manifest default parameter" '"spread": 0.2'
 check_out "manifest outputs" '"outputs": ["sweep.csv"]'
+# checksums in the manifest, against coreutils sha256sum
+if command -v sha256sum >/dev/null 2>&1; then
+  sum=$(sha256sum rep/sweep.csv | cut -d' ' -f1)
+  check_out "manifest sha256 of the output" "\"sweep.csv\": \"$sum\""
+  sum=$(sha256sum "$SW" | cut -d' ' -f1)
+  check_out "manifest sha256 of the script" "\"script_sha256\": \"$sum\""
+fi
 cmd=$(sed -n 's/^  "command": "\(.*\)",$/\1/p' rep/sweep.manifest.json)
 mv rep rep.first
 (PATH=$(dirname "$FD"):$PATH; export PATH; sh -c "$cmd -q")

@@ -297,3 +297,12 @@ test("progress: counts, caps, errors, idempotent done", function()
   do local b <close> = flapdyn.progress("c", 3); b:step() end
   T.eq(flapdyn.progress("z", 0):count(), 0)
 end)
+
+test("sha256 (manifests): FIPS 180-2 test vectors", function()
+  T.eq(batch.sha256("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad")
+  T.eq(batch.sha256(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855")
+  T.eq(batch.sha256("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+    "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1")
+  -- 55, 56 and 64 bytes: the padding boundaries
+  for _, n in ipairs {55, 56, 63, 64, 65} do T.eq(#batch.sha256(("x"):rep(n)), 64) end
+end)
