@@ -220,7 +220,7 @@ do
   local So = opt.quick and 10 or 50       -- Octave ode45: first So runs
   W[#W + 1] = {
     id = "W2", title = ("nonlinear 3-DOF closed loop: %d runs to t = 1 s, random initial rates, rtol 1e-9"):format(N),
-    unit = "run", tol = 1e-6,
+    unit = "run", tol = 1e-8,
     inputs = function(dir)
       local u = lcg(20261213)
       local rows = {}
@@ -351,7 +351,14 @@ end
 
 local function agree(a, b, tol)
   if type(a) ~= "number" or type(b) ~= "number" then return false end
-  return math.abs(a - b) <= tol * math.max(math.abs(a), math.abs(b), 1e-300)
+  local d = math.abs(a - b) / math.max(math.abs(a), math.abs(b), 1e-300)
+  return d <= tol, d
+end
+
+-- "yes (2e-13)" / "NO (1e-3)": the verdict with the relative difference
+local function verdict_of(a, b, tol, what)
+  local ok, d = agree(a, b, tol)
+  return ("%s (%.1g%s)"):format(ok and "yes" or "NO", d or 0, what or "")
 end
 
 local summary = {}
@@ -393,7 +400,7 @@ local function run_workload(w)
       if im.name == name and im.res and not im.err then return median(im.times) / im.res.n end
     end
   end
-  both("| implementation | items | median time | per " .. w.unit .. " | peer/flapdyn | target | checksum | agrees |")
+  both("| implementation | items | median time | per " .. w.unit .. " | peer/flapdyn | target | checksum | agrees (rel. diff) |")
   both("|---|---|---|---|---|---|---|---|")
   for _, im in ipairs(impls) do
     if im.err then
@@ -421,9 +428,9 @@ local function run_workload(w)
       if im ~= ref then
         ag = "-"
         if ref and ref.res then
-          if r.n == ref.res.n then ag = agree(r.sum, ref.res.sum, w.tol) and "yes" or "NO"
+          if r.n == ref.res.n then ag = verdict_of(r.sum, ref.res.sum, w.tol)
           elseif ref.res["sub" .. r.n] then
-            ag = agree(r.sum, ref.res["sub" .. r.n], w.tol) and ("yes (first %d)"):format(r.n) or "NO"
+            ag = verdict_of(r.sum, ref.res["sub" .. r.n], w.tol, (", first %d"):format(r.n))
           end
         end
       end
@@ -635,7 +642,7 @@ local function run_startup(w)
         summary[#summary + 1] = ("W4 flapdyn start-up %s, target < 20 ms: %s"):format(fmt_time(t), t < 0.020 and "met" or "MISSED")
       end
       if c.info then ratio, verdict = ("%.3gx"):format(t / tref), "(for reference)" end
-      local ag = c == ref and "ref" or c.info and "-" or (ref.res and (agree(c.res.sum, ref.res.sum, w.tol) and "yes" or "NO") or "-")
+      local ag = c == ref and "ref" or c.info and "-" or (ref.res and verdict_of(c.res.sum, ref.res.sum, w.tol) or "-")
       both(("| %s | %d | %s | %s | %s | %.12g | %s |"):format(c.name, #c.times, fmt_time(t), ratio, verdict, c.res.sum, ag))
     end
   end
