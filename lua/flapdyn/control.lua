@@ -219,10 +219,16 @@ return function(flapdyn)
     function Insect.hover_model(ins, opts)
       opts = opts or {}
       local d, mp = props(ins, "hover_model")
+      if type(opts) ~= "table" then
+        error(("Insect:hover_model: argument is a %s, expected a table {l1 =, Lv_sign =}"):format(type(opts)), 2)
+      end
       local l1 = opts.l1 or ins.l1
+      -- the insect's own Mu, Lv (given or computed) unless l1 or the sign is overridden
+      local own = opts.l1 == nil and opts.Lv_sign == nil
       return flapdyn.hover_model {mass = mp.mass or ins.mass, g = ins.g, l1 = l1,
         Lv_sign = opts.Lv_sign, Ixx = mp.Ixx, Iyy = mp.Iyy, Izz = mp.Izz, Ixz = mp.Ixz,
         Xu = d.Xu, Zw = d.Zw, Mq = d.Mq, Yv = d.Yv, Lp = d.Lp, Nr = d.Nr,
+        Mu = own and d.Mu or nil, Lv = own and d.Lv or nil,
         L_dPhi = d.L_dPhi, M_barPhi = d.M_barPhi, N_dTheta = d.N_dTheta,
         name = (ins.name and (ins.name .. " ") or "") .. "hover model"}
     end

@@ -681,14 +681,14 @@ static double disc_fn(double p, void *v) {
   return g == HUGE_VAL ? -1.0 : -g;
 }
 
-static double absc_fn(double p, void *v) {
+static double block_absc_fn(double p, void *v) {
   tr_ctx *c = v;
-  int st = point_eig(c->pl, c->w, &p, c->wr, c->wi);
-  if (st) {
-    c->status = st;
-    return GSL_NAN;
-  }
-  return c->wr[c->pl->n - 1];
+  size_t sz;
+  if (block_nreal(c, p, c->block, &sz) < 0) return GSL_NAN;
+  double m = -HUGE_VAL;
+  for (size_t i = 0; i < sz; i++)
+    if (c->wr[i] > m) m = c->wr[i];
+  return m;
 }
 
 static int brent(double (*f)(double, void *), tr_ctx *c, double lo, double hi, double *root) {
@@ -766,17 +766,16 @@ int flapdyn_transitions(size_t n, const double *A0, const double *D, size_t nval
   c.zero = ztol;
   c.status = 0;
   size_t nb = pl.nblocks;
-  int *nr_prev = malloc(sizeof(int) * (nb + 1));
-  int *nr_cur = malloc(sizeof(int) * (nb + 1));
-  if (!nr_prev || !nr_cur) {
-    free(nr_prev);
-    free(nr_cur);
+  int *nr_prev = malloc(sizeof(int) * 4 * (nb + 1));
+  int *nr_cur = nr_prev ? nr_prev + (nb + 1) : NULL;
+  int *sg_prev = nr_prev ? nr_prev + 2 * (nb + 1) : NULL, *sg_cur = nr_prev ? nr_prev + 3 * (nb + 1) : NULL;
+  if (!nr_prev) {
     free(w.a);
     plan_free(&pl);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for transitions");
   }
   size_t k = 0;
-  int sgn_prev = 0;
+  for (size_t b = 0; b < nb; b++) sg_prev[b] = 0;
   for (size_t i = 0; i < nval && st == FLAPDYN_OK; i++) {
     if ((i & 63) == 0 && flapdyn_interrupted()) {
       st = FLAPDYN_EINTR;
@@ -791,69 +790,71 @@ int flapdyn_transitions(size_t n, const double *A0, const double *D, size_t nval
       st = c.status;
       break;
     }
-    double a = absc_fn(val[i], &c);
+    for (size_t b = 0; b < nb; b++) {
+      c.block = b;
+      double a = block_absc_fn(val[i], &c);
+      if (c.status) break;
+      sg_cur[b] = a > ztol ? 1 : (a < -ztol ? -1 : 0);
+    }
     if (c.status) {
       st = c.status;
       break;
     }
-    int sgn = a > ztol ? 1 : (a < -ztol ? -1 : 0);
     if (i > 0) {
       for (size_t b = 0; b < nb && st == FLAPDYN_OK; b++) {
-        if (nr_cur[b] == nr_prev[b]) continue;
-        c.block = b;
-        c.nreal_a = nr_prev[b];
-        double root;
-        st = brent(disc_fn, &c, val[i - 1], val[i], &root);
-        if (st) break;
-        if (k < maxout) {
-          out[k].kind = nr_cur[b] < nr_prev[b] ? FLAPDYN_TR_OSCILLATORY : FLAPDYN_TR_REAL;
-          out[k].p = root;
-          out[k].block = b;
-          /* the double root: mean of the closest real pair at root */
-          block_nreal(&c, root, b, &sz);
-          double best = HUGE_VAL, re = 0;
-          for (size_t x = 0; x < sz; x++)
-            for (size_t y = x + 1; y < sz; y++) {
-              double d = hypot(c.wr[x] - c.wr[y], c.wi[x] + c.wi[y]);
-              if (d < best && fabs(c.wi[x] + c.wi[y]) <= fabs(c.wi[x]) + 1e-300) {
-                best = d;
-                re = 0.5 * (c.wr[x] + c.wr[y]);
+        if (nr_cur[b] != nr_prev[b]) {
+          c.block = b;
+          c.nreal_a = nr_prev[b];
+          double root;
+          st = brent(disc_fn, &c, val[i - 1], val[i], &root);
+          if (st) break;
+          if (k < maxout) {
+            out[k].kind = nr_cur[b] < nr_prev[b] ? FLAPDYN_TR_OSCILLATORY : FLAPDYN_TR_REAL;
+            out[k].p = root;
+            out[k].block = b;
+            /* the double root: mean of the closest real pair / pair at root */
+            block_nreal(&c, root, b, &sz);
+            double best = HUGE_VAL, re = 0;
+            for (size_t x = 0; x < sz; x++)
+              for (size_t y = x + 1; y < sz; y++) {
+                if (c.wi[x] != -c.wi[y]) continue;
+                double d = hypot(c.wr[x] - c.wr[y], c.wi[x] - c.wi[y]);
+                if (d < best) {
+                  best = d;
+                  re = 0.5 * (c.wr[x] + c.wr[y]);
+                }
               }
-            }
-          out[k].re = re;
-          out[k].im = 0;
+            out[k].re = re;
+            out[k].im = 0;
+          }
+          k++;
         }
-        k++;
+        if (sg_cur[b] != 0 && sg_prev[b] != 0 && sg_cur[b] != sg_prev[b]) {
+          c.block = b;
+          double root;
+          st = brent(block_absc_fn, &c, val[i - 1], val[i], &root);
+          if (st) break;
+          if (k < maxout) {
+            out[k].kind = sg_cur[b] > 0 ? FLAPDYN_TR_UNSTABLE : FLAPDYN_TR_STABLE;
+            out[k].p = root;
+            out[k].block = b;
+            block_nreal(&c, root, b, &sz);
+            size_t imax = 0;
+            for (size_t x = 1; x < sz; x++)
+              if (c.wr[x] > c.wr[imax]) imax = x;
+            out[k].re = c.wr[imax];
+            out[k].im = fabs(c.wi[imax]);
+          }
+          k++;
+        }
       }
       if (st) break;
-      if (sgn != 0 && sgn_prev != 0 && sgn != sgn_prev) {
-        double root;
-        st = brent(absc_fn, &c, val[i - 1], val[i], &root);
-        if (st) break;
-        if (k < maxout) {
-          out[k].kind = sgn > 0 ? FLAPDYN_TR_UNSTABLE : FLAPDYN_TR_STABLE;
-          out[k].p = root;
-          absc_fn(root, &c);
-          out[k].re = c.wr[n - 1];
-          out[k].im = fabs(c.wi[n - 1]);
-          out[k].block = 0;
-          size_t pos = 0;
-          for (size_t b = 0; b < nb; b++) { /* block of the rightmost eigenvalue */
-            size_t sz2;
-            block_nreal(&c, root, b, &sz2);
-            for (size_t x = 0; x < sz2; x++)
-              if (c.wr[x] >= out[k].re - 1e-12 * (1 + fabs(out[k].re))) pos = b;
-          }
-          out[k].block = pos;
-        }
-        k++;
-      }
     }
-    if (sgn != 0) sgn_prev = sgn;
+    for (size_t b = 0; b < nb; b++)
+      if (sg_cur[b] != 0) sg_prev[b] = sg_cur[b];
     memcpy(nr_prev, nr_cur, sizeof(int) * nb);
   }
   free(nr_prev);
-  free(nr_cur);
   free(w.a);
   plan_free(&pl);
   if (st == FLAPDYN_EINTR) return flapdyn_fail(err, st, "interrupted!");
