@@ -29,7 +29,7 @@ local nominal = dofile(here .. "/paper/attitude_typed.lua")(flapdyn)
 local A0, B0 = nominal:A(), nominal:B()
 
 local function gain(g)
-  if n == 1 then return p.kmin end
+  if g == 1 then return p.kmin elseif g == n then return p.kmax end
   -- log spacing of the magnitudes (both negative, or zero handled linearly)
   if p.kmin < 0 and p.kmax < 0 then
     local a, b = math.log(-p.kmin), math.log(-p.kmax)

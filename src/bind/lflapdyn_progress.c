@@ -2,13 +2,14 @@
  *
  * The bar is drawn only when stderr is a terminal and flapdyn.quiet is not
  * set (flapdyn -q, a script's -q); FLAPDYN_PROGRESS=always draws it anyway
- * (logs, tests; no 0.5 s grace), FLAPDYN_PROGRESS=never never does.  The
+ * (no 0.5 s grace; in a log, a line every 5 s), FLAPDYN_PROGRESS=never never does.  The
  * same drawing serves engine loops (lfd_progress_init/done, via
  * flapdyn_progress) and Lua loops (flapdyn.progress(label, total) objects).
  */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/ioctl.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -45,25 +46,55 @@ static void fmt_time(char *buf, size_t n, double s) {
   }
 }
 
+/* Columns of the terminal on stderr (80 if unknown), so the line never wraps
+   (a wrapped line cannot be redrawn with \r). */
+static int term_cols(void) {
+  struct winsize ws;
+  if (ioctl(STDERR_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col >= 20) return ws.ws_col;
+  return 80;
+}
+
 static void draw(void *vctx, size_t done, size_t total) {
   lfd_progress_ctx *c = vctx;
   double t = now();
+  int tty = isatty(STDERR_FILENO);
   if (done > total) done = total;
-  if (c->active && t - c->last < 0.1 && done < total) return;
+  /* on a terminal redraw every 0.1 s; in a log (FLAPDYN_PROGRESS=always)
+     write a line every 5 s and at the end */
+  if (c->active && t - c->last < (tty ? 0.1 : 5.0) && done < total) return;
+  if (!tty && c->active && done == total && c->last < 0) return; /* end line written */
   if (!c->active && t - c->t0 < 0.5 && forced() != 1) return; /* short loops draw nothing */
   c->last = t;
   c->active = 1;
   double f = total ? (double)done / (double)total : 1.0;
-  int w = 30, k = (int)(f * w);
-  char bar[64];
-  for (int i = 0; i < w; i++) bar[i] = i < k ? '#' : '.';
-  bar[w] = '\0';
   double el = t - c->t0, eta = f > 0 ? el * (1 - f) / f : -1;
-  char sel[32], seta[32];
+  char sel[32], seta[32], tail[160];
   fmt_time(sel, sizeof sel, el);
   fmt_time(seta, sizeof seta, eta);
-  fprintf(stderr, "\r%.40s [%s] %3.0f%% %zu/%zu  %s elapsed, ~%s left ", c->label ? c->label : "",
-          bar, 100 * f, done, total, sel, seta);
+  int nt = snprintf(tail, sizeof tail, " %3.0f%% %zu/%zu %s, ~%s left", 100 * f, done, total, sel,
+                    seta);
+  if (nt < 0) return;
+  const char *label = c->label ? c->label : "";
+  if (!tty) {
+    fprintf(stderr, "%.40s:%s\n", label, tail);
+    fflush(stderr);
+    if (done == total) c->last = -1; /* marks the end line as written */
+    return;
+  }
+  int cols = term_cols() - 1, nl = (int)strlen(label);
+  if (nl > 24) nl = 24;
+  int w = cols - nl - 3 - nt; /* "label [bar]tail" */
+  if (w > 30) w = 30;
+  char bar[32];
+  if (w >= 5) {
+    int k = (int)(f * w);
+    for (int i = 0; i < w; i++) bar[i] = i < k ? '#' : '.';
+    bar[w] = '\0';
+    fprintf(stderr, "\r%.*s [%s]%s", nl, label, bar, tail);
+  } else { /* a narrow terminal: no bar */
+    fprintf(stderr, "\r%.*s%.*s", nl, label, cols - nl > 0 ? cols - nl : 0, tail);
+  }
+  fprintf(stderr, "\033[K"); /* clear the rest of a longer previous line */
   fflush(stderr);
 }
 
@@ -105,8 +136,8 @@ void lfd_progress_init(lua_State *L, flapdyn_progress *p, lfd_progress_ctx *ctx,
 
 void lfd_progress_done(flapdyn_progress *p) {
   lfd_progress_ctx *c = p->ctx;
-  if (p->fn != NULL && c != NULL && c->active) {
-    fprintf(stderr, "\r%*s\r", 100, "");
+  if (p->fn != NULL && c != NULL && c->active && isatty(STDERR_FILENO)) {
+    fprintf(stderr, "\r\033[K");
     fflush(stderr);
   }
   p->fn = NULL;

@@ -171,8 +171,16 @@ run "$FD" "$SW" --quick --csv
 if [ -s "$ERR" ]; then bad "stderr not empty without a terminal: $(cat "$ERR")"; else ok; fi
 FLAPDYN_PROGRESS=always; export FLAPDYN_PROGRESS
 run "$FD" "$SW" --quick --csv
-check_err "forced progress bar" "sweep ["
+check_err "forced progress in a log: lines" "sweep: 100% 8/8 "
 check_err "progress has a time estimate" "left"
+check_no_out "progress is not on stdout" "left"
+# on a terminal (a pty from script(1)): a bar redrawn with CR, cleared at the end
+if command -v script >/dev/null 2>&1; then
+  script -qec "$FD $SW --quick --csv" /dev/null > tty.out 2>&1
+  if grep -q 'sweep \[#' tty.out && grep -q "$(printf '\r')" tty.out; then ok; else bad "no bar on a terminal: $(head -c 300 tty.out | od -c | head -5)"; fi
+  script -qec "$FD $SW --quick --csv -q" /dev/null > tty.out 2>&1
+  if grep -q 'sweep \[' tty.out; then bad "-q drew a bar on a terminal"; else ok; fi
+fi
 run "$FD" "$SW" --quick --csv -q
 if [ -s "$ERR" ]; then bad "script -q still drew: $(cat "$ERR")"; else ok; fi
 run "$FD" -q "$SW" --quick --csv
