@@ -39,14 +39,8 @@ return function(flapdyn)
   local Trajectory = {}
   Trajectory.__name = "flapdyn.Trajectory"
   flapdyn.Trajectory = Trajectory
-  local Tmeth = {}
-  Trajectory.methods = Tmeth
-  Trajectory.__index = function(self, k)
-    local m = Tmeth[k]
-    if m ~= nil then return m end
-    local d = rawget(self, "data")
-    return d and d[k]
-  end
+  local Tmeth = Trajectory -- methods live in the class table
+  Trajectory.__index = Trajectory
   Trajectory.__len = function(self) return #self.t end
 
   --- Build a trajectory: t (array), X (Matrix nt x n), names; C, cnames optional.
@@ -65,6 +59,10 @@ return function(flapdyn)
       end
     end
     for k, v in pairs(extra or {}) do tr[k] = v end
+    -- columns as fields too (traj.phi), unless the name is taken
+    for s, col in pairs(tr.data) do
+      if rawget(tr, s) == nil and Trajectory[s] == nil then tr[s] = col end
+    end
     return setmetatable(tr, Trajectory)
   end
   flapdyn._new_trajectory = new_traj
