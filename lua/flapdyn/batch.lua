@@ -746,6 +746,10 @@ See flapdyn(1).]]
     if t.meta ~= nil and type(t.meta) ~= "table" then
       error(("flapdyn.emit: meta is a %s, expected a table"):format(type(t.meta)), 3)
     end
+    if t.meta ~= nil then
+      local ok, err = pcall(encode, t.meta, nil, 0, {}, "meta")
+      if not ok then error((tostring(err):gsub("^flapdyn%.json_encode", "flapdyn.emit")), 3) end
+    end
     if t.text ~= nil and type(t.text) ~= "function" and type(t.text) ~= "string" then
       error(("flapdyn.emit: text is a %s, expected a function or a string"):format(type(t.text)), 3)
     end

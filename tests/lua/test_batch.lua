@@ -306,3 +306,12 @@ test("sha256 (manifests): FIPS 180-2 test vectors", function()
   -- 55, 56 and 64 bytes: the padding boundaries
   for _, n in ipairs {55, 56, 63, 64, 65} do T.eq(#batch.sha256(("x"):rep(n)), 64) end
 end)
+
+test("emit: meta goes into JSON; a bad meta names the path", function()
+  local s = capture(flapdyn.emit, parse {"--json"}, {name = "m", columns = {"a"}, rows = {{1}},
+    meta = {k = -1e-4, states = {"p", "q"}}})
+  local d = flapdyn.json_decode(s)
+  T.eq(d.meta.k, -1e-4); T.eq(d.meta.states[2], "q")
+  T.err("flapdyn.emit: meta.f is a function", flapdyn.emit, parse {"--json"},
+    {name = "m", columns = {"a"}, rows = {}, meta = {f = print}})
+end)
