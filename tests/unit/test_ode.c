@@ -1,0 +1,222 @@
+/* test_ode.c -- unit tests of the simulation engine: flapdyn_ode.h,
+   flapdyn_expm.h, flapdyn_rot.h, flapdyn_delay.h, flapdyn_floquet.h.
+   Reference values: closed forms (harmonic oscillator, rotation matrices,
+   first-order lag, pure pitch decay, x' = -k x(t - tau) margin pi/(2k),
+   diagonal periodic systems), the spec's Fig. 3 numbers, and second methods
+   (quaternion vs Euler angles, batch vs single run). */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include <math.h>
+#include <string.h>
+
+#include "flapdyn_delay.h"
+#include "flapdyn_expm.h"
+#include "flapdyn_floquet.h"
+#include "flapdyn_ode.h"
+#include "flapdyn_rot.h"
+
+#define PI 3.14159265358979323846
+
+static int harmonic(double t, const double *y, double *dy, void *ctx) {
+  (void)t;
+  (void)ctx;
+  dy[0] = y[1];
+  dy[1] = -y[0];
+  return FLAPDYN_OK;
+}
+
+static int blowup(double t, const double *y, double *dy, void *ctx) {
+  (void)t;
+  (void)ctx;
+  dy[0] = y[0] * y[0];
+  return FLAPDYN_OK;
+}
+
+static void test_methods(void **state) {
+  (void)state;
+  for (int m = 0; m < FLAPDYN_ODE_NMETHODS; m++) {
+    flapdyn_ode_opts o;
+    flapdyn_ode_defaults(&o);
+    o.method = m;
+    o.rtol = 1e-11;
+    o.atol = 1e-13;
+    o.h = 1e-3;
+    double y0[2] = {1, 0}, t[3] = {0, 1, 2 * PI}, Y[6];
+    flapdyn_err err;
+    flapdyn_ode_stats st;
+    assert_int_equal(flapdyn_ode_solve(2, harmonic, NULL, y0, 3, t, Y, &o, &st, NULL, &err), 0);
+    assert_true(fabs(Y[2] - cos(1.0)) < 1e-8);
+    assert_true(fabs(Y[3] + sin(1.0)) < 1e-8);
+    assert_true(fabs(Y[4] - 1) < 1e-8);
+    assert_true(st.steps > 0);
+  }
+  assert_int_equal(flapdyn_ode_method("rkf45"), FLAPDYN_ODE_RKF45);
+  assert_int_equal(flapdyn_ode_method("euler"), -1);
+}
+
+static void test_failures(void **state) {
+  (void)state;
+  flapdyn_ode_opts o;
+  flapdyn_ode_defaults(&o);
+  double y0[1] = {1}, t[2] = {0, 2}, Y[2];
+  flapdyn_err err;
+  flapdyn_ode_stats st;
+  int rc = flapdyn_ode_solve(1, blowup, NULL, y0, 2, t, Y, &o, &st, NULL, &err);
+  assert_true(rc == FLAPDYN_ENONFINITE || rc == FLAPDYN_ESTEP);
+  assert_non_null(strstr(err.msg, "t = "));
+  assert_true(fabs(st.t - 1) < 1e-3); /* x = 1/(1 - t) */
+  double bad[2] = {0, 0};
+  assert_int_equal(flapdyn_ode_solve(1, blowup, NULL, y0, 2, bad, Y, &o, NULL, NULL, &err),
+                   FLAPDYN_EINVAL);
+  o.rtol = -1;
+  assert_int_equal(flapdyn_ode_solve(1, blowup, NULL, y0, 2, t, Y, &o, NULL, NULL, &err),
+                   FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "rtol"));
+  flapdyn_interrupt();
+  flapdyn_ode_defaults(&o);
+  rc = flapdyn_ode_solve(2, harmonic, NULL, (double[]){1, 0}, 2, t, (double[4]){0}, &o, NULL,
+                         NULL, &err);
+  flapdyn_interrupt_clear();
+  assert_int_equal(rc, FLAPDYN_EINTR);
+}
+
+static void test_expm(void **state) {
+  (void)state;
+  double A[4] = {0, 2, -2, 0}, E[4];
+  flapdyn_err err;
+  assert_int_equal(flapdyn_expm(2, A, E, &err), 0);
+  assert_true(fabs(E[0] - cos(2.0)) < 1e-15 && fabs(E[1] - sin(2.0)) < 1e-15);
+  double D[4] = {-50, 0, 0, 3};
+  assert_int_equal(flapdyn_expm(2, D, E, &err), 0);
+  assert_true(fabs(E[0] / exp(-50.0) - 1) < 1e-13 && fabs(E[3] / exp(3.0) - 1) < 1e-14);
+  /* lsim of x' = -a x + b u, unit step: b/a (1 - e^{-a t}) */
+  double a = 4, b = 2, Aa[1] = {-a}, Bb[1] = {b}, t[3] = {0, 0.1, 1}, U[3] = {1, 1, 1}, X[3];
+  assert_int_equal(flapdyn_lsim(1, 1, Aa, Bb, NULL, 3, t, U, 0, X, &err), 0);
+  for (int k = 0; k < 3; k++) assert_true(fabs(X[k] - b / a * (1 - exp(-a * t[k]))) < 1e-14);
+  double T;
+  assert_int_equal(flapdyn_default_horizon(1, Aa, &T, &err), 0);
+  assert_true(fabs(T - 5 / a) < 1e-12);
+}
+
+/* paper Eq. 1, Table 3 */
+static void paper_body(flapdyn_rot3 *m) {
+  flapdyn_rot3_init(m);
+  double Ixx = 0.3058e-12, Iyy = 0.5060e-12, Izz = 0.3058e-12, Ixz = 0.1913e-12;
+  double I[9] = {Ixx, 0, -Ixz, 0, Iyy, 0, -Ixz, 0, Izz};
+  memcpy(m->I, I, sizeof I);
+  m->D[0] = -7.55e-12;
+  m->D[4] = -3.77e-12;
+  m->D[8] = -26.55e-12;
+  m->G[0] = 1.22e-8;
+  m->G[5] = 1.63e-8;
+  m->G[7] = 1.63e-8;
+}
+
+static void test_rot3(void **state) {
+  (void)state;
+  flapdyn_rot3 m;
+  paper_body(&m);
+  flapdyn_ode_opts o;
+  flapdyn_ode_defaults(&o);
+  o.rtol = 1e-12;
+  o.atol = 1e-15;
+  flapdyn_err err;
+  /* pure pitch: q = q0 e^{Mq t / Iyy} */
+  double x0[6] = {0, 10, 0, 0, 0, 0}, t[2] = {0, 0.1}, X[12];
+  assert_int_equal(flapdyn_rot3_simulate(&m, x0, 2, t, &o, X, NULL, NULL, NULL, &err), 0);
+  assert_true(fabs(X[7] - 10 * exp(-3.77e-12 / 0.5060e-12 * 0.1)) < 1e-9);
+  /* linear roll case: final angles (spec section 7) */
+  double xr[6] = {10, 0, 0, 0, 0, 0}, tl[2] = {0, 4}, Xl[12];
+  m.form = FLAPDYN_ROT_LINEAR;
+  assert_int_equal(flapdyn_rot3_simulate(&m, xr, 2, tl, &o, Xl, NULL, NULL, NULL, &err), 0);
+  assert_true(fabs(Xl[9] * 180 / PI - 23.2067) < 1e-4);
+  assert_true(fabs(Xl[11] * 180 / PI + 4.1283) < 1e-4);
+  /* Euler vs quaternion */
+  double te[3] = {0, 0.5, 2}, Xe[18], Xq[18];
+  m.form = FLAPDYN_ROT_EULER;
+  assert_int_equal(flapdyn_rot3_simulate(&m, xr, 3, te, &o, Xe, NULL, NULL, NULL, &err), 0);
+  m.form = FLAPDYN_ROT_QUATERNION;
+  assert_int_equal(flapdyn_rot3_simulate(&m, xr, 3, te, &o, Xq, NULL, NULL, NULL, &err), 0);
+  for (int i = 0; i < 18; i++) assert_true(fabs(Xe[i] - Xq[i]) < 1e-7);
+  /* batch = single run, any thread count */
+  m.form = FLAPDYN_ROT_EULER;
+  m.has_K = 1;
+  m.K[3] = m.K[6 * 2 + 4] = m.K[6 * 1 + 5] = -1;
+  double X0[24] = {10, 0, 0, 0, 0, 0, 0, 10, 0, 0, 0, 0, 0, 0, 10, 0, 0, 0, 5, -5, 5, 0, 0, 0};
+  double Xf1[24], Xf2[24], Xs[12], tb[2] = {0, 0.3};
+  assert_int_equal(flapdyn_rot3_batch(&m, 4, X0, 0, 0.3, &o, 1, 0.02, Xf1, NULL, NULL, NULL,
+                                      NULL, &err), 0);
+  assert_int_equal(flapdyn_rot3_batch(&m, 4, X0, 0, 0.3, &o, 3, 0.02, Xf2, NULL, NULL, NULL,
+                                      NULL, &err), 0);
+  assert_memory_equal(Xf1, Xf2, sizeof Xf1);
+  assert_int_equal(flapdyn_rot3_simulate(&m, X0 + 18, 2, tb, &o, Xs, NULL, NULL, NULL, &err), 0);
+  for (int i = 0; i < 6; i++) assert_true(fabs(Xs[6 + i] - Xf1[18 + i]) < 1e-12);
+  /* bad input */
+  m.I[0] = -1;
+  assert_int_equal(flapdyn_rot3_simulate(&m, xr, 2, tb, &o, Xs, NULL, NULL, NULL, &err),
+                   FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "positive definite"));
+}
+
+static void test_quat(void **state) {
+  (void)state;
+  double e[3] = {0.3, -1.1, 2.5}, q[4], e2[3];
+  flapdyn_euler_to_quat(e, q);
+  flapdyn_quat_to_euler(q, e2);
+  for (int i = 0; i < 3; i++) assert_true(fabs(e[i] - e2[i]) < 1e-14);
+}
+
+static void test_delay(void **state) {
+  (void)state;
+  flapdyn_err err;
+  for (double k = 0.5; k < 10; k *= 3) {
+    double A0[1] = {0}, A1[1] = {-k}, tc, om;
+    assert_int_equal(flapdyn_delay_margin(1, A0, A1, 5 / k, 0, &tc, &om, &err), 0);
+    assert_true(fabs(tc * k - PI / 2) < 1e-6);
+    assert_true(fabs(om - k) < 1e-6 * k);
+  }
+  double A0[1] = {1}, A1[1] = {0}, tc, om;
+  assert_int_equal(flapdyn_delay_margin(1, A0, A1, 1, 0, &tc, &om, &err), 0);
+  assert_true(tc == 0);
+}
+
+static int diag_A(void *ctx, double t, double *A) {
+  (void)ctx;
+  A[0] = -1 + 0.5 * cos(2 * PI * t);
+  A[1] = A[2] = 0;
+  A[3] = 0.3 + sin(2 * PI * t);
+  return FLAPDYN_OK;
+}
+
+static void test_floquet(void **state) {
+  (void)state;
+  flapdyn_ode_opts o;
+  flapdyn_ode_defaults(&o);
+  o.rtol = 1e-12;
+  o.atol = 1e-14;
+  double M[4], mr[2], mi[2], er[2], ei[2];
+  flapdyn_err err;
+  assert_int_equal(flapdyn_monodromy_lin(2, diag_A, NULL, 1, &o, M, &err), 0);
+  assert_true(fabs(M[0] - exp(-1.0)) < 1e-10 && fabs(M[3] - exp(0.3)) < 1e-10);
+  assert_int_equal(flapdyn_floquet(2, M, 1, mr, mi, er, ei, &err), 0);
+  assert_true(fabs(er[0] + 1) < 1e-9 && fabs(er[1] - 0.3) < 1e-9);
+  /* finite differences of the flow of a linear system = exact monodromy */
+  double x0[2] = {0.2, -0.1}, Mf[4];
+  assert_int_equal(flapdyn_monodromy_fd(2, harmonic, NULL, x0, 0, 1, NULL, 0, &o, Mf, &err), 0);
+  assert_true(fabs(Mf[0] - cos(1.0)) < 1e-8 && fabs(Mf[1] - sin(1.0)) < 1e-8);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+    cmocka_unit_test(test_methods), cmocka_unit_test(test_failures),
+    cmocka_unit_test(test_expm),    cmocka_unit_test(test_rot3),
+    cmocka_unit_test(test_quat),    cmocka_unit_test(test_delay),
+    cmocka_unit_test(test_floquet),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
