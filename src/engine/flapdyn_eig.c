@@ -111,6 +111,13 @@ int flapdyn_eig(size_t n, const double *A, double *wr, double *wi,
     /* multiply by conj(v_p)/|v_p| / nrm: v_p becomes real positive */
     double pr = vre[p * n + j], pi = vim[p * n + j], pm = hypot(pr, pi);
     double cr = pr / pm / nrm, ci = -pi / pm / nrm;
+    if (!cplx) { /* real vector: a sign, and exact zeros (no -0) for imag */
+      for (size_t i = 0; i < n; i++) {
+        vre[i * n + j] *= cr;
+        vim[i * n + j] = 0.0;
+      }
+      continue;
+    }
     for (size_t i = 0; i < n; i++) {
       double x = vre[i * n + j], y = vim[i * n + j];
       vre[i * n + j] = x * cr - y * ci;
