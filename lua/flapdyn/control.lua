@@ -719,13 +719,13 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
       error(("controllable: tol is %s, expected a number in (0, 1)"):format(tostring(tol)), 2)
     end
     if sys._B == nil then error("controllable: the system has no inputs (B is missing)", 2) end
-    local vals, s = core._pbh(sys._A, sys._B)
+    local vals, s, flags = core._pbh(sys._A, sys._B, tol)
     local unc = {}
     local stabilisable = true
     local smin = math.huge
     for k = 1, #vals do
       if s[k] < smin then smin = s[k] end
-      if s[k] <= tol then
+      if flags[k] then
         unc[#unc + 1] = {lambda = vals[k], s = s[k]}
         if vals[k].re >= 0 then stabilisable = false end
       end

@@ -139,18 +139,26 @@ static lfd_matrix *inputs(lua_State *L, int idx, size_t n) {
   return B;
 }
 
-/* _pbh(A, B) -> eigenvalues (complex array), s (array of relative sigma_min) */
+/* _pbh(A, B, tol) -> eigenvalues (complex array), s (relative sigma), unc (booleans) */
 static int l_pbh(lua_State *L) {
+  lua_settop(L, 3); /* fixed arity: converted tables are pushed above */
+  double tol = luaL_optnumber(L, 3, 1e-9);
   lfd_matrix *A = square(L, 1, "A");
   lfd_matrix *B = inputs(L, 2, A->rows);
   size_t n = A->rows;
   double *w = lfd_newbuf(L, 3 * n);
+  int *unc = (int *)(void *)lfd_newbuf(L, n);
   flapdyn_err err;
-  int st = flapdyn_pbh(n, B->cols, A->d, B->d, w, w + n, w + 2 * n, &err);
+  int st = flapdyn_pbh(n, B->cols, A->d, B->d, tol, w, w + n, w + 2 * n, unc, &err);
   if (st) return lfd_error(L, st, &err);
   pushcvec(L, w, w + n, n);
   lfd_pushvector(L, w + 2 * n, n);
-  return 2;
+  lua_createtable(L, (int)n, 0);
+  for (size_t k = 0; k < n; k++) {
+    lua_pushboolean(L, unc[k] == 1);
+    lua_rawseti(L, -2, (lua_Integer)k + 1);
+  }
+  return 3;
 }
 
 /* _care(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */

@@ -32,10 +32,12 @@ static int checkdims(size_t n, size_t m, flapdyn_err *err) {
 
 /* ------------------------------------------------------------ PBH */
 
-int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double *wr,
-                double *wi, double *s, flapdyn_err *err) {
+int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol, double *wr,
+                double *wi, double *s, int *unc, flapdyn_err *err) {
   int st = checkdims(n, m, err);
   if (st) return st;
+  if (!(tol > 0 && tol < 1))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "tolerance is %g, expected a number in (0, 1)", tol);
   if ((st = flapdyn_check_finite("A", n, n, A, err))) return st;
   if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
   if ((st = flapdyn_eig(n, A, wr, wi, NULL, NULL, err))) return st;
@@ -59,16 +61,38 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double *wr
   }
   double nAB = sqrt(nA * nA + fro(n * m, Bs) * fro(n * m, Bs));
   if (nAB == 0) nAB = 1;
+  /* clusters of (numerically) repeated eigenvalues share one rank test: the
+     number of small singular values is the number of uncontrollable modes */
+  double ctol = 1e-7 * (nA > 1 ? nA : 1);
+  for (size_t k = 0; k < n; k++) unc[k] = -1;
   for (size_t k = 0; k < n && st == FLAPDYN_OK; k++) {
-    zc lam = wr[k] + wi[k] * _Complex_I;
+    if (unc[k] != -1) continue;
+    size_t members[512], nm = 0;
+    double mr = 0, mi = 0;
+    for (size_t j = k; j < n; j++)
+      if (unc[j] == -1 && hypot(wr[j] - wr[k], wi[j] - wi[k]) <= ctol) {
+        members[nm++] = j;
+        mr += wr[j];
+        mi += wi[j];
+      }
+    zc lam = mr / (double)nm + mi / (double)nm * _Complex_I;
     for (size_t i = 0; i < n; i++) {
       for (size_t j = 0; j < n; j++) M[i * w + j] = A[i * n + j] - (i == j ? lam : 0);
       for (size_t j = 0; j < m; j++) M[i * w + n + j] = Bs[i * m + j];
     }
     lapack_int info = LAPACKE_zgesvd(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)w,
                                      M, (lapack_int)w, sv, NULL, 1, NULL, 1, superb);
-    if (info != 0) st = flapdyn_fail(err, FLAPDYN_ENOCONV, "PBH: SVD failed (zgesvd info=%d)", (int)info);
-    else s[k] = sv[n - 1] / nAB;
+    if (info != 0) {
+      st = flapdyn_fail(err, FLAPDYN_ENOCONV, "PBH: SVD failed (zgesvd info=%d)", (int)info);
+      break;
+    }
+    size_t d = 0;
+    while (d < n && sv[n - 1 - d] / nAB <= tol) d++;
+    for (size_t q = 0; q < nm; q++) {
+      size_t j = members[q];
+      s[j] = sv[n - 1 - (q < n ? q : n - 1)] / nAB;
+      unc[j] = q < d;
+    }
   }
   free(M);
   free(Bs);
@@ -306,6 +330,11 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
     }
   st = flapdyn_eig(n, Ac, wr, wi, NULL, NULL, err);
   free(Rc);
+  if (st == FLAPDYN_OK && wr[n - 1] >= 0)
+    return flapdyn_fail(err, FLAPDYN_ENOCONV,
+                        "the computed Riccati solution is not stabilising (closed-loop eigenvalue "
+                        "%g%+gi, residual %.3g): the problem is too ill-conditioned; rescale Q and R",
+                        wr[n - 1], wi[n - 1], *resid);
   return st;
 }
 

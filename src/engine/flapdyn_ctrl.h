@@ -100,13 +100,15 @@ int flapdyn_transitions(size_t n, const double *A0, const double *D, size_t nval
                         const double *val, double zero_tol, flapdyn_transition *out,
                         size_t maxout, size_t *nout, flapdyn_err *err);
 
-/* PBH test: for each eigenvalue lambda_k of A (n x n), s_k = sigma_min([A -
-   lambda_k I, B~]) / ||[A, B~]||_F, where B~ is B with each column scaled to
-   the Frobenius norm of A (or 1 if A = 0), so the test does not depend on
-   input units.  Mode k is uncontrollable if s_k <= tol.  Outputs wr, wi
-   (sorted eigenvalues) and s (n each). */
-int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double *wr,
-                double *wi, double *s, flapdyn_err *err);
+/* PBH test: for each eigenvalue lambda_k of A (n x n), the singular values of
+   [A - lambda_k I, B~] / ||[A, B~]||_F, where B~ is B with each column scaled
+   to the Frobenius norm of A (or 1 if A = 0), so the test does not depend on
+   input units.  Eigenvalues closer than 1e-7 max(1, ||A||_F) form one
+   cluster; if d singular values of the cluster's matrix are <= tol, the
+   first d members are uncontrollable (unc[k] = 1).  Outputs wr, wi (sorted
+   eigenvalues), s (the member's small singular value, relative) and unc. */
+int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol, double *wr,
+                double *wi, double *s, int *unc, flapdyn_err *err);
 
 /* Continuous algebraic Riccati equation A'P + PA - P B R^-1 B' P + Q = 0 by
    the ordered real Schur form of the Hamiltonian (dgees, stable eigenvalues

@@ -221,13 +221,19 @@ static void test_pbh(void **state) {
   /* diag(-1, -2, 3), B = (1, 0, 1)': mode -2 is uncontrollable */
   double A[9] = {-1, 0, 0, 0, -2, 0, 0, 0, 3}, B[3] = {1, 0, 1};
   double wr[3], wi[3], s[3];
+  int unc[3];
   flapdyn_err err;
-  assert_int_equal(flapdyn_pbh(3, 1, A, B, wr, wi, s, &err), FLAPDYN_OK);
+  assert_int_equal(flapdyn_pbh(3, 1, A, B, 1e-9, wr, wi, s, unc, &err), FLAPDYN_OK);
+  assert_true(unc[0] == 1 && unc[1] == 0 && unc[2] == 0);
   assert_true(wr[0] == -2); /* sorted: -2, -1, 3 */
   assert_true(s[0] < 1e-15);
   assert_true(s[1] > 1e-3 && s[2] > 1e-3);
   double Bn[3] = {1, 0, NAN};
-  assert_int_equal(flapdyn_pbh(3, 1, A, Bn, wr, wi, s, &err), FLAPDYN_EDOM);
+  assert_int_equal(flapdyn_pbh(3, 1, A, Bn, 1e-9, wr, wi, s, unc, &err), FLAPDYN_EDOM);
+  /* a repeated eigenvalue: A = 0 (2x2), B = (1, 0)': one of the two zero modes is uncontrollable */
+  double Z[4] = {0, 0, 0, 0}, b1[2] = {1, 0};
+  assert_int_equal(flapdyn_pbh(2, 1, Z, b1, 1e-9, wr, wi, s, unc, &err), FLAPDYN_OK);
+  assert_int_equal(unc[0] + unc[1], 1);
 }
 
 static void test_lyap(void **state) {

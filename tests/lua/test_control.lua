@@ -1,0 +1,458 @@
+-- tests/lua/test_control.lua: models, closed loop, modes, sweeps, transitions,
+-- controllability, pole placement, LQR.
+-- Independent sources: the paper's Tables 3-6 (printed values, tolerance = print
+-- rounding), spec s6/s8 numbers, closed forms (pitch-pair discriminant, the
+-- longitudinal cubic and its Routh threshold, Ackermann-free checks by
+-- eigenvalues), a second method (dgeev on the assembled closed loop vs the C
+-- sweep path; Newton-Kleinman vs the Schur method for LQR).
+local fd = flapdyn
+local C = fd.complex
+
+-- Eq. 1 and Tables 3-4 as printed
+local PAPER = {Ixx = 0.3058e-12, Iyy = 0.5060e-12, Izz = 0.3058e-12, Ixz = 0.1913e-12,
+  Lp = -7.55e-12, Mq = -3.77e-12, Nr = -26.55e-12, L_dPhi = 1.22e-8, M_barPhi = 1.63e-8,
+  N_dTheta = 1.63e-8}
+
+-- Table 5: (k2 = k4 = k6 = -1e-4), modes in the paper's order
+local TABLE5 = {
+  {-161.31, {0.59, 0, 0.80, 0, 0, -0.01}},
+  {-21.67, {-0.98, 0, 0.20, 0.05, 0, -0.01}},
+  {-0.16, {0.16, 0, 0, -0.99, 0, 0}},
+  {-0.06, {0, 0, 0.06, 0, 0, -1.00}},
+  {-7.00, {0, -0.99, 0, 0, 0.14, 0}},
+  {-0.46, {0, -0.42, 0, 0, 0.91, 0}},
+}
+-- Table 6: (k2 = k4 = k6 = -1), |components| of the eigenvector of the +i member
+local TABLE6 = {
+  {C(-14.05, 167.17), {0.83, 0, math.sqrt(0.54^2 + 0.12^2), 0, 0, 0}},
+  {C(-77.56, 343.69), {math.sqrt(0.66^2 + 0.07^2), 0, 0.74, 0, 0, 0}},
+  {C(-3.73, 179.44), {0, 1, 0, 0, 0.01, 0}},
+}
+
+local function nearest(modes, lam)
+  local best, bd
+  for _, m in ipairs(modes) do
+    local d = (m.lambda - lam):abs()
+    if not bd or d < bd then best, bd = m, d end
+  end
+  return best, bd
+end
+
+local function check_table5(sys, tol_rel)
+  local m = sys:feedback {k2 = -1e-4, k4 = -1e-4, k6 = -1e-4}:modes()
+  for i, row in ipairs(TABLE5) do
+    local md, d = nearest(m, row[1])
+    -- print rounding 0.005 (and the paper's -7.00 typo for -6.99, spec s9 item 14)
+    local tol = math.max(0.0051, tol_rel * math.abs(row[1]))
+    if i == 5 then tol = math.max(tol, 0.0104) end
+    T.ok(d <= tol, ("Table 5 mode %d: %s vs %g"):format(i, tostring(md.lambda), row[1]))
+    -- eigenvector up to sign: align on the largest printed component
+    local big, bi = 0, 1
+    for j = 1, 6 do if math.abs(row[2][j]) > big then big, bi = math.abs(row[2][j]), j end end
+    local s = (md.vector[bi].re * row[2][bi] < 0) and -1 or 1
+    for j = 1, 6 do
+      T.near(s * md.vector[j].re, row[2][j], 0.0051 + 0.01 * tol_rel * 100, ("Table 5 mode %d comp %d"):format(i, j))
+    end
+  end
+  return m
+end
+
+local function check_table6(sys, tol_rel)
+  local m = sys:feedback {k2 = -1, k4 = -1, k6 = -1}:modes()
+  for i, row in ipairs(TABLE6) do
+    local md, d = nearest(m, row[1])
+    T.ok(d <= math.max(0.0071, tol_rel * row[1]:abs()), ("Table 6 mode %d: %s"):format(i, tostring(md.lambda)))
+    for j = 1, 6 do
+      T.near(md.vector[j]:abs(), row[2][j], 0.0072 + tol_rel, ("Table 6 mode %d comp %d"):format(i, j))
+    end
+  end
+  return m
+end
+
+test("attitude_model from Tables 3-4: A, B entries (Eqs. 5, 7, 8)", function()
+  local sys = fd.attitude_model(PAPER)
+  local A, B = sys:A(), sys:B()
+  -- C-constants of spec s2
+  T.rel(A[1][1], 5.372646e12 * -7.55e-12, 1e-6)
+  T.rel(A[1][3], 3.360978e12 * -26.55e-12, 1e-6)
+  T.rel(A[2][2], 1.976285e12 * -3.77e-12, 1e-6)
+  T.rel(A[3][1], 3.360978e12 * -7.55e-12, 1e-6)
+  T.rel(A[3][3], 5.372646e12 * -26.55e-12, 1e-6)
+  T.eq(A[4][1], 1); T.eq(A[5][2], 1); T.eq(A[6][3], 1)
+  T.rel(B[1][1], 5.372646e12 * 1.22e-8, 1e-6)
+  T.rel(B[1][2], 3.360978e12 * 1.63e-8, 1e-6)
+  T.rel(B[2][3], 1.976285e12 * 1.63e-8, 1e-6)
+  T.rel(B[3][2], 5.372646e12 * 1.63e-8, 1e-6)
+  T.eq(table.concat(sys.states, ","), "p,q,r,phi,theta,psi")
+  T.eq(table.concat(sys.inputs, ","), "dPhi,dTheta,barPhi")
+  T.eq(sys.state_units[4], "rad")
+end)
+
+test("open-loop spectrum (spec s6): 0, 0, 0, -161.385, -21.8222, -7.45059", function()
+  local v = fd.attitude_model(PAPER):eig(true)
+  local want = {-161.385, -21.8222, -7.45059}
+  for i, w in ipairs(want) do T.rel(v[i].re, w, 5e-6) end
+  for i = 4, 6 do T.near(v[i]:abs(), 0, 1e-12) end
+end)
+
+test("Table 5 from typed derivatives (and spec s6 six-digit eigenvalues)", function()
+  local sys = fd.attitude_model(PAPER)
+  local m = check_table5(sys, 0)
+  local spec = {-161.310, -21.673, -6.990, -0.4609, -0.1627, -0.0614}
+  for _, w in ipairs(spec) do
+    local _, d = nearest(m, w)
+    T.ok(d <= 0.51 * 10 ^ math.floor(math.log(math.abs(w), 10) - 3 + 1e-9) + 5e-4 * math.abs(w) * 0 + 0.0005, "spec " .. w)
+  end
+  -- the pitch pair sums to C3 Mq = -7.4506 (spec s9 item 14)
+  local q1, q2 = nearest(m, -6.99), nearest(m, -0.46)
+  T.near(q1.re + q2.re, -7.4506, 1e-4)
+  -- names from the dominant variables
+  T.eq(nearest(m, -161.31).name, "roll–yaw subsidence")
+  T.eq(nearest(m, -6.99).name, "pitch subsidence")
+  T.eq(nearest(m, -0.06).name, "yaw subsidence")
+end)
+
+test("Table 6 from typed derivatives (spec s6 pairs)", function()
+  local m = check_table6(fd.attitude_model(PAPER), 0)
+  for _, z in ipairs {C(-14.046, 167.172), C(-77.557, 343.694), C(-3.725, 179.442)} do
+    local _, d = nearest(m, z)
+    T.ok(d < 1.5e-3, tostring(z))
+  end
+  T.eq(nearest(m, C(-3.73, 179.44)).name, "pitch oscillation")
+  T.eq(nearest(m, C(-14.05, 167.17)).name, "roll–yaw oscillation")
+  T.eq(nearest(m, C(-14.05, 167.17)).kind, "oscillatory")
+end)
+
+if fd.insect and fd.Insect and fd.Insect.attitude_model then
+  test("Tables 5-6 from flapdyn.insect('paper') through ins:attitude_model()", function()
+    local sys = fd.insect("paper"):attitude_model()
+    check_table5(sys, 0)
+    check_table6(sys, 0)
+  end)
+  test("Tables 5-6 from flapdyn.insect('drosophila') (computed derivatives, spec s5: within 0.4%)", function()
+    local sys = fd.insect("drosophila"):attitude_model()
+    check_table5(sys, 0.005)
+    check_table6(sys, 0.005)
+  end)
+
+  -- Durand-Kerner roots of a monic cubic (a second method, not eig)
+  local function cubic_roots(c2, c1, c0)
+    local z = {C(0.4, 0.9), C(0.4, 0.9) * C(0.4, 0.9), C(0.4, 0.9) * C(0.4, 0.9) * C(0.4, 0.9)}
+    local scale = math.max(1, math.abs(c2), math.abs(c1) ^ 0.5, math.abs(c0) ^ (1 / 3))
+    for i = 1, 3 do z[i] = z[i] * scale end
+    local p = function(x) return ((x + c2) * x + c1) * x + c0 end
+    for _ = 1, 500 do
+      for i = 1, 3 do
+        local den = C(1, 0)
+        for j = 1, 3 do if j ~= i then den = den * (z[i] - z[j]) end end
+        z[i] = z[i] - p(z[i]) / den
+      end
+    end
+    return z
+  end
+
+  test("hover model of 'drosophila': structure (spec s8) and the closed-form cubic", function()
+    local ins = fd.insect("drosophila")
+    local sys = ins:hover_model()
+    local A = sys:A()
+    local mp, d = ins:mass_properties(), ins:derivatives()
+    T.eq(table.concat(sys.states, ","), "u,w,q,theta,v,p,r,phi")
+    T.rel(A[1][1], -5.527, 1e-3)        -- Xu/m (spec s8)
+    T.rel(A[2][2], -4.194, 1e-3)        -- Zw/m
+    T.rel(A[5][5], -4.310, 1e-3)        -- Yv/m
+    T.eq(A[1][4], 9.81); T.eq(A[5][8], -9.81); T.eq(A[4][3], 1); T.eq(A[8][6], 1)
+    T.rel(A[3][1], mp.C3 * 0.3e-3 * d.Xu, 1e-12)  -- C3 Mu, Mu = l1 Xu
+    T.rel(A[6][5], mp.C4 * -0.3e-3 * d.Yv, 1e-12) -- C4 Lv, Lv = -l1 Yv
+    T.ok(A[6][5] > 0, "frame-consistent Lv > 0")
+    -- longitudinal cubic s^3 - (a+c) s^2 + a c s - g C3 l1 Xu
+    local a, c = d.Xu / mp.mass, mp.C3 * d.Mq
+    local roots = cubic_roots(-(a + c), a * c, -9.81 * mp.C3 * 0.3e-3 * d.Xu)
+    local m = sys:modes()
+    local nosc, nunst = 0, 0
+    for _, z in ipairs(roots) do
+      local md, dist = nearest(m, z)
+      T.ok(dist <= 1e-9 * z:abs(), ("cubic root %s vs %s"):format(tostring(z), tostring(md.lambda)))
+      T.ok(md.dominant[1] ~= "v" and md.dominant[1] ~= "p", "longitudinal")
+      if md.kind == "oscillatory" then nosc = nosc + 1; if not md.stable then nunst = nunst + 1 end end
+    end
+    T.eq(nosc, 2, "an oscillatory pitch/forward pair")
+    T.eq(nunst, 2, "which is unstable")
+    T.ok(nearest(m, roots[1]).name:find("pitch", 1, true) or nearest(m, roots[2]).name:find("pitch", 1, true))
+    local heave = nearest(m, d.Zw / mp.mass)
+    T.rel(heave.re, d.Zw / mp.mass, 1e-12)
+    T.eq(heave.name, "heave subsidence")
+    -- lateral block (frame sign): an unstable oscillatory roll/side mode and two subsidences
+    local lat_osc, lat_real = 0, 0
+    for _, md in ipairs(m) do
+      local lat = md.vector.v:abs() + md.vector.p:abs() + md.vector.phi:abs() + md.vector.r:abs() > 0.5
+      if lat then
+        if md.kind == "oscillatory" then lat_osc = lat_osc + 1; T.ok(not md.stable) else lat_real = lat_real + 1; T.ok(md.stable) end
+      end
+    end
+    T.eq(lat_osc, 2); T.eq(lat_real, 2)
+    -- the paper's printed sign gives a real lateral divergence (spec s8)
+    local mp2 = ins:hover_model {Lv_sign = "paper"}:modes()
+    local div = false
+    for _, md in ipairs(mp2) do
+      if md.kind == "real" and md.re > 1e-9 and (md.vector.p:abs() + md.vector.v:abs() > 0.5) then div = true end
+    end
+    T.ok(div, "lateral divergence with Lv = +l1 Yv")
+  end)
+
+  test("Routh threshold l1 = 5.2 um by transitions (spec s8) vs the closed form", function()
+    local ins = fd.insect("drosophila")
+    local mp, d = ins:mass_properties(), ins:derivatives()
+    local a, c = d.Xu / mp.mass, mp.C3 * d.Mq
+    local l1star = (a + c) * a * c / (9.81 * mp.C3 * d.Xu)   -- a2 a1 = a0
+    T.rel(l1star, 5.2e-6, 0.02)
+    local s0, s1 = ins:hover_model {l1 = 0}, ins:hover_model {l1 = 1e-6}
+    local D = (s1:A() - s0:A()) * 1e6                        -- A is affine in l1
+    local tr = s0:transitions {direction = D, param = "l1", from = 0.2e-6, to = 100e-6, n = 300, log = true}
+    local found
+    for _, t in ipairs(tr) do
+      if t.kind == "unstable" and t.mode and (t.mode:find("pitch", 1, true) or t.mode:find("forward", 1, true)) then found = t end
+    end
+    T.ok(found, "a longitudinal instability transition:\n" .. tostring(tr))
+    T.rel(found.value, l1star, 1e-8)
+    T.rel(found.value, 5.2e-6, 0.02)
+    T.ok(found.lambda.im > 0, "a Hopf crossing (oscillatory pitch/forward mode)")
+  end)
+end
+
+test("hover_model from a full user derivative set; non-dimensional input", function()
+  local base = {mass = 1e-6, Ixx = 1e-12, Iyy = 2e-12, Izz = 1e-12, Ixz = 0,
+    Xu = -1e-6, Xw = 2e-7, Xq = 3e-9, Zu = 4e-7, Zw = -5e-6, Zq = 6e-9, Mu = 7e-10, Mw = 8e-10, Mq = -9e-12,
+    Yv = -2e-6, Yp = 1e-9, Yr = 2e-9, Lv = 3e-10, Lp = -4e-12, Lr = 5e-13, Nv = 6e-10, Np = 7e-13, Nr = -8e-12}
+  local A = fd.hover_model(base):A()
+  T.rel(A[1][2], 2e-7 / 1e-6, 1e-14); T.rel(A[2][3], 6e-9 / 1e-6, 1e-14)
+  T.rel(A[3][2], 8e-10 / 2e-12, 1e-14); T.rel(A[5][7], 2e-9 / 1e-6, 1e-14)
+  T.rel(A[6][7], 5e-13 / 1e-12, 1e-14)  -- C4 Lr + C1 Nr with Ixz = 0
+  T.rel(A[7][6], 7e-13 / 1e-12, 1e-14)
+  -- non-dimensional: Xu+ = Xu / (0.5 rho U S), Mq+ = Mq / (0.5 rho U S c^2)
+  local nd = {rho = 1.2, U = 2, S = 3e-6, c = 1e-3}
+  local f = 0.5 * 1.2 * 2 * 3e-6
+  local B2 = fd.hover_model {mass = 1e-6, Ixx = 1e-12, Iyy = 2e-12, Izz = 1e-12, nondim = nd,
+    Xu = -1e-6 / f, Mq = -9e-12 / (f * 1e-6), Mu = 7e-10 / (f * 1e-3)}:A()
+  T.rel(B2[1][1], -1, 1e-14); T.rel(B2[3][3], -9e-12 / 2e-12, 1e-14); T.rel(B2[3][1], 7e-10 / 2e-12, 1e-14)
+end)
+
+test("builder errors name the field, value and expectation", function()
+  local t = {}
+  for k, v in pairs(PAPER) do t[k] = v end
+  t.Lp = nil
+  T.err("attitude_model: Lp is missing", fd.attitude_model, t)
+  t.Lp = "x"
+  T.err("attitude_model: Lp is 'x', expected a finite number", fd.attitude_model, t)
+  t.Lp = -1e-12; t.Ixx = -1
+  T.err("Ixx is -1, expected a positive moment of inertia", fd.attitude_model, t)
+  t.Ixx = 0.1e-12
+  T.err("Ixx*Izz - Ixz^2", fd.attitude_model, t)
+  T.err("unknown field 'Lpp'", fd.attitude_model, {Lpp = 1})
+  T.err("argument is a number", fd.attitude_model, 3)
+  T.err("mass is nil, expected a positive mass", fd.hover_model, {Iyy = 1, Ixx = 1, Izz = 1})
+  T.err("Lv_sign is up", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1, Lv_sign = "up"})
+  T.err("nondim.U is nil", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1, nondim = {rho = 1}})
+end)
+
+test("sweep: C path equals the dgeev closed loop at every point (second method)", function()
+  local sys = fd.attitude_model(PAPER)
+  local r = sys:sweep {gains = {k2 = {-1, -1e-5, 7, "log"}, k4 = {-1e-4, -1, 5}, k6 = {values = {-0.3, -1e-3}}}, K = {k1 = -1e-5}}
+  T.eq(r.npoints, 70)
+  T.eq(table.concat(r.names, ","), "k2,k4,k6")
+  T.eq(r.info.nblocks, 2)
+  for j = 1, r.npoints, 3 do
+    local p = r:point(j)
+    local v = sys:feedback {k1 = -1e-5, k2 = p.k2, k4 = p.k4, k6 = p.k6}:eig(true)
+    local mine = r:eigenvalues(j)
+    local nrm = (sys:A() + sys:B() * fd.paper_gains {k1 = -1e-5, k2 = p.k2, k4 = p.k4, k6 = p.k6}):norm()
+    local amax = -math.huge
+    for k = 1, 6 do
+      T.ok((mine[k] - v[k]):abs() <= 1e-10 * v[k]:abs() + 1e-13 * nrm, ("point %d eig %d"):format(j, k))
+      amax = math.max(amax, v[k].re)
+    end
+    T.near(r.abscissa[j][1], amax, 1e-13 * nrm)
+  end
+  -- general (dgeev) path gives the same
+  local g = sys:sweep {gains = {k2 = {-1, -1e-5, 7, "log"}}, general = true}
+  local f = sys:sweep {gains = {k2 = {-1, -1e-5, 7, "log"}}, threads = 2}
+  for j = 1, 7 do
+    for k = 1, 6 do
+      T.ok(math.abs(g.re[j][k] - f.re[j][k]) <= 1e-10 * (math.abs(g.re[j][k]) + math.abs(g.im[j][k])) + 1e-12)
+    end
+  end
+  -- csv: header and one row per point
+  local csv = r:csv()
+  local lines = 0
+  for _ in csv:gmatch("[^\n]+") do lines = lines + 1 end
+  T.eq(lines, 71)
+  T.ok(csv:match("^k2,k4,k6,abscissa,re1,im1"))
+  T.ok(tostring(r):find("Sweep of 70 points", 1, true))
+end)
+
+test("sweep over a model parameter direction, and custom layouts", function()
+  local A = fd.matrix {{-2, 0}, {1, 0}}
+  local sys = fd.ss {A = A, B = {{1}, {0}}}
+  -- s^2 + 2 s + p with p = -K1_2 (c = K x): A + B K = [[-2 + k11, k12], [1, 0]]
+  local r = sys:sweep {gains = {K1_2 = {values = {-0.5, -1, -2}}}}
+  T.near(r.re[1][1], -1 - math.sqrt(0.5), 1e-14); T.near(r.re[1][2], -1 + math.sqrt(0.5), 1e-14)
+  T.near(r.re[2][1], -1, 1e-7); T.near(r.im[3][1], 1, 1e-14)
+  local r2 = sys:sweep {gains = {g = {values = {-2}}}, layout = {g = {{1, 2}}}}
+  T.near(r2.im[1][1], 1, 1e-14)
+  local r3 = sys:sweep {params = {p = {direction = {{0, -1}, {0, 0}}, values = {2}}}}
+  T.near(r3.im[1][1], 1, 1e-14)
+end)
+
+test("sweep errors", function()
+  local sys = fd.attitude_model(PAPER)
+  T.err("unknown gain 'k9'", sys.sweep, sys, {gains = {k9 = {-1, 0, 3}}})
+  T.err("k2 has n = 0", sys.sweep, sys, {gains = {k2 = {from = -1, to = 0, n = 0}}})
+  T.err("log range", sys.sweep, sys, {gains = {k2 = {-1, 1, 3, "log"}}})
+  T.err("k2 value 2 is", sys.sweep, sys, {gains = {k2 = {1, 0 / 0}}})
+  T.err("expected 1 to 3", sys.sweep, sys, {gains = {k1 = {1}, k2 = {1}, k3 = {1}, k4 = {1}}})
+  T.err("threads is -1", sys.sweep, sys, {gains = {k2 = {1}}, threads = -1})
+  T.err("unknown field 'gain'", sys.sweep, sys, {gain = {}})
+  T.err("self is a table", fd.StateSpace.sweep, {}, {gains = {}})
+end)
+
+test("transitions: the pitch pair turns oscillatory at k4 = -(C3 Mq)^2 / (4 C3 M_barPhi)", function()
+  local sys = fd.attitude_model(PAPER)
+  local C3 = 1 / 0.5060e-12
+  local k4star = -(C3 * -3.77e-12) ^ 2 / (4 * C3 * 1.63e-8)
+  local tr = sys:transitions {gain = "k4", from = -1e-6, to = -1, n = 100, log = true, K = {k2 = -1e-4, k6 = -1e-4}}
+  T.eq(#tr, 1)
+  T.eq(tr[1].kind, "oscillatory")
+  T.rel(tr[1].value, k4star, 1e-9)
+  T.near(tr[1].lambda.re, C3 * -3.77e-12 / 2, 1e-4)  -- the double root is half the trace
+  T.eq(tr[1].mode, "pitch oscillation")
+  -- roll and yaw: with k2 (and k6) the roll/yaw pairs merge, all stable
+  local t2 = sys:transitions {gain = "k2", from = -1e-6, to = -1, n = 200, log = true, K = {k4 = -1, k6 = -1}}
+  local osc = 0
+  for _, t in ipairs(t2) do
+    T.ok(t.kind == "oscillatory" or t.kind == "real", t.kind)
+    if t.kind == "oscillatory" then osc = osc + 1 end
+  end
+  T.ok(osc >= 1, tostring(t2))
+  T.ok(tostring(tr):find("pitch oscillation", 1, true))
+  T.err("give gain", sys.transitions, sys, {from = 0, to = 1})
+  T.err("direction is 1x1", sys.transitions, sys, {direction = {{1}}, from = 0, to = 1})
+end)
+
+test("controllable: PBH on the attitude model and a known uncontrollable system", function()
+  local sys = fd.attitude_model(PAPER)
+  local ok, info = sys:controllable()
+  T.eq(ok, true); T.eq(#info.uncontrollable, 0); T.eq(info.stabilisable, true)
+  -- only barPhi (pitch): roll/yaw modes (-161.385, -21.822 and the two zeros) are uncontrollable
+  local pitch = fd.ss {A = sys:A(), B = {{0}, {sys:B()[2][3]}, {0}, {0}, {0}, {0}}}
+  local ok2, i2 = pitch:controllable()
+  T.eq(ok2, false)
+  T.eq(#i2.uncontrollable, 4)
+  T.eq(i2.stabilisable, false)  -- zero eigenvalues of phi, psi are not asymptotically stable
+  local got = {}
+  for _, u in ipairs(i2.uncontrollable) do got[#got + 1] = u.lambda.re end
+  table.sort(got)
+  T.rel(got[1], -161.385, 1e-5); T.rel(got[2], -21.8222, 1e-5)
+  -- diag(-1, -2): only the first state actuated; -2 uncontrollable but stable
+  local s2 = fd.ss {A = {{-1, 0}, {0, -2}}, B = {{1}, {0}}}
+  local ok3, i3 = s2:controllable()
+  T.eq(ok3, false); T.eq(i3.stabilisable, true); T.eq(i3.uncontrollable[1].lambda.re, -2)
+  T.eq((s2:stabilisable()), true)
+  T.err("tol is 2", s2.controllable, s2, {tol = 2})
+end)
+
+test("place: attitude poles to 1e-8 relative (checked by dgeev on A + B K)", function()
+  local sys = fd.attitude_model(PAPER)
+  local want = {-10, -20, -30, C(-5, 3), C(-5, -3), -40}
+  local K, info = sys:place(want)
+  local v = flapdyn.eig(sys:A() + sys:B() * K, true)
+  for _, w in ipairs(want) do
+    local wz = type(w) == "number" and C(w, 0) or w
+    local best = math.huge
+    for _, z in ipairs(v) do best = math.min(best, (z - wz):abs()) end
+    T.ok(best <= 1e-8 * wz:abs(), tostring(w))
+  end
+  T.ok(info.cond >= 1 and info.cond < 1e6)
+  T.err("3 poles given, expected 6", sys.place, sys, {-1, -2, -3})
+  T.err("no complex conjugate", sys.place, sys, {-1, -2, -3, -4, -5, C(-1, 1)})
+  T.err("expected a number or complex", sys.place, sys, {-1, -2, -3, -4, -5, "x"})
+end)
+
+test("lqr: residual < 1e-9, stable, agrees with Newton-Kleinman (second method)", function()
+  local sys = fd.attitude_model(PAPER)
+  local Q = {1, 1, 1, 100, 100, 100}
+  local R = {1e4, 1e4, 1e4}
+  local K, P, poles, res = sys:lqr {Q = Q, R = R}
+  T.ok(res < 1e-9, "residual " .. res)
+  for _, z in ipairs(poles) do T.ok(z.re < 0) end
+  -- Newton-Kleinman from a stabilising gain by pole placement
+  local A, B = sys:A(), sys:B()
+  local Qm, Rinv = fd.zeros(6), fd.zeros(3)
+  for i = 1, 6 do Qm[i][i] = Q[i] end
+  for i = 1, 3 do Rinv[i][i] = 1 / R[i] end
+  local Kk = sys:place {-1, -2, -3, -4, -5, -6}
+  for _ = 1, 40 do
+    local Ac = A + B * Kk
+    local Pk = fd.lyap(Ac, Qm + Kk:t() * fd.matrix {{R[1], 0, 0}, {0, R[2], 0}, {0, 0, R[3]}} * Kk)
+    Kk = -(Rinv * B:t() * Pk)
+    Pk = Pk
+  end
+  local Ac = A + B * Kk
+  local Pnk = fd.lyap(Ac, Qm + Kk:t() * fd.matrix {{R[1], 0, 0}, {0, R[2], 0}, {0, 0, R[3]}} * Kk)
+  T.ok((Pnk - P):norm() <= 1e-8 * P:norm(), "P vs Newton-Kleinman")
+  T.ok((Kk - K):norm() <= 1e-7 * K:norm(), "K vs Newton-Kleinman")
+  -- closed form: double integrator, Q = I, R = 1 -> K = -[1, sqrt 3]
+  local di = fd.ss {A = {{0, 1}, {0, 0}}, B = {{0}, {1}}}
+  local K2 = di:lqr {}
+  T.near(K2[1][1], -1, 1e-13); T.near(K2[1][2], -math.sqrt(3), 1e-13)
+  T.err("no stabilising Riccati solution", fd.ss {A = {{1}}, B = {{0}}}.lqr, fd.ss {A = {{1}}, B = {{0}}}, {})
+  T.err("R is not positive definite", di.lqr, di, {R = {-1}})
+  T.err("Q has 1 diagonal entries, expected 2", di.lqr, di, {Q = {1}})
+  T.err("unknown field 'q'", di.lqr, di, {q = 1})
+end)
+
+test("export: csv, octave, numpy, json carry the exact matrices", function()
+  local sys = fd.attitude_model(PAPER)
+  local A, B = sys:A(), sys:B()
+  local csv = sys:export {format = "csv"}
+  local row = 0
+  for line in csv:gmatch("[^\n]+") do
+    if row > 0 then
+      local cells = {}
+      for c in line:gmatch("[^,]+") do cells[#cells + 1] = c end
+      T.eq(cells[1], sys.states[row])
+      for j = 1, 6 do T.eq(tonumber(cells[1 + j]), A[row][j]) end
+      for j = 1, 3 do T.eq(tonumber(cells[7 + j]), B[row][j]) end
+    end
+    row = row + 1
+  end
+  T.eq(row, 7)
+  local np = sys:export {format = "numpy"}
+  local r = 0
+  for line in np:gmatch("[^\n]+") do
+    if not line:match("^#") then
+      r = r + 1
+      local j = 0
+      for c in line:gmatch("%S+") do j = j + 1; T.eq(tonumber(c), j <= 6 and A[r][j] or B[r][j - 6]) end
+      T.eq(j, 9)
+    end
+  end
+  T.eq(r, 6)
+  local oct = sys:export {format = "octave"}
+  T.ok(oct:find("A = [", 1, true) and oct:find("states = {'p', 'q'", 1, true))
+  T.ok(sys:export {format = "json"}:find('"states": ["p", "q"', 1, true))
+  local f = os.tmpname()
+  sys:export {format = "octave", file = f}
+  local h = io.open(f); local txt = h:read("a"); h:close(); os.remove(f)
+  T.eq(txt, oct)
+  T.err("format is xls, expected 'csv'", sys.export, sys, {format = "xls"})
+  T.err("ill-conditioned", sys.lqr, sys, {Q = {1, 1, 1, 100, 100, 100}, R = {1e-8, 1e-8, 1e-8}})
+end)
+
+test("every public control function is documented", function()
+  for _, name in ipairs {"attitude_model", "hover_model", "lyap"} do
+    T.ok(fd._docs[fd[name]], name)
+  end
+  for _, name in ipairs {"export", "sweep", "transitions", "controllable", "stabilisable", "place", "lqr"} do
+    T.ok(fd._docs[fd.StateSpace[name]], name)
+  end
+  for _, name in ipairs {"point", "eigenvalues", "csv", "plot"} do T.ok(fd._docs[fd.Sweep[name]], name) end
+end)
