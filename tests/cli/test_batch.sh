@@ -3,6 +3,7 @@
 . tests/cli/setup.sh
 SW=$(pwd)/scripts/sweep_example.lua
 T5=$(pwd)/scripts/paper/table5.lua
+MC=$(pwd)/scripts/monte_carlo_sharded.lua
 
 # ---- parameters
 run "$FD" "$SW" --help
@@ -93,6 +94,14 @@ for fmt in csv json; do
   if cmp -s "$OUT" full.$fmt; then ok; else bad "merged $fmt differs from the unsharded run"; diff "$OUT" full.$fmt | head >&2; fi
   # shards really are partial (so the test can fail)
   if cmp -s s1.$fmt full.$fmt; then bad "shard 1 equals the full run"; else ok; fi
+done
+# the same for a Monte Carlo run by the C batch simulator (flapdyn.simulate_batch)
+
+for fmt in csv json; do
+  "$FD" "$MC" runs=30 --$fmt > mcfull.$fmt
+  for i in 1 2 3 4; do "$FD" "$MC" runs=30 --$fmt --shard $i/4 > mc$i.$fmt; done
+  run "$FD" merge mc1.$fmt mc2.$fmt mc3.$fmt mc4.$fmt
+  if cmp -s "$OUT" mcfull.$fmt; then ok; else bad "merged Monte Carlo $fmt differs from the unsharded run"; fi
 done
 # more shards than items: empty shards are fine
 "$FD" "$SW" n=1 trials=3 --csv > full3.csv
