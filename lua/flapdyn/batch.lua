@@ -1169,6 +1169,11 @@ flapdyn.params(spec [, argv]) -> p
   ({i=, n=} or nil).  --help prints the parameters and exits 0; an unknown
   name or bad value prints an error naming it on stderr and exits 2.
   -q also sets flapdyn.quiet.  Errors in spec itself are Lua errors.]==])
+  doc(nil, "Params", [==[
+Params: the parameters of a script, from flapdyn.params(spec)
+  p[name] for each declared parameter; p.csv, p.json, p.out, p.quick,
+  p.quiet, p.seed, p.shard ({i=, n=} or nil).  Pass p to flapdyn.emit,
+  flapdyn.shard_range and flapdyn.item_seed.]==])
   doc(flapdyn.parse_params, "flapdyn.parse_params", [==[
 flapdyn.parse_params(spec [, argv [, script]]) -> p | nil, message, status
   As flapdyn.params but never exits: on --help returns nil, the help text, 0;
