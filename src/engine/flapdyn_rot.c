@@ -287,12 +287,11 @@ static int rot_rhs(double t, const double *y, double *dy, void *ctx) {
     dy[5] = w[2];
     break;
   case FLAPDYN_ROT_EULER: {
-    double sp = sin(y[3]), cp = cos(y[3]), st = sin(y[4]), ct = cos(y[4]);
-    double tt = st / ct;
-    double a = w[1] * sp + w[2] * cp;
-    dy[3] = w[0] + a * tt;
+    double sp = sin(y[3]), cp = cos(y[3]), st = sin(y[4]), ict = 1 / cos(y[4]);
+    double a = (w[1] * sp + w[2] * cp) * ict;
+    dy[3] = w[0] + a * st;
     dy[4] = w[1] * cp - w[2] * sp;
-    dy[5] = a / ct;
+    dy[5] = a;
     break;
   }
   default: { /* quaternion: dq = q (x) (0, w) / 2 */
