@@ -338,8 +338,13 @@ return function(flapdyn)
     error(("flapdyn.insect: unknown preset '%s', expected one of: %s"):format(name, table.concat(PRESETS, ", ")), 3)
   end
 
-  function flapdyn.ellington_r2(r1) return 0.929 * r1 ^ 0.732 end
-  function flapdyn.ellington_r3(r1) return 0.900 * r1 ^ 0.581 end
+  local function checkr1(fname, r1)
+    if not num(r1) or not (r1 > 0 and r1 < 1) then
+      error(("flapdyn.%s: r1 is %s, expected a non-dimensional radius in (0, 1)"):format(fname, showv(r1)), 3)
+    end
+  end
+  function flapdyn.ellington_r2(r1) checkr1("ellington_r2", r1); return 0.929 * r1 ^ 0.732 end
+  function flapdyn.ellington_r3(r1) checkr1("ellington_r3", r1); return 0.900 * r1 ^ 0.581 end
   doc(flapdyn.ellington_r2, "flapdyn.ellington_r2", "flapdyn.ellington_r2(r1)\n  Ellington (1984) shape relation r2 = 0.929 r1^0.732.")
   doc(flapdyn.ellington_r3, "flapdyn.ellington_r3", "flapdyn.ellington_r3(r1)\n  Ellington (1984) shape relation r3 = 0.900 r1^0.581.")
 
@@ -370,7 +375,9 @@ flapdyn.insect(name | description) -> Insect
   doc(nil, "flapdyn.presets", "flapdyn.presets\n  The names of the insect presets.")
 
   function Insect:with(changes)
-    if getmetatable(self) ~= Insect then error("Insect:with: self is not an Insect (use ins:with{...})", 2) end
+    if getmetatable(self) ~= Insect or type(self._desc) ~= "table" then
+      error("Insect:with: self is not an Insect made by flapdyn.insect (use ins:with{...})", 2)
+    end
     if type(changes) ~= "table" then
       error(("Insect:with: argument is %s, expected a table of changed fields"):format(showv(changes)), 2)
     end
@@ -403,7 +410,10 @@ ins:with{field = value, ...} -> Insect
   rcp = false restores rcp = r3^3/r2^2.]])
 
   local function chk(self, m)
-    if getmetatable(self) ~= Insect then error(("Insect:%s: self is not an Insect (use ins:%s())"):format(m, m), 3) end
+    if getmetatable(self) ~= Insect or type(self._pack) ~= "table" or type(self._mp) ~= "table" then
+      error(("Insect:%s: self is not an Insect made by flapdyn.insect (use ins:%s())"):format(m, m), 3)
+    end
+    return self._pack
   end
 
   function Insect:mass_properties()
@@ -420,8 +430,8 @@ ins:mass_properties() -> {mass=, cg=, Ixx=, Iyy=, Izz=, Ixz=, C1=, C2=, C3=, C4=
   chi0).]])
 
   function Insect:inertia()
-    chk(self, "inertia")
-    return flapdyn.matrix {{self.Ixx, 0, -self.Ixz}, {0, self.Iyy, 0}, {-self.Ixz, 0, self.Izz}}
+    local p = chk(self, "inertia")
+    return flapdyn.matrix {{p.Ixx, 0, -p.Ixz}, {0, p.Iyy, 0}, {-p.Ixz, 0, p.Izz}}
   end
   doc(Insect.inertia, "Insect:inertia", [==[
 ins:inertia() -> Matrix 3x3
@@ -442,6 +452,9 @@ ins:inertia() -> Matrix 3x3
   local Derivs = {__name = "flapdyn.Derivatives"}
   Derivs.__index = Derivs
   function Derivs.__tostring(d)
+    if getmetatable(d) ~= Derivs or type(d.G) ~= "table" then
+      error("tostring: the argument is not a " .. Derivs.__name .. " made by ins:derivatives()", 2)
+    end
     local out = {("derivatives of %s (SI):"):format(d.insect or "?")}
     for _, k in ipairs(ORDER) do
       local src = d.source and d.source[k]
@@ -571,6 +584,10 @@ ins:loads{u=, v=, w=, p=, q=, r=, dPhi=, dTheta=, barPhi= [, t=]} -> {X=, Y=, Z=
   local Lin = {__name = "flapdyn.Linearisation"}
   Lin.__index = Lin
   function Lin.__tostring(l)
+    if getmetatable(l) ~= Lin or type(l.analytic) ~= "table" or type(l.numeric) ~= "table"
+      or type(l.abserr) ~= "table" then
+      error("tostring: the argument is not a " .. Lin.__name .. " made by ins:linearise()", 2)
+    end
     local out = {("linearisation of %s: stroke-averaged blade elements at hover (central differences)"):format(l.insect),
       ("  %-9s %13s %13s %10s %9s  %s"):format("", "analytic", "numeric", "+-", "num/an", "")}
     for _, k in ipairs(ORDER) do
@@ -609,10 +626,10 @@ ins:linearise() -> {J=, abserr_J=, numeric=, abserr=, analytic=, hover=, rows=, 
   ins:linearize()).]])
 
   function Insect:hover()
-    chk(self, "hover")
-    local d = core._insect_derivs(self._pack)
+    local p = chk(self, "hover")
+    local d = core._insect_derivs(p)
     local l = self:loads()
-    local W = self.mass * self.g
+    local W = p.mass * p.g
     return {weight = W, lift = d.lift, lift_bem = l.Z, ratio = d.lift / W, loads = l}
   end
   doc(Insect.hover, "Insect:hover", [[
@@ -624,6 +641,9 @@ ins:hover() -> {weight=, lift=, lift_bem=, ratio=, loads=}
   local Trim = {__name = "flapdyn.TrimReport"}
   Trim.__index = Trim
   function Trim.__tostring(t)
+    if getmetatable(t) ~= Trim or type(t.residual) ~= "table" then
+      error("tostring: the argument is not a " .. Trim.__name .. " made by ins:trim()", 2)
+    end
     local out = {("trim of %s by %s: %s = %.6g %s (was %.6g)"):format(t.insect, t.vary, t.vary,
       t.vary == "n" and t.value or flapdyn.deg(t.value), t.vary == "n" and "Hz" or "deg",
       t.vary == "n" and t.before or flapdyn.deg(t.before)),
@@ -649,9 +669,9 @@ ins:hover() -> {weight=, lift=, lift_bem=, ratio=, loads=}
     local ok, x, loads = pcall(core._bem_trim, self._pack, vary)
     if not ok then error("Insect:trim: " .. tostring(x):gsub("^trim: ", ""), 2) end
     local t = self:with({[vary] = x})
-    local W = self.mass * self.g
+    local W = self._pack.mass * self._pack.g
     local res = {X = loads[1], Y = loads[2], Z = loads[3] - W, L = loads[4], M = loads[5], N = loads[6]}
-    return t, setmetatable({insect = self.name, vary = vary, value = x, before = self[vary],
+    return t, setmetatable({insect = self.name, vary = vary, value = x, before = self._pack[vary],
       lift = loads[3], weight = W, residual = res}, Trim)
   end
   doc(Insect.trim, "Insect:trim", [[
@@ -708,19 +728,22 @@ flapdyn.derivatives_batch(base, {field = array, ...}) -> {Lp = {...}, ..., n = c
 
   ---------------------------------------------------------------- printing
   function Insect.__tostring(ins)
+    if getmetatable(ins) ~= Insect or type(ins._pack) ~= "table" then
+      error("tostring: the argument is not a flapdyn.Insect made by flapdyn.insect", 2)
+    end
     local deg = flapdyn.deg
-    local d = core._insect_derivs(ins._pack)
-    local W = ins.mass * ins.g
+    local p = ins._pack -- the validated numbers (fields of ins are for reading only)
+    local d = core._insect_derivs(p)
+    local chi0 = num(ins.chi0) and (", chi0 %.4g deg"):format(deg(ins.chi0)) or ""
     return table.concat({
-      ("Insect '%s'%s"):format(ins.name, ins.given and " (published derivatives)" or ""),
+      ("Insect '%s'%s"):format(tostring(ins.name), ins.given and " (published derivatives)" or ""),
       ("  body   mass %.4g mg, Ixx %.4g Iyy %.4g Izz %.4g Ixz %.4g (1e-12 kg m^2)%s"):format(
-        ins.mass * 1e6, ins.Ixx * 1e12, ins.Iyy * 1e12, ins.Izz * 1e12, ins.Ixz * 1e12,
-        ins.chi0 and (", chi0 %.4g deg"):format(deg(ins.chi0)) or ""),
+        p.mass * 1e6, p.Ixx * 1e12, p.Iyy * 1e12, p.Izz * 1e12, p.Ixz * 1e12, chi0),
       ("  wing   R %.4g mm, cbar %.4g mm, r1 %.4g, r2 %.4g, r3 %.4g, rcp %.4g; hinge l1 %.4g mm above the CG"):format(
-        ins.R * 1e3, ins.cbar * 1e3, ins.r1, ins.r2, ins.r3, ins.rcp, ins.l1 * 1e3),
+        p.R * 1e3, p.cbar * 1e3, p.r1, p.r2, p.r3, p.rcp, p.l1 * 1e3),
       ("  stroke Phi %.4g deg, n %.4g Hz, Psi_a %.4g deg (alpha %.4g..90 deg), aero %s"):format(
-        deg(ins.Phi), ins.n, deg(ins.Psi_a), 90 - deg(ins.Psi_a), ins.aero),
-      ("  air    rho %.4g kg/m^3, g %.4g m/s^2; lift/weight %.4f"):format(ins.rho, ins.g, d.lift / W),
+        deg(p.Phi), p.n, deg(p.Psi_a), 90 - deg(p.Psi_a), tostring(ins.aero)),
+      ("  air    rho %.4g kg/m^3, g %.4g m/s^2; lift/weight %.4f"):format(p.rho, p.g, d.lift / (p.mass * p.g)),
     }, "\n")
   end
 end
