@@ -70,7 +70,8 @@ end)
 
 test("params: usage errors name the argument and give status 2", function()
   local cases = {
-    {{"k3=1"}, "unknown parameter 'k3'"},
+    {{"k3=1"}, "unknown parameter 'k3', did you mean 'k2'? (parameters: k2, ks, mode, n, on, preset)"},
+    {{"zzzzzz=1"}, "unknown parameter 'zzzzzz' (parameters:"},
     {{"k2=abc"}, "bad value for parameter k2: 'abc' (expected number, unit rad/rad)"},
     {{"n=0"}, "parameter n: '0' (expected integer >= 1)"},
     {{"n=2.5"}, "parameter n: '2.5'"},
