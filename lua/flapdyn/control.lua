@@ -684,9 +684,12 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     local zt = spec.zero_tol or 1e-12
     if not isnum(zt) or zt < 0 then error(("transitions: zero_tol is %s, expected a number >= 0"):format(tostring(zt)), 2) end
     local list = core._transitions(A0, D, vals, zt)
+    local dir = vals[#vals] > vals[1] and 1 or -1
     for _, t in ipairs(list) do
       t.name = name
-      local A = A0 + D * t.value
+      -- name the mode just past the transition (at the double root it is degenerate)
+      local after = t.value + dir * math.max(1e-6 * math.abs(t.value), 1e-9 * math.abs(vals[#vals] - vals[1]))
+      local A = A0 + D * after
       local ms = flapdyn.modes(flapdyn.ss {A = A, states = sys.states})
       -- the mode(s) at the transition: nearest eigenvalue
       local best, bd = nil, math.huge
@@ -836,7 +839,8 @@ sys:transitions{direction = D, param = "l1", from =, to =, n =}
   an oscillatory pair (kind "oscillatory"), a pair splits ("real"), or the
   spectral abscissa crosses zero ("unstable" / "stable"): bracketed on the
   grid, then refined by Brent's method on the discriminant or abscissa.
-  Entries: kind, value, lambda (eigenvalue there), block, mode (its name).]=])
+  Entries: kind, value, lambda (eigenvalue there), block, mode (the name of
+  that mode just past the transition, in the grid's direction).]=])
   doc(StateSpace.controllable, "StateSpace:controllable", [=[
 sys:controllable([{tol = 1e-9}]) -> bool, info
   PBH rank test: mode lambda is uncontrollable when sigma_min([A - lambda I,
