@@ -63,7 +63,7 @@ return function(flapdyn)
     cbar = true, r1 = true, r2 = true, r3 = true, rcp = true, Phi = true, Phi_deg = true,
     n = true, Psi_a = true, Psi_a_deg = true, alpha_mid = true, alpha_mid_deg = true,
     aero = true, given = true, given_source = true,
-    Ixx = true, Iyy = true, Izz = true, Ixz = true,
+    Ixx = true, Iyy = true, Izz = true, Ixz = true, chord = true,
   }
   local function known_list()
     local t = {}
@@ -193,6 +193,41 @@ return function(flapdyn)
     return c
   end
 
+  -- Chord distribution {r = {fractions of R, 0..1 ascending}, c = {chord in m}},
+  -- linear between the points: mean chord and the radii of the first three
+  -- area moments, integrated exactly segment by segment.
+  local function chord_moments(ch)
+    if type(ch) ~= "table" then fail("field 'chord' is %s, expected {r = {...}, c = {...}}", showv(ch)) end
+    for k in pairs(ch) do
+      if k ~= "r" and k ~= "c" then fail("chord: unknown field '%s', expected r (fractions of R) and c (m)", tostring(k)) end
+    end
+    local r, cc = ch.r, ch.c
+    if type(r) ~= "table" or type(cc) ~= "table" then
+      fail("chord: r is %s and c is %s, expected two tables of numbers", showv(r), showv(cc))
+    end
+    if #r < 2 or #r ~= #cc then fail("chord: r and c have %d and %d values, expected equal lengths >= 2", #r, #cc) end
+    for i = 1, #r do
+      if not num(r[i]) or r[i] ~= r[i] or r[i] < 0 or r[i] > 1 or (i > 1 and not (r[i] > r[i - 1])) then
+        fail("chord: r[%d] is %s, expected strictly ascending fractions of R in [0, 1]", i, showv(r[i]))
+      end
+      if not num(cc[i]) or cc[i] ~= cc[i] or cc[i] < 0 or cc[i] == math.huge then
+        fail("chord: c[%d] is %s, expected a chord >= 0 in m", i, showv(cc[i]))
+      end
+    end
+    if r[1] ~= 0 or r[#r] ~= 1 then fail("chord: r runs from %s to %s, expected 0 to 1", showv(r[1]), showv(r[#r])) end
+    local mom = {0, 0, 0, 0}
+    for i = 1, #r - 1 do
+      local b = (cc[i + 1] - cc[i]) / (r[i + 1] - r[i])
+      local a = cc[i] - b * r[i]
+      for k = 0, 3 do
+        local F = function(x) return a * x ^ (k + 1) / (k + 1) + b * x ^ (k + 2) / (k + 2) end
+        mom[k + 1] = mom[k + 1] + F(r[i + 1]) - F(r[i])
+      end
+    end
+    if not (mom[1] > 0) then fail("chord: the wing has no area (all chords 0)") end
+    return {cbar = mom[1], r1 = mom[2] / mom[1], r2 = math.sqrt(mom[3] / mom[1]), r3 = (mom[4] / mom[1]) ^ (1 / 3)}
+  end
+
   -- Validate description d; return an Insect.
   local function build(d)
     for k in pairs(d) do
@@ -272,6 +307,14 @@ return function(flapdyn)
     ins.l1 = check_number(d, "l1", "the hinge height above the CG in m", any)
     -- wing
     ins.R = check_number(d, "R", "a positive length in m", pos)
+    if d.chord ~= nil then
+      for _, k in ipairs {"cbar", "r1", "r2", "r3"} do
+        if d[k] ~= nil then fail("fields 'chord' and '%s' are both given, expected one of them (chord gives %s)", k, k) end
+      end
+      local m = chord_moments(d.chord)
+      d = copy(d)
+      d.cbar, d.r1, d.r2, d.r3 = m.cbar, m.r1, m.r2, m.r3
+    end
     ins.cbar = check_number(d, "cbar", "a positive length in m", pos)
     local unit = function(x) return x > 0 and x < 1 end
     if d.r1 == nil and d.r2 == nil then
@@ -383,10 +426,17 @@ flapdyn.insect(name | description) -> Insect
     end
     local d = copy(self._desc, true)
     local alias = {
+      chord = {"cbar", "r1", "r2", "r3"},
       Phi = {"Phi_deg"}, Phi_deg = {"Phi"}, chi0 = {"chi0_deg"}, chi0_deg = {"chi0"},
       Psi_a = {"Psi_a_deg", "alpha_mid", "alpha_mid_deg"}, Psi_a_deg = {"Psi_a", "alpha_mid", "alpha_mid_deg"},
       alpha_mid = {"Psi_a", "Psi_a_deg", "alpha_mid_deg"}, alpha_mid_deg = {"Psi_a", "Psi_a_deg", "alpha_mid"},
     }
+    if d.chord ~= nil and (changes.cbar ~= nil or changes.r1 ~= nil or changes.r2 ~= nil or changes.r3 ~= nil)
+      and changes.chord == nil then
+      -- a changed moment replaces the chord table by its moments
+      local ok, m = pcall(chord_moments, d.chord)
+      if ok then d.chord, d.cbar, d.r1, d.r2, d.r3 = nil, m.cbar, m.r1, m.r2, m.r3 end
+    end
     for k, v in pairs(changes) do
       for _, a in ipairs(alias[k] or {}) do d[a] = nil end
       if (k == "Ixx" or k == "Iyy" or k == "Izz" or k == "Ixz") and type(d.inertia) == "table" then

@@ -282,6 +282,26 @@ test("description: degrees, aliases, defaults, with", function()
   T.eq(ins.g, 9.81); T.eq(ins.rho, 1.2)
 end)
 
+test("chord distribution: exact moments of rectangular and triangular wings", function()
+  local ins = drosophila()
+  local rect = ins:with{chord = {r = {0, 1}, c = {0.8e-3, 0.8e-3}}, rcp = false}
+  T.rel(rect.cbar, 0.8e-3, 1e-14); T.rel(rect.r1, 1 / 2, 1e-14)
+  T.rel(rect.r2, math.sqrt(1 / 3), 1e-14); T.rel(rect.r3, (1 / 4) ^ (1 / 3), 1e-14)
+  -- triangle c = c0 (1 - r): area c0/2, r1 = 1/3, r2^2 = 1/6, r3^3 = 1/10 (integrals of (1-r) r^k)
+  local tri = ins:with{chord = {r = {0, 0.25, 1}, c = {1e-3, 0.75e-3, 0}}}
+  T.rel(tri.cbar, 0.5e-3, 1e-14); T.rel(tri.r1, 1 / 3, 1e-14)
+  T.rel(tri.r2, math.sqrt(1 / 6), 1e-14); T.rel(tri.r3, 0.1 ^ (1 / 3), 1e-14)
+  -- changing a moment later replaces the table by its moments
+  local t2 = tri:with{r1 = 0.34}
+  T.rel(t2.cbar, 0.5e-3, 1e-14); T.eq(t2.r1, 0.34)
+  local d = {}
+  for k, v in pairs(require "flapdyn.species.drosophila") do d[k] = v end
+  d.chord = {r = {0, 1}, c = {1, 1}}
+  T.err("fields 'chord' and 'cbar' are both given", fd.insect, d)
+  T.err("chord: r[3] is 0.5, expected strictly ascending", ins.with, ins, {chord = {r = {0, 0.5, 0.5, 1}, c = {1, 1, 1, 1}}})
+  T.err("chord: r runs from 0 to 0.9", ins.with, ins, {chord = {r = {0, 0.9}, c = {1, 1}}})
+end)
+
 test("validation: one clear error for each bad description", function()
   local ins = drosophila()
   T.err("insect: field 'R' is -0.0025, expected a positive length in m", ins.with, ins, {R = -0.0025})
