@@ -13,11 +13,20 @@
 
 #include "flapdyn_bem.h"
 #include "flapdyn_insect.h"
+#include "lflapdyn_insect.h"
 
 /* Heap-free: the insect (about 20 kB with its aero table) lives in a userdata. */
 static flapdyn_insect *checkpack(lua_State *L, int idx) {
   idx = lua_absindex(L, idx);
   luaL_checktype(L, idx, LUA_TTABLE);
+  /* an Insect object: read its validated pack (removed again below) */
+  int pushed = 0;
+  if (lua_getfield(L, idx, "_pack") == LUA_TTABLE) {
+    idx = lua_gettop(L);
+    pushed = 1;
+  } else {
+    lua_pop(L, 1);
+  }
   flapdyn_insect *s = lua_newuserdatauv(L, sizeof *s, 0);
   memset(s, 0, sizeof *s);
   s->rho = lfd_checkfield(L, idx, "rho");
@@ -60,6 +69,7 @@ static flapdyn_insect *checkpack(lua_State *L, int idx) {
   flapdyn_err err;
   int st = flapdyn_insect_check(s, &err);
   if (st) lfd_error(L, st, &err);
+  if (pushed) lua_remove(L, idx);
   return s; /* its userdata stays on the stack */
 }
 
@@ -124,6 +134,8 @@ static int l_aero(lua_State *L) {
   return 3;
 }
 
+flapdyn_insect *lfd_checkinsect(lua_State *L, int idx) { return checkpack(L, idx); }
+
 static flapdyn_bem *newbem(lua_State *L, int idx) {
   flapdyn_insect *s = checkpack(L, idx);
   flapdyn_bem *b = lua_newuserdatauv(L, sizeof *b, 0);
@@ -144,13 +156,16 @@ static void readn(lua_State *L, int idx, double *x, size_t n, const char *what) 
   memcpy(x, v, n * sizeof *x);
 }
 
+flapdyn_bem *lfd_newbem(lua_State *L, int idx) { return newbem(L, idx); }
+
 /* _bem_loads(pack, vel6, ctrl3 [, t]) -> {X,Y,Z}, {L,M,N}: instantaneous at t, else averaged */
 static int l_bem(lua_State *L) {
   double vel[6], ctrl[3], F[3], M[3];
-  readn(L, 2, vel, 6, "velocity (u, v, w, p, q, r)");
-  readn(L, 3, ctrl, 3, "controls (dPhi, dTheta, barPhi)");
   int inst = !lua_isnoneornil(L, 4);
   double t = inst ? luaL_checknumber(L, 4) : 0;
+  lua_settop(L, 3); /* the vector conversions push above the arguments */
+  readn(L, 2, vel, 6, "velocity (u, v, w, p, q, r)");
+  readn(L, 3, ctrl, 3, "controls (dPhi, dTheta, barPhi)");
   flapdyn_bem *b = newbem(L, 1);
   flapdyn_err err;
   int st = inst ? flapdyn_bem_force(b, t, vel, ctrl, F, M, &err)
