@@ -19,6 +19,7 @@
 #include "flapdyn_floquet.h"
 #include "flapdyn_ode.h"
 #include "flapdyn_rot.h"
+#include "flapdyn_wingbeat.h"
 
 #define BUSY_KEY "flapdyn.sim.busy"
 
@@ -576,6 +577,157 @@ static int l_monodromy(lua_State *L) {
   return 1;
 }
 
+
+/* ------------------------------------------------------------ 6 DOF, wingbeat */
+
+/* The insect "pack" of lua/flapdyn/insect.lua (ins._pack) -> a blade-element
+   model in a userdata left on the stack.  (Same fields as the insect
+   binding's reader.) */
+static flapdyn_bem *pack_bem(lua_State *L, int idx) {
+  idx = lua_absindex(L, idx);
+  luaL_checktype(L, idx, LUA_TTABLE);
+  flapdyn_insect *s = lua_newuserdatauv(L, sizeof *s, 0);
+  int su = lua_gettop(L);
+  memset(s, 0, sizeof *s);
+  static const char *const f[] = {"rho", "g", "mass", "Ixx", "Iyy", "Izz", "Ixz", "l1", "R",
+                                  "cbar", "r1", "r2", "r3", "rcp", "Phi", "n", "Psi_a"};
+  double *dst[] = {&s->rho, &s->g, &s->mass, &s->Ixx, &s->Iyy, &s->Izz, &s->Ixz, &s->l1, &s->R,
+                   &s->cbar, &s->r1, &s->r2, &s->r3, &s->rcp, &s->Phi, &s->n, &s->Psi_a};
+  for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) *dst[i] = lfd_checkfield(L, idx, f[i]);
+  flapdyn_aero_dls99(&s->aero);
+  if (lua_getfield(L, idx, "aero") == LUA_TTABLE) {
+    int a = lua_absindex(L, -1);
+    size_t n1, n2, n3;
+    lua_getfield(L, a, "alpha");
+    double *al = lfd_tovector(L, -1, &n1);
+    lua_getfield(L, a, "CL");
+    double *cl = lfd_tovector(L, -1, &n2);
+    lua_getfield(L, a, "CD");
+    double *cd = lfd_tovector(L, -1, &n3);
+    if (n1 != n2 || n1 != n3) luaL_error(L, "aero table: alpha, CL, CD differ in length");
+    flapdyn_err err;
+    int st = flapdyn_aero_table(&s->aero, n1, al, cl, cd, &err);
+    if (st) lfd_error(L, st, &err);
+  }
+  lua_settop(L, su);
+  flapdyn_bem *b = lua_newuserdatauv(L, sizeof *b, 0);
+  flapdyn_err err;
+  int st = flapdyn_bem_init(b, s, &err);
+  if (st) lfd_error(L, st, &err);
+  return b;
+}
+
+static const char *const loads_names[] = {"derivatives", "wingbeat", "bem_average", NULL};
+
+static void check_rot6(lua_State *L, int idx, flapdyn_rot6 *m) {
+  luaL_checktype(L, idx, LUA_TTABLE);
+  flapdyn_rot6_init(m);
+  m->mass = lfd_checkfield(L, idx, "mass");
+  m->g = lfd_checkfield(L, idx, "g");
+  getmat(L, idx, "I", 3, 3, m->I, 1);
+  getmat(L, idx, "F0", 6, 1, m->F0, 0);
+  getmat(L, idx, "Dv", 6, 6, m->Dv, 0);
+  getmat(L, idx, "Dc", 6, 3, m->Dc, 0);
+  if (lua_getfield(L, idx, "K") != LUA_TNIL) {
+    lua_pop(L, 1);
+    getmat(L, idx, "K", 3, 12, m->K, 1);
+    m->has_K = 1;
+  } else lua_pop(L, 1);
+  getmat(L, idx, "c0", 3, 1, m->c0, 0);
+  getlim(L, idx, "cmin", m->cmin);
+  getlim(L, idx, "cmax", m->cmax);
+  int kind = 0;
+  if (lua_getfield(L, idx, "loads") != LUA_TNIL) {
+    const char *s = lua_tostring(L, -1);
+    kind = -1;
+    for (int i = 0; s && loads_names[i]; i++)
+      if (strcmp(s, loads_names[i]) == 0) kind = i;
+    if (kind < 0)
+      luaL_error(L, "loads is %s, expected 'derivatives', 'wingbeat' or 'bem_average'",
+                 s ? lua_pushfstring(L, "'%s'", s) : luaL_typename(L, -1));
+  }
+  lua_pop(L, 1);
+  if (kind > 0) {
+    if (lua_getfield(L, idx, "pack") != LUA_TTABLE)
+      luaL_error(L, "blade-element loads need the insect (model field 'pack')");
+    flapdyn_bem *b = pack_bem(L, -1); /* stays on the stack */
+    m->loads = kind == 1 ? flapdyn_wingbeat_loads : flapdyn_wingbeat_avg_loads;
+    m->loads_ctx = b;
+  }
+  flapdyn_err err;
+  int st = flapdyn_rot6_check(m, &err);
+  if (st) lfd_error(L, st, &err);
+}
+
+/* _rot6(model, x0, times, opts) -> X (nt x 12), C (nt x 3), stats */
+static int l_rot6(lua_State *L) {
+  lua_settop(L, 4);
+  size_t n, nt;
+  double *x0 = lfd_tovector(L, 2, &n);
+  if (n != 12)
+    return luaL_error(L, "x0 has %I elements, expected 12 (x, y, z, u, v, w, p, q, r, phi, "
+                         "theta, psi)", (lua_Integer)n);
+  double *t = lfd_tovector(L, 3, &nt);
+  flapdyn_ode_opts o;
+  check_opts(L, 4, &o);
+  flapdyn_rot6 m;
+  check_rot6(L, 1, &m);
+  lfd_matrix *X = lfd_newmatrix(L, nt, 12);
+  lfd_matrix *C = lfd_newmatrix(L, nt, 3);
+  flapdyn_err err;
+  flapdyn_progress prog;
+  lfd_progress_ctx pc;
+  flapdyn_ode_stats stats;
+  lfd_progress_init(L, &prog, &pc, "simulate6");
+  int st = flapdyn_rot6_simulate(&m, x0, nt, t, &o, X->d, C->d, &stats, &prog, &err);
+  lfd_progress_done(&prog);
+  if (st) return lfd_error(L, st, &err);
+  push_stats(L, &stats);
+  return 3;
+}
+
+/* _wingbeat_floquet(model (with pack), opts) -> table */
+static int l_wb_floquet(lua_State *L) {
+  lua_settop(L, 2);
+  flapdyn_ode_opts o;
+  check_opts(L, 2, &o);
+  flapdyn_rot6 mr, ma;
+  lua_pushstring(L, "wingbeat");
+  lua_setfield(L, 1, "loads");
+  check_rot6(L, 1, &mr);
+  ma = mr;
+  ma.loads = flapdyn_wingbeat_avg_loads;
+  double n = ((const flapdyn_bem *)mr.loads_ctx)->ins.n;
+  flapdyn_floquet_result r;
+  flapdyn_err err;
+  int st = flapdyn_wingbeat_floquet(&mr, &ma, 1.0 / n, &o, &r, &err);
+  if (st) return lfd_error(L, st, &err);
+  lua_createtable(L, 0, 6);
+  lua_createtable(L, 8, 0);
+  lua_createtable(L, 8, 0);
+  lua_createtable(L, 8, 0);
+  for (int i = 0; i < 8; i++) {
+    lfd_pushcomplex(L, r.mu_re[i], r.mu_im[i]);
+    lua_rawseti(L, -4, i + 1);
+    lfd_pushcomplex(L, r.ex_re[i], r.ex_im[i]);
+    lua_rawseti(L, -3, i + 1);
+    lfd_pushcomplex(L, r.ev_re[i], r.ev_im[i]);
+    lua_rawseti(L, -2, i + 1);
+  }
+  lua_setfield(L, -4, "averaged");
+  lua_setfield(L, -3, "exponents");
+  lua_setfield(L, -2, "multipliers");
+  lfd_pushvector(L, r.orbit, 12);
+  lua_setfield(L, -2, "orbit");
+  lua_pushnumber(L, r.residual);
+  lua_setfield(L, -2, "residual");
+  lua_pushinteger(L, r.iterations);
+  lua_setfield(L, -2, "iterations");
+  lua_pushnumber(L, 1.0 / n);
+  lua_setfield(L, -2, "T");
+  return 1;
+}
+
 static const luaL_Reg sim_funcs[] = {
   {"expm", l_expm},
   {"_lsim", l_lsim},
@@ -587,6 +739,8 @@ static const luaL_Reg sim_funcs[] = {
   {"_delay_roots", l_delay_roots},
   {"_delay_margin", l_delay_margin},
   {"_monodromy", l_monodromy},
+  {"_rot6", l_rot6},
+  {"_wingbeat_floquet", l_wb_floquet},
   {NULL, NULL}};
 
 void lflapdyn_open_sim(lua_State *L) { luaL_setfuncs(L, sim_funcs, 0); }
