@@ -925,6 +925,150 @@ return function(flapdyn)
     return mu, ex
   end
 
+  ----------------------------------------------------------------- 6 DOF
+  local STATES12 = {"x", "y", "z", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi"}
+  local UNITS12 = {x = "m", y = "m", z = "m", u = "m/s", v = "m/s", w = "m/s", p = "rad/s",
+    q = "rad/s", r = "rad/s", phi = "rad", theta = "rad", psi = "rad"}
+  flapdyn.STATES12 = STATES12
+
+  local function is_insect(b)
+    local ok, r = pcall(function() return type(b) == "table" and type(b._pack) == "table" and type(b.derivatives) == "function" end)
+    return ok and r
+  end
+
+  --- 6-DOF model table for the C engine.
+  local function rot6_model(fname, spec)
+    local b = spec.body
+    local bp = body_params(fname, b)
+    local d = bp.derivatives
+    local mass, g
+    if is_insect(b) then mass, g = b._pack.mass, b._pack.g
+    else mass, g = b and b.mass, (b and b.g) or 9.81 end
+    if not isnum(mass) or mass <= 0 then argerr(fname, "body.mass", mass, "a mass > 0 kg", 2) end
+    if not isnum(g) or g < 0 then argerr(fname, "body.g", g, "gravity >= 0 m/s^2", 2) end
+    local loads = spec.loads or "derivatives"
+    if loads ~= "derivatives" and loads ~= "wingbeat" and loads ~= "bem_average" then
+      argerr(fname, "loads", loads, "'derivatives', 'bem_average' or 'wingbeat'", 2)
+    end
+    local m = {mass = mass, g = g, I = bp.I, loads = loads}
+    if loads ~= "derivatives" then
+      if not is_insect(b) then argerr(fname, "body", b, "an Insect (flapdyn.insect) for blade-element loads", 2) end
+      m.pack = b._pack
+    else
+      local function get(k)
+        local v = d[k]
+        if v == nil then return 0 end
+        if not isnum(v) then argerr(fname, "body." .. k, v, "a finite derivative (SI)", 3) end
+        return v
+      end
+      m.F0 = {0, 0, mass * g, 0, 0, 0} -- hover trim: lift = weight
+      local D, G = bp.D, bp.G
+      m.Dv = {
+        {get "Xu", 0, 0, 0, 0, 0},
+        {0, get "Yv", 0, 0, 0, 0},
+        {0, 0, get "Zw", 0, 0, 0},
+        {0, get "Lv", 0, D[1][1], D[1][2], D[1][3]},
+        {get "Mu", 0, 0, D[2][1], D[2][2], D[2][3]},
+        {0, 0, 0, D[3][1], D[3][2], D[3][3]},
+      }
+      m.Dc = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, G:row(1), G:row(2), G:row(3)}
+    end
+    if spec.K ~= nil then
+      local K = spec.K
+      if type(K) == "table" and getmetatable(K) == nil and K[1] == nil then
+        local ok, k6 = pcall(flapdyn.paper_gains, K)
+        if not ok then error(fname .. ": K: " .. clean(k6), 3) end
+        -- attitude gains (p, q, r, phi, theta, psi) -> columns 7..12
+        local K12 = matrix(3, 12, 0)
+        for i = 1, 3 do for j = 1, 6 do K12[i][6 + j] = k6[i][j] end end
+        m.K = K12
+      else
+        m.K = tomat(fname, "K", K, 3, 12)
+      end
+    end
+    m.c0 = vec3(fname, "c0", spec.c0)
+    m.cmin, m.cmax = saturation(fname, spec.saturation)
+    return m
+  end
+
+  local SIM6_KEYS = {body = 1, x0 = 1, position0 = 1, velocity0 = 1, omega0 = 1, omega0_deg = 1,
+    angles0 = 1, angles0_deg = 1, t = 1, n = 1, t0 = 1, loads = 1, K = 1, c0 = 1, saturation = 1,
+    method = 1, rtol = 1, atol = 1, h = 1, hmax = 1, max_steps = 1, per_beat = 1}
+
+  local function x0_12(fname, spec)
+    if spec.x0 ~= nil then
+      if type(spec.x0) ~= "table" or #spec.x0 ~= 12 then
+        argerr(fname, "x0", spec.x0, "a table of 12 numbers (x, y, z, u, v, w, p, q, r, phi, theta, psi)", 2)
+      end
+      local x = {}
+      for i = 1, 12 do
+        if not isnum(spec.x0[i]) then argerr(fname, fmt("x0[%d]", i), spec.x0[i], "a finite number", 2) end
+        x[i] = spec.x0[i]
+      end
+      return x
+    end
+    local pos = vec3(fname, "position0", spec.position0) or {0, 0, 0}
+    local vel = vec3(fname, "velocity0", spec.velocity0) or {0, 0, 0}
+    local w = vec3(fname, "omega0", spec.omega0) or vec3(fname, "omega0_deg", spec.omega0_deg, true) or {0, 0, 0}
+    local a = vec3(fname, "angles0", spec.angles0) or vec3(fname, "angles0_deg", spec.angles0_deg, true) or {0, 0, 0}
+    return {pos[1], pos[2], pos[3], vel[1], vel[2], vel[3], w[1], w[2], w[3], a[1], a[2], a[3]}
+  end
+
+  function flapdyn.simulate6(spec)
+    if type(spec) ~= "table" then argerr("simulate6", "argument", spec, "a table {body = ..., t = ...}") end
+    check_keys("simulate6", spec, SIM6_KEYS)
+    local m = rot6_model("simulate6", spec)
+    local x0 = x0_12("simulate6", spec)
+    local ts
+    if spec.per_beat then
+      if not is_insect(spec.body) then argerr("simulate6", "body", spec.body, "an Insect (per_beat needs the wingbeat period)") end
+      local Tb = 1 / spec.body._pack.n
+      local T = spec.t or 1
+      if not isnum(T) or T <= 0 then argerr("simulate6", "t", T, "an end time > 0 s") end
+      local nb = math.floor(T / Tb + 1e-9)
+      if nb < 1 or nb > 1e6 then argerr("simulate6", "t", T, "at least one wingbeat and at most 1e6") end
+      ts = {}
+      for k = 0, nb do ts[k + 1] = (spec.t0 or 0) + k * Tb end
+    else
+      ts = time_grid("simulate6", spec.t or 1, spec.n, spec.t0)
+    end
+    local X, C, stats = call("simulate6", core._rot6, m, x0, ts, ode_opts(spec))
+    local ctrl = m.K or m.c0 or m.cmin
+    return new_traj(ts, X, STATES12, UNITS12, ctrl and C or nil, ctrl and CONTROLS or nil, CTRL_UNITS,
+      {form = "6-DOF " .. m.loads, steps = stats.steps, rejected = stats.rejected, x0 = x0})
+  end
+
+  ----------------------------------------------------------------- wingbeat Floquet
+  local FloquetResult = {}
+  FloquetResult.__index = FloquetResult
+  FloquetResult.__name = "flapdyn.FloquetResult"
+  flapdyn.FloquetResult = FloquetResult
+
+  function flapdyn.floquet_wingbeat(ins, opts)
+    if not is_insect(ins) then argerr("floquet_wingbeat", "insect", ins, "an Insect (flapdyn.insect)") end
+    opts = opts or {}
+    if type(opts) ~= "table" then argerr("floquet_wingbeat", "opts", opts, "a table {rtol =, atol =}") end
+    local p = ins._pack
+    local o = ode_opts(opts)
+    o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
+    local r = call("floquet_wingbeat", core._wingbeat_floquet,
+      {mass = p.mass, g = p.g, I = ins:inertia(), pack = p}, o)
+    r.n = p.n
+    return setmetatable(r, FloquetResult)
+  end
+
+  function FloquetResult.__tostring(r)
+    local out = {fmt("Floquet analysis of the hover orbit, n = %.6g Hz (T = %.6g ms), %d Newton steps, residual %.2g",
+      r.n, r.T * 1e3, r.iterations, r.residual),
+      fmt("%4s  %-26s %-24s %-24s", "", "multiplier", "exponent (1/s)", "averaged eigenvalue (1/s)")}
+    -- both lists are in flapdyn.eig order (real part ascending)
+    for i, e in ipairs(r.exponents) do
+      out[#out + 1] = fmt("%4d  %-26s %-24s %-24s", i, tostring(r.multipliers[i]), tostring(e),
+        tostring(r.averaged[i]))
+    end
+    return table.concat(out, "\n")
+  end
+
   ----------------------------------------------------------------- docs
   doc(flapdyn.expm, "flapdyn.expm", [=[
 flapdyn.expm(A) -> Matrix
@@ -1012,4 +1156,24 @@ flapdyn.monodromy(A, n, T [, {rtol =, atol =}]) -> Matrix
 flapdyn.floquet(M, T) -> multipliers, exponents
   Floquet multipliers (eigenvalues of the monodromy M) and characteristic
   exponents log(mu)/T (principal branch), complex numbers.]=])
+
+  doc(flapdyn.simulate6, "flapdyn.simulate6", [=[
+flapdyn.simulate6{body =, x0 = {12} | position0=, velocity0=, omega0=, angles0=, t =, loads =, ...} -> Trajectory
+  6-DOF flight, 12 states (x, y, z, u, v, w, p, q, r, phi, theta, psi):
+  m (v' + w x v) = F + m g_b, I w' = M - w x I w, ZYX kinematics, position in
+  the inertial frame (z up).  loads: "derivatives" (default: hover trim
+  lift = m g plus the stroke-averaged derivatives of body:derivatives()),
+  "bem_average" (stroke-averaged blade-element loads) or "wingbeat"
+  (instantaneous blade-element loads; per_beat = true samples once per
+  wingbeat).  K: 3x12 matrix or attitude gains {k1..k6}; c0, saturation,
+  method, rtol, atol, h, hmax as flapdyn.simulate.]=])
+  doc(flapdyn.floquet_wingbeat, "flapdyn.floquet_wingbeat", [=[
+flapdyn.floquet_wingbeat(ins [, {rtol = 1e-11, atol = 1e-14}]) -> result
+  Periodic hover orbit of the wingbeat-resolved model (Newton shooting on
+  z = (u, v, w, p, q, r, phi, theta)), its monodromy over one wingbeat
+  (central differences), Floquet multipliers and exponents, and the
+  eigenvalues of the stroke-averaged blade-element model at hover.  Fields:
+  multipliers, exponents, averaged, orbit (12-state at t = 0), T, residual,
+  iterations; tostring prints them side by side.  Trim the insect first
+  (ins:trim()), so that the mean lift equals the weight.]=])
 end
