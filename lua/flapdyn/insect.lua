@@ -565,8 +565,10 @@ ins:derivatives() -> table
   end
   doc(flapdyn.stroke_factors, "flapdyn.stroke_factors", [[
 flapdyn.stroke_factors{Phi_deg=, Psi_a_deg= [, aero=]} -> {G_Lp=, ..., G_Zw=, abserr=}
-  The eight dimensionless stroke averages of spec section 4 (GSL QAG
-  quadrature; abserr is the largest error estimate).  They depend only on
+  The eight dimensionless stroke averages of spec section 4 (Gauss-Legendre
+  12/20 points on the pieces between the kinks of |dC_L/dalpha| and table
+  knots, else adaptive GSL QAGP; relative tolerance 1e-11; abserr is the
+  largest error estimate).  They depend only on
   the kinematics and the C_L/C_D curves, not on the morphology.]])
 
   function flapdyn.aero(alpha, ins)

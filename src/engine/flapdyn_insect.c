@@ -117,6 +117,81 @@ static double integrand(double t, void *vp) {
   }
 }
 
+/* All eight integrands at t^ (one evaluation of the coefficients). */
+static void integrands(const fparams *p, double t, double out[F_N]) {
+  double c = cos(2 * M_PI * t);
+  double w = 2 * M_PI * c;
+  double phi = 0.5 * p->Phi * sin(2 * M_PI * t);
+  double alpha = M_PI / 2 - p->Psi_a * fabs(c);
+  double cl, cd, dcl;
+  flapdyn_aero_eval(p->aero, alpha, &cl, &cd, &dcl);
+  double cp = cos(phi), sp = sin(phi), c2 = cp * cp, s2 = sp * sp, adcl = fabs(dcl);
+  out[F_LP] = adcl * c2 * w;
+  out[F_MQ] = adcl * s2 * w;
+  out[F_NR] = cd * w;
+  out[F_L] = cl * w * w * cp;
+  out[F_M] = cl * w * w;
+  out[F_XU] = cd * c2 * w;
+  out[F_YV] = cd * s2 * w;
+  out[F_ZW] = adcl * w;
+}
+
+/* Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_n). */
+static void gauss_legendre(int n, double *x, double *w) {
+  for (int i = 0; i < (n + 1) / 2; i++) {
+    double z = cos(M_PI * (i + 0.75) / (n + 0.5)), p1 = 1, p2 = 0, pp = 1;
+    for (int it = 0; it < 100; it++) {
+      p1 = 1;
+      p2 = 0;
+      for (int j = 1; j <= n; j++) {
+        double p3 = p2;
+        p2 = p1;
+        p1 = ((2 * j - 1) * z * p2 - (j - 1) * p3) / j;
+      }
+      pp = n * (z * p1 - p2) / (z * z - 1);
+      double dz = p1 / pp;
+      z -= dz;
+      if (fabs(dz) < 1e-16) break;
+    }
+    x[i] = -z;
+    x[n - 1 - i] = z;
+    w[i] = w[n - 1 - i] = 2 / ((1 - z * z) * pp * pp);
+  }
+}
+
+#define NLO 12
+#define NHI 20
+/* Fast path: fixed NLO- and NHI-point Gauss-Legendre rules on every smooth
+   piece between break points, all eight integrands at once.  Returns 1 and
+   the NHI-point values if the two rules agree to the tolerance, else 0 (the
+   caller then runs adaptive QAGP). */
+static int fixed_rule(const fparams *p, const double *bp, size_t nb, double v[F_N], double *emax) {
+  double xl[NLO], wl[NLO], xh[NHI], wh[NHI];
+  gauss_legendre(NLO, xl, wl);
+  gauss_legendre(NHI, xh, wh);
+  double Ilo[F_N] = {0}, Ihi[F_N] = {0}, f[F_N];
+  for (size_t s = 0; s + 1 < nb; s++) {
+    double a = bp[s], b = bp[s + 1], h = 0.5 * (b - a), m = 0.5 * (a + b);
+    for (int i = 0; i < NLO; i++) {
+      integrands(p, m + h * xl[i], f);
+      for (int k = 0; k < F_N; k++) Ilo[k] += h * wl[i] * f[k];
+    }
+    for (int i = 0; i < NHI; i++) {
+      integrands(p, m + h * xh[i], f);
+      for (int k = 0; k < F_N; k++) Ihi[k] += h * wh[i] * f[k];
+    }
+  }
+  double e = 0;
+  for (int k = 0; k < F_N; k++) {
+    double d = fabs(Ihi[k] - Ilo[k]);
+    if (!(d <= 1e-11 * fabs(Ihi[k]) + 1e-14)) return 0;
+    if (d > e) e = d;
+    v[k] = 4 * Ihi[k];
+  }
+  *emax = 4 * e;
+  return 1;
+}
+
 /* Break points of the integrands in t^ on (0, 1/4): where alpha(t^) crosses a
    table knot or a zero of dC_L/dalpha (the kink of |dC_L/dalpha|).  alpha(t^)
    = pi/2 - Psi_a cos(2 pi t^) is increasing there. */
@@ -180,10 +255,11 @@ int flapdyn_stroke_factors(double Phi, double Psi_a, const flapdyn_aero *aero,
   enum { LIMIT = 4 * FLAPDYN_AERO_MAXPTS + 200 };
   double bp[3 * FLAPDYN_AERO_MAXPTS + 4];
   size_t nb = breakpoints(Psi_a, aero, bp, sizeof bp / sizeof *bp);
-  gsl_integration_workspace *ws = gsl_integration_workspace_alloc(LIMIT);
-  if (ws == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "stroke factors: out of memory");
   double v[F_N], emax = 0;
   fparams fp = {Phi, Psi_a, aero, 0};
+  if (fixed_rule(&fp, bp, nb, v, &emax)) goto done;
+  gsl_integration_workspace *ws = gsl_integration_workspace_alloc(LIMIT);
+  if (ws == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "stroke factors: out of memory");
   gsl_function F = {integrand, &fp};
   static const char *names[F_N] = {"G_Lp", "G_Mq", "G_Nr", "G_L", "G_M", "G_Xu", "G_Yv", "G_Zw"};
   for (int k = 0; k < F_N; k++) {
@@ -202,6 +278,7 @@ int flapdyn_stroke_factors(double Phi, double Psi_a, const flapdyn_aero *aero,
     if (4 * e > emax) emax = 4 * e;
   }
   gsl_integration_workspace_free(ws);
+done:
   G->Lp = v[F_LP]; G->Mq = v[F_MQ]; G->Nr = v[F_NR]; G->L = v[F_L]; G->M = v[F_M];
   G->Xu = v[F_XU]; G->Yv = v[F_YV]; G->Zw = v[F_ZW];
   G->abserr = emax;

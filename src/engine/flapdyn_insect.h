@@ -64,9 +64,11 @@ typedef struct flapdyn_derivs {
 int flapdyn_insect_check(const flapdyn_insect *ins, flapdyn_err *err);
 
 /* Stroke factors for stroke amplitude Phi and rotation amplitude Psi_a with
-   the curves aero, by adaptive GSL quadrature (QAGP, 4x the first quarter
-   stroke, break points at the kinks of the integrands: table knots and zeros
-   of dC_L/dalpha; relative tolerance 1e-11).
+   the curves aero: 4x the first quarter stroke, split at the kinks of the
+   integrands (table knots, zeros of dC_L/dalpha).  All eight by fixed 12- and
+   20-point Gauss-Legendre rules on each piece when the two agree to 1e-11
+   relative (abserr = their difference); otherwise by adaptive GSL QAGP
+   (relative tolerance 1e-11) one by one.
    Return: FLAPDYN_OK; EINVAL for a bad Phi/Psi_a; ENOMEM; ENOCONV. */
 int flapdyn_stroke_factors(double Phi, double Psi_a, const flapdyn_aero *aero,
                            flapdyn_factors *G, flapdyn_err *err);
