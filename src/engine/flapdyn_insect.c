@@ -136,29 +136,6 @@ static void integrands(const fparams *p, double t, double out[F_N]) {
   out[F_ZW] = adcl * w;
 }
 
-/* Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_n). */
-static void gauss_legendre(int n, double *x, double *w) {
-  for (int i = 0; i < (n + 1) / 2; i++) {
-    double z = cos(M_PI * (i + 0.75) / (n + 0.5)), p1 = 1, p2 = 0, pp = 1;
-    for (int it = 0; it < 100; it++) {
-      p1 = 1;
-      p2 = 0;
-      for (int j = 1; j <= n; j++) {
-        double p3 = p2;
-        p2 = p1;
-        p1 = ((2 * j - 1) * z * p2 - (j - 1) * p3) / j;
-      }
-      pp = n * (z * p1 - p2) / (z * z - 1);
-      double dz = p1 / pp;
-      z -= dz;
-      if (fabs(dz) < 1e-16) break;
-    }
-    x[i] = -z;
-    x[n - 1 - i] = z;
-    w[i] = w[n - 1 - i] = 2 / ((1 - z * z) * pp * pp);
-  }
-}
-
 #define NLO 12
 #define NHI 20
 /* Fast path: fixed NLO- and NHI-point Gauss-Legendre rules on every smooth
@@ -167,8 +144,18 @@ static void gauss_legendre(int n, double *x, double *w) {
    caller then runs adaptive QAGP). */
 static int fixed_rule(const fparams *p, const double *bp, size_t nb, double v[F_N], double *emax) {
   double xl[NLO], wl[NLO], xh[NHI], wh[NHI];
-  gauss_legendre(NLO, xl, wl);
-  gauss_legendre(NHI, xh, wh);
+  /* GSL's precomputed Gauss-Legendre tables (n <= 20 are stored, not computed) */
+  gsl_integration_glfixed_table *tl = gsl_integration_glfixed_table_alloc(NLO);
+  gsl_integration_glfixed_table *th = gsl_integration_glfixed_table_alloc(NHI);
+  if (tl == NULL || th == NULL) {
+    if (tl) gsl_integration_glfixed_table_free(tl);
+    if (th) gsl_integration_glfixed_table_free(th);
+    return 0;
+  }
+  for (int i = 0; i < NLO; i++) gsl_integration_glfixed_point(-1, 1, (size_t)i, &xl[i], &wl[i], tl);
+  for (int i = 0; i < NHI; i++) gsl_integration_glfixed_point(-1, 1, (size_t)i, &xh[i], &wh[i], th);
+  gsl_integration_glfixed_table_free(tl);
+  gsl_integration_glfixed_table_free(th);
   double Ilo[F_N] = {0}, Ihi[F_N] = {0}, f[F_N];
   for (size_t s = 0; s + 1 < nb; s++) {
     double a = bp[s], b = bp[s + 1], h = 0.5 * (b - a), m = 0.5 * (a + b);
