@@ -281,9 +281,11 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     local tmp = path .. ".tmp" .. tostring(os.time()) .. tostring(math.random(1e6))
     local f, e = io.open(tmp, "w")
     if not f then error(("%s: cannot write '%s': %s"):format(fname, path, e), 3) end
-    local ok, e2 = f:write(text)
-    f:close()
-    if not ok then os.remove(tmp); error(("%s: writing '%s': %s"):format(fname, path, e2), 3) end
+    -- pcall: a raised error (bad text, Ctrl-C) must not leave the temporary behind
+    local pok, ok, e2 = pcall(f.write, f, text)
+    if not pok then ok, e2 = nil, ok end
+    local cok, ce = f:close()
+    if not (ok and cok) then os.remove(tmp); error(("%s: writing '%s': %s"):format(fname, path, tostring(e2 or ce)), 3) end
     local r, e3 = os.rename(tmp, path)
     if not r then os.remove(tmp); error(("%s: cannot write '%s': %s"):format(fname, path, e3), 3) end
   end
@@ -437,8 +439,8 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
       if not isnum(from) or not isnum(to) then
         error(("%s: %s range is from %s to %s, expected finite numbers"):format(fname, name, tostring(from), tostring(to)), 3)
       end
-      if math.type(n) ~= "integer" or n < 1 or n > 1e8 then
-        error(("%s: %s has n = %s, expected an integer in 1..1e8"):format(fname, name, tostring(n)), 3)
+      if math.type(n) ~= "integer" or n < 1 or n > 1e7 then
+        error(("%s: %s has n = %s, expected an integer in 1..1e7"):format(fname, name, tostring(n)), 3)
       end
       if lg then
         if from == 0 or to == 0 or (from < 0) ~= (to < 0) then
@@ -774,7 +776,7 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     end
     local Q = weight("Q", spec.Q, sys.n)
     local R = weight("R", spec.R, sys.m)
-    local refine = spec.refine or 2
+    local refine = spec.refine or 4
     if math.type(refine) ~= "integer" or refine < 0 or refine > 50 then
       error(("lqr: refine is %s, expected an integer 0..50"):format(tostring(refine)), 2)
     end
@@ -855,7 +857,7 @@ sys:place(poles [, {maxiter = 50}]) -> K, info
   poles: numbers or complex numbers, complex ones in conjugate pairs.
   info: poles (achieved, sorted), cond (eigenvector condition number).]=])
   doc(StateSpace.lqr, "StateSpace:lqr", [=[
-sys:lqr{Q = , R = [, refine = 2]} -> K, P, poles, residual
+sys:lqr{Q = , R = [, refine = 4]} -> K, P, poles, residual
   Linear-quadratic regulator: P solves A'P + PA - P B R^-1 B' P + Q = 0 (the
   stabilising solution, by the ordered real Schur form of the Hamiltonian
   and up to `refine` Newton-Kleinman steps), K = -R^-1 B' P for c = K x.

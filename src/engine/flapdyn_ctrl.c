@@ -239,12 +239,37 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
     }
   for (size_t i = 0; i < n; i++)
     for (size_t j = i + 1; j < n; j++) G[i * n + j] = G[j * n + i] = 0.5 * (G[i * n + j] + G[j * n + i]);
+  /* Scaling (a symplectic similarity of the Hamiltonian, undone below):
+     states x = T x~ with T = diag(t) from balancing A (dgebal, powers of 2),
+     so A~ = T^-1 A T, G~ = T^-1 G T^-1, Q~ = T Q T, P = T^-1 P~ T^-1; then
+     P~ = beta P^ with beta = sqrt(||Q~|| / ||G~||) balances the off-diagonal
+     blocks. */
+  double *t = Pn; /* n scale factors (Pn is free until the refinement) */
+  {
+    double *Ab = Ac;
+    memcpy(Ab, A, sizeof(double) * nn);
+    lapack_int ilo, ihi;
+    if (LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', (lapack_int)n, Ab, (lapack_int)n, &ilo, &ihi, t) != 0)
+      for (size_t i = 0; i < n; i++) t[i] = 1;
+    for (size_t i = 0; i < n; i++)
+      if (!(t[i] > 0) || !isfinite(t[i])) t[i] = 1;
+  }
+  double nG = 0, nQ0 = 0;
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) {
-      H[i * N2 + j] = A[i * n + j];
-      H[i * N2 + n + j] = -G[i * n + j];
-      H[(n + i) * N2 + j] = -Q[i * n + j];
-      H[(n + i) * N2 + n + j] = -A[j * n + i];
+      double g = G[i * n + j] / (t[i] * t[j]), q = Q[i * n + j] * t[i] * t[j];
+      nG += g * g;
+      nQ0 += q * q;
+    }
+  nG = sqrt(nG);
+  nQ0 = sqrt(nQ0);
+  double beta = (nG > 0 && nQ0 > 0) ? sqrt(nQ0 / nG) : 1.0;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      H[i * N2 + j] = A[i * n + j] * t[j] / t[i];
+      H[i * N2 + n + j] = -beta * G[i * n + j] / (t[i] * t[j]);
+      H[(n + i) * N2 + j] = -Q[i * n + j] * t[i] * t[j] / beta;
+      H[(n + i) * N2 + n + j] = -A[j * n + i] * t[j] / t[i];
     }
   lapack_int sdim = 0;
   info = LAPACKE_dgees(LAPACK_ROW_MAJOR, 'V', 'S', sel_stable, (lapack_int)N2, H, (lapack_int)N2,
@@ -286,12 +311,13 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
                         "no stabilising Riccati solution: U11 of the stable invariant subspace is singular");
   }
   for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) P[i * n + j] = 0.5 * (X[j * n + i] + X[i * n + j]);
+    for (size_t j = 0; j < n; j++)
+      P[i * n + j] = 0.5 * beta * (X[j * n + i] + X[i * n + j]) / (t[i] * t[j]);
   double nQ = fro(nn, Q);
   double res = care_res(n, A, G, Q, P, W, Rr);
   /* Newton-Kleinman refinement: (A - G P)' P+ + P+ (A - G P) + Q + P G P = 0 */
   for (int it = 0; it < refine; it++) {
-    if (res <= 1e-15 * (nQ > 0 ? nQ : 1)) break;
+    if (res <= 1e-14 * (nQ > 0 ? nQ : 1)) break;
     for (size_t i = 0; i < n; i++)
       for (size_t j = 0; j < n; j++) {
         double s = 0;

@@ -444,7 +444,7 @@ test("export: csv, octave, numpy, json carry the exact matrices", function()
   local h = io.open(f); local txt = h:read("a"); h:close(); os.remove(f)
   T.eq(txt, oct)
   T.err("format is xls, expected 'csv'", sys.export, sys, {format = "xls"})
-  T.err("ill-conditioned", sys.lqr, sys, {Q = {1, 1, 1, 100, 100, 100}, R = {1e-8, 1e-8, 1e-8}})
+  T.err("ill-conditioned", sys.lqr, sys, {Q = {1, 1, 1, 100, 100, 100}, R = {1e-12, 1e-12, 1e-12}})
 end)
 
 test("every public control function is documented", function()
