@@ -162,7 +162,9 @@ return function(flapdyn)
     local tmp = fmt("%s.tmp-%04x%04x", path, math.random(0, 0xffff), math.random(0, 0xffff))
     local f, err = io.open(tmp, "w")
     if not f then error(fmt("%s: cannot write '%s': %s", fname, path, tostring(err)), 3) end
-    local ok, werr = f:write(text)
+    -- pcall: a raised error (bad text, Ctrl-C) must not leave the temporary behind
+    local pok, ok, werr = pcall(f.write, f, text)
+    if not pok then ok, werr = nil, ok end
     local cok, cerr = f:close()
     if not ok or not cok then
       os.remove(tmp)
