@@ -63,7 +63,7 @@ return function(flapdyn)
     cbar = true, r1 = true, r2 = true, r3 = true, rcp = true, Phi = true, Phi_deg = true,
     n = true, Psi_a = true, Psi_a_deg = true, alpha_mid = true, alpha_mid_deg = true,
     aero = true, given = true, given_source = true,
-    Ixx = true, Iyy = true, Izz = true, Ixz = true, chord = true,
+    Ixx = true, Iyy = true, Izz = true, Ixz = true, chord = true, hinge = true,
   }
   local function known_list()
     local t = {}
@@ -304,7 +304,31 @@ return function(flapdyn)
     ins._mp = mp
     ins.mass = mp.mass
     ins.Ixx, ins.Iyy, ins.Izz, ins.Ixz = mp.Ixx, mp.Iyy, mp.Izz, mp.Ixz
-    ins.l1 = check_number(d, "l1", "the hinge height above the CG in m", any)
+    if d.hinge ~= nil then
+      if d.l1 ~= nil then fail("fields 'l1' and 'hinge' are both given, expected one of them") end
+      local h = d.hinge
+      if type(h) ~= "table" then fail("field 'hinge' is %s, expected {s = m along the body axis, h = m above it}", showv(h)) end
+      for k in pairs(h) do
+        if k ~= "s" and k ~= "h" then fail("hinge: unknown field '%s', expected s (along the body axis) and h (above it)", tostring(k)) end
+      end
+      local function hf(k, def)
+        local v = h[k]
+        if v == nil and def ~= nil then return def end
+        if not num(v) or v ~= v or math.abs(v) == math.huge then
+          fail("hinge: field '%s' is %s, expected a position in m", k, showv(v))
+        end
+        return v
+      end
+      local hs, hh = hf("s"), hf("h", 0)
+      local chi = ins.chi0 or 0
+      local ds = hs - (mp.s_cg or 0)
+      ins.l1 = ds * math.sin(chi) + hh * math.cos(chi)
+      ins.xh = ds * math.cos(chi) - hh * math.sin(chi)
+      if d.chi0 == nil and d.chi0_deg == nil then fail("field 'chi0_deg' (or 'chi0') is missing, expected the body angle that places the hinge") end
+    else
+      ins.l1 = check_number(d, "l1", "the hinge height above the CG in m", any)
+      ins.xh = 0
+    end
     -- wing
     ins.R = check_number(d, "R", "a positive length in m", pos)
     if d.chord ~= nil then
@@ -364,6 +388,7 @@ return function(flapdyn)
       rho = ins.rho, g = ins.g, mass = ins.mass, Ixx = ins.Ixx, Iyy = ins.Iyy, Izz = ins.Izz,
       Ixz = ins.Ixz, l1 = ins.l1, R = ins.R, cbar = ins.cbar, r1 = ins.r1, r2 = ins.r2,
       r3 = ins.r3, rcp = ins.rcp, Phi = ins.Phi, n = ins.n, Psi_a = ins.Psi_a, aero = pack_aero,
+      xh = ins.xh,
     }
     -- final check by the engine (also validates the aero table)
     local ok, e = pcall(core._insect_derivs, ins._pack)
@@ -426,7 +451,7 @@ flapdyn.insect(name | description) -> Insect
     end
     local d = copy(self._desc, true)
     local alias = {
-      chord = {"cbar", "r1", "r2", "r3"},
+      chord = {"cbar", "r1", "r2", "r3"}, l1 = {"hinge"}, hinge = {"l1"},
       Phi = {"Phi_deg"}, Phi_deg = {"Phi"}, chi0 = {"chi0_deg"}, chi0_deg = {"chi0"},
       Psi_a = {"Psi_a_deg", "alpha_mid", "alpha_mid_deg"}, Psi_a_deg = {"Psi_a", "alpha_mid", "alpha_mid_deg"},
       alpha_mid = {"Psi_a", "Psi_a_deg", "alpha_mid_deg"}, alpha_mid_deg = {"Psi_a", "Psi_a_deg", "alpha_mid"},
@@ -791,8 +816,9 @@ flapdyn.derivatives_batch(base, {field = array, ...}) -> {Lp = {...}, ..., n = c
       ("Insect '%s'%s"):format(tostring(ins.name), ins.given and " (published derivatives)" or ""),
       ("  body   mass %.4g mg, Ixx %.4g Iyy %.4g Izz %.4g Ixz %.4g (1e-12 kg m^2)%s"):format(
         p.mass * 1e6, p.Ixx * 1e12, p.Iyy * 1e12, p.Izz * 1e12, p.Ixz * 1e12, chi0),
-      ("  wing   R %.4g mm, cbar %.4g mm, r1 %.4g, r2 %.4g, r3 %.4g, rcp %.4g; hinge l1 %.4g mm above the CG"):format(
-        p.R * 1e3, p.cbar * 1e3, p.r1, p.r2, p.r3, p.rcp, p.l1 * 1e3),
+      ("  wing   R %.4g mm, cbar %.4g mm, r1 %.4g, r2 %.4g, r3 %.4g, rcp %.4g; hinge l1 %.4g mm above the CG%s"):format(
+        p.R * 1e3, p.cbar * 1e3, p.r1, p.r2, p.r3, p.rcp, p.l1 * 1e3,
+        (p.xh or 0) ~= 0 and (", %.4g mm ahead"):format(p.xh * 1e3) or ""),
       ("  stroke Phi %.4g deg, n %.4g Hz, Psi_a %.4g deg (alpha %.4g..90 deg), aero %s"):format(
         deg(p.Phi), p.n, deg(p.Psi_a), 90 - deg(p.Psi_a), tostring(ins.aero)),
       ("  air    rho %.4g kg/m^3, g %.4g m/s^2; lift/weight %.4f"):format(p.rho, p.g, d.lift / (p.mass * p.g)),

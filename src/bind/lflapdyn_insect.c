@@ -3,7 +3,7 @@
  * flapdyn_aero.h, flapdyn_bem.h).  Private functions of flapdyn.core (names
  * start with "_"); lua/flapdyn/insect.lua validates the user's description
  * once and passes a flat "pack" table of SI numbers:
- *   rho g mass Ixx Iyy Izz Ixz l1 R cbar r1 r2 r3 rcp Phi n Psi_a
+ *   rho g mass Ixx Iyy Izz Ixz l1 R cbar r1 r2 r3 rcp Phi n Psi_a [xh]
  *   aero = nil (DLS99) | {alpha = {...rad}, CL = {...}, CD = {...}}
  */
 #include "lflapdyn_aux.h"
@@ -46,6 +46,7 @@ static flapdyn_insect *checkpack(lua_State *L, int idx) {
   s->Phi = lfd_checkfield(L, idx, "Phi");
   s->n = lfd_checkfield(L, idx, "n");
   s->Psi_a = lfd_checkfield(L, idx, "Psi_a");
+  s->xh = lfd_optfield(L, idx, "xh", 0.0);
   flapdyn_aero_dls99(&s->aero);
   if (lua_getfield(L, idx, "aero") == LUA_TTABLE) {
     int a = lua_absindex(L, -1);

@@ -79,7 +79,7 @@ static void wing(const flapdyn_bem *b, double th, int side, const double vel[6],
   double half_rho_cR = 0.5 * s->rho * s->cbar * s->R;
   for (int k = 0; k < FLAPDYN_BEM_STRIPS; k++) {
     double r = s->R * b->rs[k];
-    double P[3] = {r * es[0], r * es[1], s->l1 + r * es[2]};
+    double P[3] = {s->xh + r * es[0], r * es[1], s->l1 + r * es[2]};
     double oxp[3];
     cross(Om, P, oxp);
     double W[3];

@@ -6,8 +6,8 @@
  *    forces F = (X, Y, Z) in N and moments about the CG M = (L, M, N) in N m,
  *    both in body axes.  L > 0 rolls right side down, M > 0 pitches nose down,
  *    N > 0 yaws nose left (right-handed about x, y, z).
- *  - both wing hinges at (0, 0, l1): l1 above the CG.  The stroke plane is the
- *    body x-y plane through the hinges.
+ *  - both wing hinges at (xh, 0, l1): l1 above the CG and xh ahead of it (0
+ *    in the paper).  The stroke plane is the body x-y plane through the hinges.
  *  - body velocity (u, v, w) of the CG in m/s and angular velocity (p, q, r) in
  *    rad/s, body axes; the air is at rest.
  *  - stroke angle of each wing phi_i(t) = (Phi_i/2) sin(2 pi n t) + barPhi,

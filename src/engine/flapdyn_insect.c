@@ -56,6 +56,9 @@ int flapdyn_insect_check(const flapdyn_insect *ins, flapdyn_err *err) {
   if (!isfinite(ins->l1))
     return flapdyn_fail(err, FLAPDYN_EDOM, "insect: field 'l1' is %g, expected a finite "
                         "length in m", ins->l1);
+  if (!isfinite(ins->xh))
+    return flapdyn_fail(err, FLAPDYN_EDOM, "insect: field 'xh' is %g, expected a finite "
+                        "length in m", ins->xh);
   CHECKPOS(R, "a positive length in m");
   CHECKPOS(cbar, "a positive length in m");
   CHECKPOS(n, "a positive frequency in Hz");

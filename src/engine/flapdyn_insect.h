@@ -39,6 +39,8 @@ typedef struct flapdyn_insect {
   double n;       /* flapping frequency, Hz */
   double Psi_a;   /* wing-rotation amplitude, rad (alpha runs from pi/2 - Psi_a to pi/2) */
   flapdyn_aero aero;
+  double xh;      /* hinge ahead of the CG, m (0: directly above it, as in the paper);
+                     used by the blade-element model only */
 } flapdyn_insect;
 
 /* Stroke factors (dimensionless), spec section 4. */

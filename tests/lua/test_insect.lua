@@ -302,6 +302,30 @@ test("chord distribution: exact moments of rectangular and triangular wings", fu
   T.err("chord: r runs from 0 to 0.9", ins.with, ins, {chord = {r = {0, 0.9}, c = {1, 1}}})
 end)
 
+test("hinge position: l1 and the fore-aft offset from the body axis; pitch moment at hover", function()
+  local m, a = 1e-6, 0.4e-3
+  local ins = drosophila():with{body = {{mass = m, a = a, b = a, c = a, s = -0.5e-3}}, chi0_deg = 45,
+    mass = false, inertia = false, hinge = {s = 0.5e-3}}
+  -- hinge 1 mm up the body axis from the CG, axis at 45 deg
+  local r = 1e-3 / math.sqrt(2)
+  T.rel(ins.l1, r, 1e-13); T.rel(ins.xh, r, 1e-13)
+  local h = ins:hover()
+  -- the lift acts xh ahead of the CG: M = -xh Z (nose up), X stays 0
+  T.rel(h.loads.M, -r * h.loads.Z, 1e-9)
+  local _, rep = ins:trim{}
+  T.rel(rep.residual.M, -r * rep.weight, 1e-9)
+  -- h above the axis: l1 = h cos chi0, xh = -h sin chi0 for s at the CG
+  local i2 = drosophila():with{chi0_deg = 30, l1 = false, hinge = {s = 0, h = 0.2e-3}}
+  T.rel(i2.l1, 0.2e-3 * math.cos(rad(30)), 1e-13); T.rel(i2.xh, -0.2e-3 * math.sin(rad(30)), 1e-13)
+  T.err("fields 'l1' and 'hinge' are both given", fd.insect, (function()
+    local d = {}
+    for k, v in pairs(require "flapdyn.species.drosophila") do d[k] = v end
+    d.hinge = {s = 0}
+    return d
+  end)())
+  T.err("hinge: field 's' is nan", ins.with, ins, {hinge = {s = 0 / 0}})
+end)
+
 test("validation: one clear error for each bad description", function()
   local ins = drosophila()
   T.err("insect: field 'R' is -0.0025, expected a positive length in m", ins.with, ins, {R = -0.0025})
