@@ -38,7 +38,8 @@ local function fmtnum(x, nonfinite)
   if not s:find("[%.eEn]") then s = s .. ".0" end
   return s
 end
-M.fmtnum = fmtnum
+M.fmtnum_lua = fmtnum
+M.fmtnum = function(x, nonfinite) return fmtnum(x, nonfinite) end
 
 local function shquote(s)
   s = tostring(s)
@@ -89,13 +90,16 @@ local function sha256(msg)
   end
   return ("%08x%08x%08x%08x%08x%08x%08x%08x"):format(table.unpack(h))
 end
-M.sha256 = sha256
+M.sha256_lua = sha256
+M.sha256 = function(s) return sha256(s) end
 
 -- ------------------------------------------------------------ JSON
 -- Arrays carry this metatable when decoded, so that an empty array is
 -- written back as [] (and not {}).
 local ARRAY = {__name = "flapdyn.json_array"}
 M.ARRAY = ARRAY
+-- lengths of decoded arrays (which may end in nulls, i.e. nils)
+local array_len = setmetatable({}, {__mode = "k"})
 
 local escapes = {['"'] = '\\"', ["\\"] = "\\\\", ["\b"] = "\\b", ["\f"] = "\\f",
   ["\n"] = "\\n", ["\r"] = "\\r", ["\t"] = "\\t"}
@@ -138,7 +142,7 @@ local function encode(v, indent, depth, seen, path)
   local out
   if is_array(v) then
     local parts, nested = {}, false
-    for i = 1, #v do
+    for i = 1, array_len[v] or #v do
       if type(v[i]) == "table" then nested = true end
       parts[i] = encode(v[i], indent, depth + 1, seen, ("%s[%d]"):format(path, i))
     end
@@ -240,7 +244,7 @@ local function decode(s)
         ws()
         c = s:sub(pos, pos)
         pos = pos + 1
-        if c == "]" then return t end
+        if c == "]" then array_len[t] = n; return t end
         if c ~= "," then pos = pos - 1; fail("expected ',' or ']'") end
       end
     elseif c == '"' then return str()
@@ -299,6 +303,11 @@ end
 
 local function install(flapdyn)
   local doc = flapdyn.doc
+  local core = flapdyn.core
+  -- the C versions of the hot paths (src/bind/lflapdyn_batch.c); the Lua
+  -- ones above stay as the reference the tests compare against
+  if core and core._fmtnum then fmtnum = core._fmtnum end
+  if core and core._sha256 then sha256 = core._sha256 end
   local info = setmetatable({}, {__mode = "k"})   -- info[p] = {spec, names, script, argv}
 
   local Params = {}
@@ -779,6 +788,19 @@ See flapdyn(1).]]
       text = t.text}
   end
 
+  -- the rows as text: in C (core._render_rows), else cell by cell in Lua
+  local render_rows = flapdyn.core and flapdyn.core._render_rows or function(rows, ncol, fmt)
+    local lines = {}
+    for i, row in ipairs(rows) do
+      local cells = {}
+      for j = 1, ncol do
+        cells[j] = fmt == "csv" and csvcell(row[j], ("rows[%d][%d]"):format(i, j)) or encode(row[j])
+      end
+      lines[i] = fmt == "csv" and table.concat(cells, ",") or ("    [" .. table.concat(cells, ", ") .. "]")
+    end
+    return table.concat(lines, fmt == "csv" and "\n" or ",\n")
+  end
+
   local function render_csv(r, shard)
     local out = {}
     local hasu = false
@@ -794,11 +816,7 @@ See flapdyn(1).]]
     local hdr = {}
     for j, c in ipairs(r.columns) do hdr[j] = csvcell(c, "columns[" .. j .. "]") end
     out[#out + 1] = table.concat(hdr, ",")
-    for i, row in ipairs(r.rows) do
-      local cells = {}
-      for j = 1, #r.columns do cells[j] = csvcell(row[j], ("rows[%d][%d]"):format(i, j)) end
-      out[#out + 1] = table.concat(cells, ",")
-    end
+    if #r.rows > 0 then out[#out + 1] = render_rows(r.rows, #r.columns, "csv") end
     return table.concat(out, "\n") .. "\n"
   end
 
@@ -812,14 +830,8 @@ See flapdyn(1).]]
     field("units", encode(r.units))
     if r.meta ~= nil then field("meta", encode(r.meta)) end
     if shard then field("shard", encode({i = shard.i, n = shard.n})) end
-    local rows = {}
-    for i, row in ipairs(r.rows) do
-      local cells = {}
-      for j = 1, #r.columns do cells[j] = encode(row[j]) end
-      rows[i] = "    [" .. table.concat(cells, ", ") .. "]"
-    end
-    if #rows == 0 then out[#out + 1] = '  "rows": []'
-    else out[#out + 1] = '  "rows": [\n' .. table.concat(rows, ",\n") .. "\n  ]" end
+    if #r.rows == 0 then out[#out + 1] = '  "rows": []'
+    else out[#out + 1] = '  "rows": [\n' .. render_rows(r.rows, #r.columns, "json") .. "\n  ]" end
     out[#out + 1] = "}"
     return table.concat(out, "\n") .. "\n"
   end
@@ -992,8 +1004,24 @@ See flapdyn(1).]]
   end
 
   -- Parse one shard's output -> {format=, shard={i,n}, head=, rows={...}, doc=}
-  local function parse_shard(path, text)
+  local function parse_shard(path, text, fast)
     local first = text:match("^%s*(.)")
+    if first == "{" and fast then
+      -- the layout render_json writes: raw newlines occur only between its
+      -- lines (strings escape theirs), so the shard line and the rows can be
+      -- cut out as text, without decoding every row
+      local head, si_, sn, rest = text:match('^(%{\n.-)\n  "shard": {"i": (%d+), "n": (%d+)},\n  "rows": (.*)$')
+      local body
+      if rest == "[]\n}\n" then body = ""
+      elseif rest then body = rest:match("^%[\n(    %[.*%])\n  %]\n}\n$") end
+      if body then
+        local _, nl = body:gsub("\n", "")
+        return {format = "json", fast = true, shard = {i = math.tointeger(tonumber(si_)),
+          n = math.tointeger(tonumber(sn))}, head = head, body = body,
+          nrows = body == "" and 0 or nl + 1}
+      end
+      return nil, "not in flapdyn's layout"
+    end
     if first == "{" then
       local ok, d = pcall(decode, text)
       if not ok then return nil, path .. ": " .. tostring(d) end
@@ -1026,23 +1054,30 @@ See flapdyn(1).]]
   end
 
   --- merge(paths) -> text of the joined result, or nil, message
-  local function merge(paths)
+  local function merge(paths, slow)
     local shards, manifests = {}, {}
     for _, path in ipairs(paths) do
       local text, err = read_file(path)
       if not text then return nil, tostring(err) end
-      -- manifests beside the shards (a glob such as NAME.shard-*.json picks
-      -- them up) are set aside: they describe, they are not results
-      if text:match("^%s*{") then
+      local s, perr
+      if not slow and text:match("^%s*{") then s = parse_shard(path, text, true) end
+      if not s and text:match("^%s*{") then
+        -- manifests beside the shards (a glob such as NAME.shard-*.json picks
+        -- them up) are set aside: they describe, they are not results
         local ok, d = pcall(decode, text)
         if ok and type(d) == "table" and d.outputs ~= nil and d.flapdyn ~= nil and d.columns ~= nil
             and type(d.rows) ~= "table" then
           manifests[#manifests + 1] = d
           goto continue
         end
+        -- a JSON result not in flapdyn's own layout (edited, re-indented):
+        -- decode every file instead of cutting text
+        if not slow then return merge(paths, true) end
       end
-      local s, perr = parse_shard(path, text)
-      if not s then return nil, perr end
+      if not s then
+        s, perr = parse_shard(path, text, false)
+        if not s then return nil, perr end
+      end
       s.path = path
       shards[#shards + 1] = s
       -- the shard's own manifest, written beside it by -o DIR
@@ -1083,6 +1118,13 @@ See flapdyn(1).]]
       local out = {table.concat(shards[1].headlines, "\n")}
       for i = 1, n do for _, r in ipairs(by[i].rows) do out[#out + 1] = r end end
       return table.concat(out, "\n") .. "\n", manifests, shards
+    end
+    if shards[1].fast then
+      local bodies = {}
+      for i = 1, n do if by[i].body ~= "" then bodies[#bodies + 1] = by[i].body end end
+      return shards[1].head .. '\n  "rows": ' ..
+        (#bodies == 0 and "[]" or ("[\n" .. table.concat(bodies, ",\n") .. "\n  ]")) .. "\n}\n",
+        manifests, shards
     end
     local d = shards[1].doc
     local rows = setmetatable({}, ARRAY)
@@ -1161,7 +1203,7 @@ usage: flapdyn merge [-o FILE] SHARD...
         for _, s in ipairs(shards) do from[#from + 1] = s.path:match("[^/]*$") end
         table.sort(from)
         local rows = 0
-        for _, s in ipairs(shards) do rows = rows + #s.rows end
+        for _, s in ipairs(shards) do rows = rows + (s.nrows or #s.rows) end
         m.args, m.command, m.shard, m.rows = args, table.concat(parts, " "), nil, rows
         m.outputs = setmetatable({out:match("[^/]*$")}, ARRAY)
         m.merged_from = from

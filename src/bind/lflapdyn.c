@@ -13,5 +13,6 @@ int luaopen_flapdyn_core(lua_State *L) {
   lflapdyn_open_ctrl(L);
   lflapdyn_open_sim(L);
   lflapdyn_open_progress(L);
+  lflapdyn_open_batch(L);
   return 1;
 }

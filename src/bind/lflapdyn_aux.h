@@ -88,6 +88,7 @@ void lflapdyn_open_insect(lua_State *L);  /* lflapdyn_insect.c: insect model (is
 void lflapdyn_open_ctrl(lua_State *L);    /* lflapdyn_ctrl.c: control, sweeps (issue 4) */
 void lflapdyn_open_sim(lua_State *L);     /* lflapdyn_sim.c: simulation (issue 5) */
 void lflapdyn_open_progress(lua_State *L); /* lflapdyn_progress.c: flapdyn.progress */
+void lflapdyn_open_batch(lua_State *L);    /* lflapdyn_batch.c: output hot paths */
 
 int luaopen_flapdyn_core(lua_State *L);
 

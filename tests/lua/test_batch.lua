@@ -177,6 +177,7 @@ test("json: encode/decode round trip, sorted keys, full precision", function()
   local v = flapdyn.json_decode(' {"a": [1, -2.5e3, "\\u00e9\\ud83d\\ude00"], "n": null, "t": false} ')
   T.eq(v.a[1], 1); T.eq(v.a[2], -2500.0); T.eq(v.a[3], "\xc3\xa9\xf0\x9f\x98\x80"); T.eq(v.t, false)
   T.eq(flapdyn.json_encode(flapdyn.json_decode("[]")), "[]")
+  T.eq(flapdyn.json_encode(flapdyn.json_decode("[1, null, null]")), "[1, null, null]")
   T.err("expected ',' or ']' at byte 4", flapdyn.json_decode, "[1 2]")
   T.err("unterminated string", flapdyn.json_decode, '"abc')
   T.err("trailing text", flapdyn.json_decode, "1 2")
@@ -315,4 +316,50 @@ test("emit: meta goes into JSON; a bad meta names the path", function()
   T.eq(d.meta.k, -1e-4); T.eq(d.meta.states[2], "q")
   T.err("flapdyn.emit: meta.f is a function", flapdyn.emit, parse {"--json"},
     {name = "m", columns = {"a"}, rows = {}, meta = {f = print}})
+end)
+
+test("C and Lua implementations agree (fmtnum, sha256)", function()
+  math.randomseed(42)
+  for _ = 1, 2000 do
+    local x = (math.random() - 0.5) * 10 ^ math.random(-300, 300)
+    local c, l = batch.fmtnum(x), batch.fmtnum_lua(x)
+    T.eq(c, l, "fmtnum")
+    T.eq(tonumber(c), x, "round trip of " .. c)
+  end
+  for _, x in ipairs {0.0, -0.0, 1 / 0, -1 / 0, 0 / 0, 3, -7, math.mininteger, 1e300 * 10} do
+    T.eq(batch.fmtnum(x), batch.fmtnum_lua(x))
+  end
+  for n = 0, 200, 7 do
+    local s = {}
+    for i = 1, n do s[i] = string.char(math.random(0, 255)) end
+    s = table.concat(s)
+    T.eq(batch.sha256(s), batch.sha256_lua(s), "sha256 of " .. n .. " bytes")
+  end
+  T.err("bad argument #1", flapdyn.core._sha256, {})
+  T.err("rows[2] is a number", flapdyn.core._render_rows, {{1}, 5}, 1, "csv")
+  T.err("rows[1][1] is a function", flapdyn.core._render_rows, {{print}}, 1, "json")
+  T.err("ncol must be in 1..1000000", flapdyn.core._render_rows, {}, 0, "csv")
+  T.err("invalid option 'xml'", flapdyn.core._render_rows, {}, 1, "xml")
+end)
+
+test("merge: JSON shards re-indented by another tool still merge exactly", function()
+  local d = tmpdir()
+  local function run(argv)
+    local p = parse(argv)
+    local a, b = flapdyn.shard_range(p, 9)
+    local rows = {}
+    for k = a, b do rows[#rows + 1] = {k, 1 / k, k % 2 == 0 and "even" or nil} end
+    return capture(flapdyn.emit, p, {name = "s", columns = {"k", "inv", "tag"}, units = {inv = "1/s"},
+      meta = {note = "x"}, rows = rows})
+  end
+  local full = run {"--json"}
+  local paths = {}
+  for i = 1, 3 do
+    local text = run {"--json", "--shard", i .. "/3"}
+    if i == 2 then text = flapdyn.json_encode(flapdyn.json_decode(text), "\t") end  -- other layout
+    paths[i] = d .. "/p" .. i .. ".json"
+    local f = assert(io.open(paths[i], "wb")); f:write(text); f:close()
+  end
+  T.eq(batch.merge(paths), full)
+  os.execute("rm -rf " .. d)
 end)
