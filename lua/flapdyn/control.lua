@@ -784,7 +784,57 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     return K, P, poles, res
   end
 
+  --- sys:lqr_batch{Q = rows of diagonals, R = rows of diagonals [, threads, refine]}
+  local LqrBatch = {}
+  LqrBatch.__index = LqrBatch
+  LqrBatch.__name = "flapdyn.LqrBatch"
+  flapdyn.LqrBatch = LqrBatch
+
+  function StateSpace.lqr_batch(sys, spec)
+    checksys(sys, "lqr_batch")
+    checkspec("lqr_batch", spec, set {"Q", "R", "refine", "threads"})
+    if sys._B == nil then error("lqr_batch: the system has no inputs (B is missing)", 2) end
+    local function rows(name, x, w)
+      if x == nil then error(("lqr_batch: %s is missing, expected a Matrix or table of rows of %d diagonal weights"):format(name, w), 3) end
+      local ok, M = pcall(matrix, x)
+      if not ok then error(("lqr_batch: %s: %s"):format(name, tostring(M)), 3) end
+      local _, c = M:size()
+      if c ~= w then error(("lqr_batch: %s has %d columns, expected %d diagonal weights"):format(name, c, w), 3) end
+      return M
+    end
+    local Q, R = rows("Q", spec.Q, sys.n), rows("R", spec.R, sys.m)
+    local refine, threads = spec.refine or 4, spec.threads or 0
+    if math.type(refine) ~= "integer" or refine < 0 or refine > 50 then
+      error(("lqr_batch: refine is %s, expected an integer 0..50"):format(tostring(refine)), 2)
+    end
+    if math.type(threads) ~= "integer" or threads < 0 or threads > 256 then
+      error(("lqr_batch: threads is %s, expected 0 (all cores) or 1..256"):format(tostring(threads)), 2)
+    end
+    local K, res = core._care_batch(sys._A, sys._B, Q, R, refine, threads)
+    return setmetatable({Ks = K, residual = res, count = (Q:size()), m = sys.m, n = sys.n}, LqrBatch)
+  end
+
+  --- res:K(k) -> the m x n gain of item k
+  function LqrBatch.K(res, k)
+    if math.type(k) ~= "integer" or k < 1 or k > res.count then
+      error(("K: k is %s, expected an integer in 1..%d"):format(tostring(k), res.count), 2)
+    end
+    local M = flapdyn.zeros(res.m, res.n)
+    local row = res.Ks:row(k)
+    for i = 1, res.m do for j = 1, res.n do M[i][j] = row[(i - 1) * res.n + j] end end
+    return M
+  end
+
   ------------------------------------------------------------ docs
+  doc(StateSpace.lqr_batch, "StateSpace:lqr_batch", [=[
+sys:lqr_batch{Q = rows, R = rows [, threads = 0, refine = 4]} -> LqrBatch
+  Many LQR solutions at once, in C over all cores: item k has Q = diag(Q[k])
+  and R = diag(R[k]) (Q: count x n, R: count x m, Matrices or tables of rows).
+  Result: Ks (count x m*n Matrix, row k = item k's K row by row), residual
+  (count x 1), count; res:K(k) gives item k's K as an m x n Matrix.  Same
+  method and K = -R^-1 B'P convention as sys:lqr; the first failing item
+  is an error that names it.]=])
+  doc(LqrBatch.K, "LqrBatch:K", "res:K(k) -> the m x n gain matrix of item k of sys:lqr_batch")
   doc(flapdyn.attitude_model, "flapdyn.attitude_model", [=[
 flapdyn.attitude_model{Ixx=, Iyy=, Izz=, Ixz=, Lp=, Mq=, Nr=, L_dPhi=, M_barPhi=, N_dTheta= [, name]}
   The 6-state attitude model of the paper (Eqs. 6-8): states (p, q, r, phi,

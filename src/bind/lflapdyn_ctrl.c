@@ -7,6 +7,7 @@
 #include "lflapdyn_aux.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "flapdyn_ctrl.h"
@@ -194,6 +195,43 @@ static int l_care(lua_State *L) {
   return 4;
 }
 
+/* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads) -> K (count x m*n), resid (count x 1) */
+static int l_care_batch(lua_State *L) {
+  lua_settop(L, 6); /* fixed arity: converted tables are pushed above */
+  lfd_matrix *A = square(L, 1, "A");
+  size_t n = A->rows;
+  lfd_matrix *B = inputs(L, 2, n);
+  size_t m = B->cols;
+  lfd_matrix *Qd = lfd_tomatrix(L, 3, 0);
+  lfd_matrix *Rd = lfd_tomatrix(L, 4, 0);
+  if (Qd->cols != n)
+    return luaL_error(L, "Q diagonals have %I columns, expected %I (the states)", (lua_Integer)Qd->cols, (lua_Integer)n);
+  if (Rd->cols != m)
+    return luaL_error(L, "R diagonals have %I columns, expected %I (the inputs)", (lua_Integer)Rd->cols, (lua_Integer)m);
+  if (Rd->rows != Qd->rows)
+    return luaL_error(L, "%I Q rows but %I R rows, expected as many", (lua_Integer)Qd->rows, (lua_Integer)Rd->rows);
+  lua_Integer refine = luaL_optinteger(L, 5, 4), threads = luaL_optinteger(L, 6, 0);
+  luaL_argcheck(L, refine >= 0 && refine <= 50, 5, "refine steps out of range 0..50");
+  luaL_argcheck(L, threads >= 0 && threads <= 256, 6, "threads out of range 0..256");
+  size_t count = Qd->rows;
+  if (count > LFD_MAXELEMS / (m * n)) return luaL_error(L, "Riccati batch of %I items is too large", (lua_Integer)count);
+  lfd_matrix *K = lfd_newmatrix(L, count, m * n);
+  int iK = lua_gettop(L);
+  lfd_matrix *res = lfd_newmatrix(L, count, 1);
+  int iR = lua_gettop(L);
+  flapdyn_progress prog;
+  lfd_progress_ctx pctx;
+  lfd_progress_init(L, &prog, &pctx, "lqr");
+  flapdyn_err err;
+  int st = flapdyn_care_batch(n, m, A->d, B->d, count, Qd->d, Rd->d, (int)refine, (int)threads,
+                              K->d, res->d, &prog, &err);
+  lfd_progress_done(&prog);
+  if (st) return lfd_error(L, st, &err);
+  lua_pushvalue(L, iK);
+  lua_pushvalue(L, iR);
+  return 2;
+}
+
 /* lyap(A, C) -> X with A'X + XA + C = 0 */
 static int l_lyap(lua_State *L) {
   lfd_matrix *A = square(L, 1, "A");
@@ -247,6 +285,26 @@ static int l_place(lua_State *L) {
 static const luaL_Reg funcs[] = {
   {"_sweep", l_sweep}, {"_transitions", l_transitions}, {"_pbh", l_pbh},
   {"_care", l_care},   {"lyap", l_lyap},                {"_place", l_place},
+  {"_care_batch", l_care_batch},
   {NULL, NULL}};
 
-void lflapdyn_open_ctrl(lua_State *L) { luaL_setfuncs(L, funcs, 0); }
+#if defined(__GNUC__) && !defined(FLAPDYN_NO_BLAS_HINT)
+/* OpenBLAS (Debian's default BLAS under LAPACK) threads every call; for the
+   small matrices of flapdyn that costs ~2x per call and serialises the
+   engine's own threads (sweeps, LQR batches).  Ask it for one thread unless
+   the user chose (OPENBLAS_NUM_THREADS / OMP_NUM_THREADS).  A weak
+   reference: absent with other BLAS implementations. */
+extern void openblas_set_num_threads(int) __attribute__((weak));
+static void blas_single_thread(void) {
+  if (openblas_set_num_threads != NULL && getenv("OPENBLAS_NUM_THREADS") == NULL &&
+      getenv("OMP_NUM_THREADS") == NULL)
+    openblas_set_num_threads(1);
+}
+#else
+static void blas_single_thread(void) {}
+#endif
+
+void lflapdyn_open_ctrl(lua_State *L) {
+  blas_single_thread();
+  luaL_setfuncs(L, funcs, 0);
+}

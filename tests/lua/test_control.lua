@@ -409,6 +409,34 @@ test("lqr: residual < 1e-9, stable, agrees with Newton-Kleinman (second method)"
   T.err("unknown field 'q'", di.lqr, di, {q = 1})
 end)
 
+test("lqr_batch: threaded items equal sys:lqr, and satisfy the Riccati equation (residual in Lua)", function()
+  local sys = fd.attitude_model(PAPER)
+  local Q, R = {}, {}
+  math.randomseed(5)
+  for i = 1, 40 do
+    Q[i], R[i] = {}, {}
+    for j = 1, 6 do Q[i][j] = 10 ^ (4 * math.random() - 2) end
+    for j = 1, 3 do R[i][j] = 10 ^ (4 * math.random() - 2) end
+  end
+  local res = sys:lqr_batch {Q = Q, R = R, threads = 2}
+  T.eq(res.count, 40)
+  local A, B = sys:A(), sys:B()
+  for i = 1, 40, 7 do
+    local K, P = sys:lqr {Q = Q[i], R = R[i]}
+    T.ok((res:K(i) - K):norm() <= 1e-12 * K:norm(), "item " .. i)
+    T.ok(res.residual[i][1] < 1e-9)
+    -- Riccati residual recomputed here: A'P + PA - P B R^-1 B' P + Q
+    local Qm, Ri = fd.zeros(6), fd.zeros(3)
+    for j = 1, 6 do Qm[j][j] = Q[i][j] end
+    for j = 1, 3 do Ri[j][j] = 1 / R[i][j] end
+    local Res = A:t() * P + P * A - P * B * Ri * B:t() * P + Qm
+    T.ok(Res:norm() <= 1e-9 * Qm:norm(), "residual item " .. i)
+  end
+  T.err("Q has 5 columns, expected 6", sys.lqr_batch, sys, {Q = {{1, 1, 1, 1, 1}}, R = {{1, 1, 1}}})
+  T.err("item 2:", sys.lqr_batch, sys, {Q = {{1, 1, 1, 1, 1, 1}, {1, 1, 1, 1, 1, 1}}, R = {{1, 1, 1}, {1, -1, 1}}})
+  T.err("k is 41", res.K, res, 41)
+end)
+
 test("export: csv, octave, numpy, json carry the exact matrices", function()
   local sys = fd.attitude_model(PAPER)
   local A, B = sys:A(), sys:B()
@@ -451,7 +479,7 @@ test("every public control function is documented", function()
   for _, name in ipairs {"attitude_model", "hover_model", "lyap"} do
     T.ok(fd._docs[fd[name]], name)
   end
-  for _, name in ipairs {"export", "sweep", "transitions", "controllable", "stabilisable", "place", "lqr"} do
+  for _, name in ipairs {"export", "sweep", "transitions", "controllable", "stabilisable", "place", "lqr", "lqr_batch"} do
     T.ok(fd._docs[fd.StateSpace[name]], name)
   end
   for _, name in ipairs {"point", "eigenvalues", "csv", "plot"} do T.ok(fd._docs[fd.Sweep[name]], name) end
