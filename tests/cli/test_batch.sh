@@ -141,6 +141,17 @@ check_status "merge without files" 2
 check_err "merge usage" "usage: flapdyn merge"
 run "$FD" merge --bogus s1.csv
 check_status "merge bad option" 2
+run "$FD" merge --help
+check_status "merge --help" 0
+check_out "merge --help" "usage: flapdyn merge [-o FILE] SHARD..."
+run "$FD" merge -o /proc/nonexistent/m.csv s1.csv s2.csv s3.csv s4.csv
+check_status "merge to an unwritable file" 1
+check_err "merge names the file" "cannot write '/proc/nonexistent/m.csv'"
+run "$FD" merge -o
+check_status "merge -o without a file" 2
+run "$FD" merge nonexistent.csv
+check_status "merge of a missing file" 1
+check_err "merge names the missing file" "nonexistent.csv"
 
 # ---- manifest: reproduces the run
 run "$FD" "$SW" n=5 trials=2 kmax=-0.5 --seed 7 --csv -o rep
