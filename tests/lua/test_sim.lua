@@ -397,3 +397,95 @@ test("clear errors for bad input", function()
   T.err("runs is 0", fd.monte_carlo, {body = body, runs = 0})
   T.err("tau is", fd.delay_roots, {{0}}, {{-1}}, -1)
 end)
+
+----------------------------------------------------------------- 6 DOF and wingbeat
+test("torque-free body: |I w| and the kinetic energy are conserved (closed form)", function()
+  local b0 = {Ixx = Ixx, Iyy = Iyy, Izz = Izz, Ixz = Ixz, Lp = 0, Mq = 0, Nr = 0}
+  local tr = fd.simulate {body = b0, omega0 = {3, -2, 5}, t = {0, 0.5, 2}, rtol = 1e-12, atol = 1e-15}
+  local function inv(k)
+    local p, q, r = tr.p[k], tr.q[k], tr.r[k]
+    local hx, hy, hz = Ixx * p - Ixz * r, Iyy * q, Izz * r - Ixz * p
+    return math.sqrt(hx * hx + hy * hy + hz * hz), 0.5 * (p * hx + q * hy + r * hz)
+  end
+  local H0, E0 = inv(1)
+  for k = 2, 3 do
+    local H, E = inv(k)
+    T.rel(H, H0, 1e-10)
+    T.rel(E, E0, 1e-10)
+  end
+end)
+
+-- the 8-state hover model of Eq. 4 (spec section 8), written out here
+local function hover_A(d, m, g)
+  return {
+    {d.Xu / m, 0, 0, g, 0, 0, 0, 0},
+    {0, d.Zw / m, 0, 0, 0, 0, 0, 0},
+    {C3 * d.Mu, 0, C3 * d.Mq, 0, 0, 0, 0, 0},
+    {0, 0, 1, 0, 0, 0, 0, 0},
+    {0, 0, 0, 0, d.Yv / m, 0, 0, -g},
+    {0, 0, 0, 0, C4 * d.Lv, C4 * d.Lp, C1 * d.Nr, 0},
+    {0, 0, 0, 0, C1 * d.Lv, C1 * d.Lp, C2 * d.Nr, 0},
+    {0, 0, 0, 0, 0, 1, 0, 0},
+  }
+end
+
+test("6-DOF derivative model: small motions follow the 8-state hover model (Eq. 4) to O(eps^2)", function()
+  local d = {Xu = -5.3063e-6, Yv = -4.1373e-6, Zw = -4.0263e-6, Mu = -1.592e-9, Lv = 1.241e-9,
+    Lp = Lp, Mq = Mq, Nr = Nr}
+  local m, g = 0.96e-6, 9.81
+  local b6 = {mass = m, g = g, Ixx = Ixx, Iyy = Iyy, Izz = Izz, Ixz = Ixz}
+  for k, v in pairs(d) do b6[k] = v end
+  local sys = fd.ss {A = hover_A(d, m, g), states = {"u", "w", "q", "theta", "v", "p", "r", "phi"}}
+  local eps = 1e-6 -- the states grow to ~70 eps by t = 0.1 s; the nonlinear terms are O(eps^2)
+  local x8 = {eps, -eps, 2 * eps, 0, eps, -eps, eps, 0}
+  local ts = {0, 0.05, 0.1}
+  local lin = sys:initial(x8, ts)
+  local nl = fd.simulate6 {body = b6, velocity0 = {x8[1], x8[5], x8[2]}, omega0 = {x8[6], x8[3], x8[7]},
+    t = ts, rtol = 1e-12, atol = 1e-16}
+  for k = 1, #ts do
+    for _, s in ipairs(sys.states) do
+      T.near(nl[s][k], lin[s][k], 1e-3 * eps, s .. " at t=" .. ts[k])
+    end
+  end
+  -- hover trim is an equilibrium
+  local rest = fd.simulate6 {body = b6, t = 1, n = 2}:final()
+  for _, s in ipairs(fd.STATES12) do T.eq(rest[s], 0, s) end
+end)
+
+local ins_ok, trimmed = pcall(function() return fd.insect("paper"):trim() end)
+
+test("wingbeat-resolved loads: stroke average of the lift = weight after trim", function()
+  T.ok(ins_ok, "insect preset and trim: " .. tostring(trimmed))
+  local ins = trimmed
+  local Tb = 1 / ins._pack.n
+  local W = ins._pack.mass * ins._pack.g
+  -- adaptive integration of the instantaneous loads over one wingbeat (a
+  -- second quadrature, independent of the blade-element model's own average)
+  local tr = fd.ode(function(t) local L = ins:loads {t = t}; return {L.Z, L.X, L.M} end, {0, 0, 0},
+    {0, Tb}, {rtol = 1e-12, atol = 1e-20})
+  local f = tr:final()
+  T.rel(f.x1 / Tb, W, 1e-7)
+  T.near(f.x2 / Tb, 0, 1e-9 * W)
+end)
+
+test("wingbeat-resolved periodic orbit; Floquet exponents approach the averaged eigenvalues", function()
+  T.ok(ins_ok, "insect preset and trim")
+  local ins = trimmed
+  local r = fd.floquet_wingbeat(ins)
+  T.ok(r.residual < 1e-8, "orbit residual " .. r.residual)
+  -- a second integration from the orbit returns to it after one wingbeat
+  local one = fd.simulate6 {body = ins, x0 = r.orbit, t = r.T * 1.25, per_beat = true, loads = "wingbeat",
+    rtol = 1e-12, atol = 1e-15}
+  for i, s in ipairs(fd.STATES12) do
+    if i >= 4 and i <= 11 then T.near(one[s][2], r.orbit[i], 1e-7 * (i >= 7 and i <= 9 and 10 or 1), s) end
+  end
+  local n = ins._pack.n
+  local r4 = fd.floquet_wingbeat(ins:with {n = 4 * n, cbar = ins._pack.cbar / 16})
+  local d1, d4 = 0, 0
+  for i = 1, 8 do
+    d1 = math.max(d1, (r.exponents[i] - r.averaged[i]):abs())
+    d4 = math.max(d4, (r4.exponents[i] - r4.averaged[i]):abs())
+  end
+  T.ok(d4 < d1 / 4, ("max |exponent - eigenvalue|: %g at n, %g at 4n"):format(d1, d4))
+  T.ok(tostring(r):find("averaged eigenvalue", 1, true))
+end)
