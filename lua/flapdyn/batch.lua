@@ -788,8 +788,16 @@ See flapdyn(1).]]
       text = t.text}
   end
 
-  -- the rows as text: in C (core._render_rows), else cell by cell in Lua
-  local render_rows = flapdyn.core and flapdyn.core._render_rows or function(rows, ncol, fmt)
+  -- the rows as text: in C (core._render_rows, in chunks of rows), else
+  -- cell by cell in Lua
+  local c_render = flapdyn.core and flapdyn.core._render_rows
+  local render_rows = c_render and function(rows, ncol, fmt)
+    local n, chunk = #rows, math.max(1, 65536 // ncol)
+    if n <= chunk then return c_render(rows, ncol, fmt) end
+    local parts = {}
+    for a = 1, n, chunk do parts[#parts + 1] = c_render(rows, ncol, fmt, a, math.min(n, a + chunk - 1)) end
+    return table.concat(parts, fmt == "csv" and "\n" or ",\n")
+  end or function(rows, ncol, fmt)
     local lines = {}
     for i, row in ipairs(rows) do
       local cells = {}

@@ -102,27 +102,39 @@ static void add_json_string(luaL_Buffer *b, const char *s, size_t len) {
   luaL_addchar(b, '"');
 }
 
-/* core._render_rows(rows, ncol, "csv" | "json"): CSV lines joined by "\n",
-   or JSON lines "    [a, b, ...]" joined by ",\n" (no final newline).
-   Cells: numbers (shortest round trip), strings, booleans, nil (CSV empty,
-   JSON null).  Raw access only (no metamethods run). */
+/* Most cells one call renders (callers go in chunks of rows). */
+#define RENDER_MAXCELLS ((lua_Integer)1 << 22)
+
+/* core._render_rows(rows, ncol, "csv" | "json" [, first [, last]]): rows
+   first..last (default all) as CSV lines joined by "\n", or JSON lines
+   "    [a, b, ...]" joined by ",\n" (no final newline).  Cells: numbers
+   (shortest round trip), strings, booleans, nil (CSV empty, JSON null).
+   Raw access only (no metamethods run); at most 2^22 cells per call. */
 static int l_render_rows(lua_State *L) {
   static const char *const fmts[] = {"csv", "json", NULL};
   luaL_checktype(L, 1, LUA_TTABLE);
   lua_Integer ncol = luaL_checkinteger(L, 2);
   int json = luaL_checkoption(L, 3, NULL, fmts);
-  luaL_argcheck(L, ncol >= 1 && ncol <= 1000000, 2, "ncol must be in 1..1000000");
+  luaL_argcheck(L, ncol >= 1 && ncol <= 100000, 2, "ncol must be in 1..100000");
   lua_Integer nrows = (lua_Integer)lua_rawlen(L, 1);
+  lua_Integer first = luaL_optinteger(L, 4, 1);
+  lua_Integer last = luaL_optinteger(L, 5, nrows);
+  luaL_argcheck(L, first >= 1, 4, "first must be >= 1");
+  luaL_argcheck(L, last <= nrows, 5, "last must be <= #rows");
+  if (last >= first && (last - first + 1) > RENDER_MAXCELLS / ncol)
+    return luaL_error(L, "bad argument (%I rows x %I columns is more than %I cells per call)",
+                      (LUAI_UACINT)(last - first + 1), (LUAI_UACINT)ncol,
+                      (LUAI_UACINT)RENDER_MAXCELLS);
   luaL_Buffer b;
   lua_settop(L, 3);
   luaL_buffinit(L, &b);
-  for (lua_Integer i = 1; i <= nrows; i++) {
+  for (lua_Integer i = first; i <= last; i++) {
     /* stack use between buffer operations stays balanced */
     if (lua_rawgeti(L, 1, i) != LUA_TTABLE) {
       return luaL_error(L, "rows[%I] is a %s, expected a table", (LUAI_UACINT)i, luaL_typename(L, -1));
     }
     lua_pop(L, 1);
-    if (i > 1) luaL_addstring(&b, json ? ",\n" : "\n");
+    if (i > first) luaL_addstring(&b, json ? ",\n" : "\n");
     if (json) luaL_addstring(&b, "    [");
     for (lua_Integer j = 1; j <= ncol; j++) {
       if (j > 1) luaL_addstring(&b, json ? ", " : ",");

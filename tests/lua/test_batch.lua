@@ -338,7 +338,13 @@ test("C and Lua implementations agree (fmtnum, sha256)", function()
   T.err("bad argument #1", flapdyn.core._sha256, {})
   T.err("rows[2] is a number", flapdyn.core._render_rows, {{1}, 5}, 1, "csv")
   T.err("rows[1][1] is a function", flapdyn.core._render_rows, {{print}}, 1, "json")
-  T.err("ncol must be in 1..1000000", flapdyn.core._render_rows, {}, 0, "csv")
+  T.err("ncol must be in 1..100000", flapdyn.core._render_rows, {}, 0, "csv")
+  local many = {}
+  for i = 1, 50 do many[i] = {} end
+  T.err("more than 4194304 cells per call", flapdyn.core._render_rows, many, 100000, "json")
+  T.eq(flapdyn.core._render_rows({{1}, {2}, {3}}, 1, "csv", 2, 3), "2\n3")
+  T.eq(flapdyn.core._render_rows({{1}, {2}, {3}}, 1, "csv", 3, 2), "")
+  T.err("last must be <= #rows", flapdyn.core._render_rows, {{1}}, 1, "csv", 1, 2)
   T.err("invalid option 'xml'", flapdyn.core._render_rows, {}, 1, "xml")
 end)
 
@@ -362,4 +368,21 @@ test("merge: JSON shards re-indented by another tool still merge exactly", funct
   end
   T.eq(batch.merge(paths), full)
   os.execute("rm -rf " .. d)
+end)
+
+test("emit: large results are rendered in chunks, same text as row by row", function()
+  local cols, rows = {}, {}
+  for j = 1, 2000 do cols[j] = "c" .. j end           -- 32 rows per chunk
+  for i = 1, 100 do
+    local r = {}
+    for j = 1, 2000 do r[j] = i + j / 4 end
+    rows[i] = r
+  end
+  local s = capture(flapdyn.emit, parse {"--csv"}, {name = "big", columns = cols, rows = rows})
+  local lines = {}
+  for l in s:gmatch("[^\n]+") do lines[#lines + 1] = l end
+  T.eq(#lines, 101)
+  T.eq(lines[2]:sub(1, 16), "1.25,1.5,1.75,2.")
+  T.eq(lines[101], flapdyn.core._render_rows(rows, 2000, "csv", 100, 100))
+  T.eq(select(2, lines[65]:gsub(",", "")), 1999)
 end)
