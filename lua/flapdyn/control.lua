@@ -106,7 +106,7 @@ return function(flapdyn)
     }
     return flapdyn.ss {A = A, B = B, states = att_states, inputs = inputs,
       state_units = att_units, input_units = input_units, name = t.name or "attitude model",
-      meta = {kind = "attitude", derivatives = d, C = c}}
+      meta = {kind = "attitude", derivatives = d, C = c, spec = t}}
   end
 
   local hover_states = {"u", "w", "q", "theta", "v", "p", "r", "phi"}
@@ -195,7 +195,7 @@ return function(flapdyn)
     }
     return flapdyn.ss {A = A, B = B, states = hover_states, inputs = inputs,
       state_units = hover_units, input_units = input_units, name = t.name or "hover model",
-      meta = {kind = "hover", derivatives = d, C = c, mass = m, g = g, l1 = l1, Lv_sign = sign}}
+      meta = {kind = "hover", derivatives = d, C = c, mass = m, g = g, l1 = l1, Lv_sign = sign, spec = t}}
   end
 
   ------------------------------------------------------------ from an insect
@@ -223,12 +223,14 @@ return function(flapdyn)
         error(("Insect:hover_model: argument is a %s, expected a table {l1 =, Lv_sign =}"):format(type(opts)), 2)
       end
       local l1 = opts.l1 or ins.l1
-      -- the insect's own Mu, Lv (given or computed) unless l1 or the sign is overridden
-      local own = opts.l1 == nil and opts.Lv_sign == nil
+      -- published (given) Mu, Lv of the insect are kept unless l1 or the sign is
+      -- overridden; computed ones follow from l1 (Mu = l1 Xu, Lv = -l1 Yv), so
+      -- that sys:direction("l1") works
+      local own = opts.l1 == nil and opts.Lv_sign == nil and d.source ~= nil
       return flapdyn.hover_model {mass = mp.mass or ins.mass, g = ins.g, l1 = l1,
         Lv_sign = opts.Lv_sign, Ixx = mp.Ixx, Iyy = mp.Iyy, Izz = mp.Izz, Ixz = mp.Ixz,
         Xu = d.Xu, Zw = d.Zw, Mq = d.Mq, Yv = d.Yv, Lp = d.Lp, Nr = d.Nr,
-        Mu = own and d.Mu or nil, Lv = own and d.Lv or nil,
+        Mu = own and d.source.Mu and d.Mu or nil, Lv = own and d.source.Lv and d.Lv or nil,
         L_dPhi = d.L_dPhi, M_barPhi = d.M_barPhi, N_dTheta = d.N_dTheta,
         name = (ins.name and (ins.name .. " ") or "") .. "hover model"}
     end
@@ -518,12 +520,19 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
         V[i] = grid(fname, k, gains[k])
       else
         local p = params[k]
-        if type(p) ~= "table" or p.direction == nil then
-          error(("sweep: params.%s is %s, expected {direction = Matrix, from, to, n} (A(p) = A + p D)"):format(k, tostring(p)), 2)
+        if type(p) ~= "table" then
+          error(("sweep: params.%s is %s, expected {from, to, n [, direction = D]}"):format(k, tostring(p)), 2)
         end
-        local ok, Dm = pcall(matrix, p.direction)
-        if not ok then error(("sweep: params.%s.direction: %s"):format(k, tostring(Dm)), 2) end
-        D[i] = Dm
+        if p.direction == nil then
+          -- a parameter of the model builder: A(p) = A + (p - p0) D
+          local Dm, p0 = StateSpace.direction(sys, k)
+          D[i] = Dm
+          A0 = A0 - Dm * p0
+        else
+          local ok, Dm = pcall(matrix, p.direction)
+          if not ok then error(("sweep: params.%s.direction: %s"):format(k, tostring(Dm)), 2) end
+          D[i] = Dm
+        end
         local g = {}
         for kk, vv in pairs(p) do if kk ~= "direction" then g[kk] = vv end end
         V[i] = grid(fname, k, g)
@@ -668,6 +677,11 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
       if sys._B == nil then error("transitions: gain needs inputs, but the system has no B", 2) end
       name = spec.gain
       D = gain_direction(sys, fname, name, spec.layout)
+    elseif spec.param ~= nil and spec.direction == nil then
+      name = spec.param
+      local Dm, p0 = StateSpace.direction(sys, name)
+      D = Dm
+      A0 = A0 - Dm * p0
     elseif spec.direction ~= nil then
       name = spec.param or "p"
       local ok, Dm = pcall(matrix, spec.direction)
@@ -678,7 +692,7 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
       end
       D = Dm
     else
-      error("transitions: give gain = 'k4' (a gain name) or direction = D (A(p) = A + p D)", 2)
+      error("transitions: give gain = 'k4' (a gain name), param = 'l1' (a model parameter) or direction = D (A(p) = A + p D)", 2)
     end
     local g = spec.values and {values = spec.values} or {from = spec.from, to = spec.to, n = spec.n or 400, log = spec.log}
     local vals = grid(fname, name, g)
@@ -712,6 +726,43 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     end
     if #list == 0 then out[#out + 1] = "(no transitions in the range)" end
     return table.concat(out, "\n")
+  end
+
+  ------------------------------------------------------------ parameter directions
+  local affine = set {"l1", "g"}
+  for _, list in ipairs {lon, lat, ctl} do for _, k in ipairs(list) do affine[k] = true end end
+
+  --- sys:direction(name) -> D, p0: dA/dp of a model parameter (A is affine in it), current value.
+  function StateSpace.direction(sys, name)
+    checksys(sys, "direction")
+    local meta = sys.meta or {}
+    local spec = meta.spec
+    if spec == nil or (meta.kind ~= "hover" and meta.kind ~= "attitude") then
+      error("direction: the system was not built by flapdyn.hover_model or flapdyn.attitude_model; pass direction = D", 2)
+    end
+    if not affine[name] then
+      error(("direction: %s is not a parameter that A depends on affinely (expected l1, g or a derivative name such as Mq)"):format(tostring(name)), 2)
+    end
+    local builder = meta.kind == "hover" and flapdyn.hover_model or flapdyn.attitude_model
+    local function with(v)
+      local t = {}
+      for k, x in pairs(spec) do t[k] = x end
+      t[name] = v
+      return builder(t)._A
+    end
+    local ok, A1 = pcall(with, 1)
+    if not ok then error(("direction: %s does not apply to this %s model: %s"):format(name, meta.kind, tostring(A1)), 2) end
+    local A0m = with(0)
+    local D = A1 - A0m
+    if D:norm() == 0 then
+      error(("direction: A does not depend on %s in this model (e.g. Mu and Lv were given, so l1 has no effect)"):format(name), 2)
+    end
+    local p0 = spec[name]
+    if p0 == nil then p0 = name == "g" and 9.81 or 0 end
+    if name ~= "l1" and name ~= "g" and spec.l1 ~= nil and (name == "Mu" or name == "Lv") and spec[name] == nil then
+      p0 = meta.derivatives[name] -- the value that came from l1 (dimensional)
+    end
+    return D, p0
   end
 
   ------------------------------------------------------------ controllability
@@ -893,6 +944,13 @@ sys:transitions{direction = D, param = "l1", from =, to =, n =}
   grid, then refined by Brent's method on the discriminant or abscissa.
   Entries: kind, value, lambda (eigenvalue there), block, mode (the name of
   that mode just past the transition, in the grid's direction).]=])
+  doc(StateSpace.direction, "StateSpace:direction", [=[
+sys:direction(name) -> D, p0
+  For models built by flapdyn.hover_model / attitude_model: the matrix D =
+  dA/dp of a parameter p that A depends on affinely (l1, g, or a derivative
+  such as Mq, Xu, Lv) and its current value p0, so A(p) = A + (p - p0) D.
+  sys:sweep{params = {l1 = {from, to, n}}} and sys:transitions{param = "l1",
+  ...} use it when no direction is given (p is then the parameter's value).]=])
   doc(StateSpace.controllable, "StateSpace:controllable", [=[
 sys:controllable([{tol = 1e-9}]) -> bool, info
   PBH rank test: mode lambda is uncontrollable when sigma_min([A - lambda I,

@@ -216,6 +216,24 @@ if fd.insect and fd.Insect and fd.Insect.attitude_model then
     T.rel(found.value, l1star, 1e-8)
     T.rel(found.value, 5.2e-6, 0.02)
     T.ok(found.lambda.im > 0, "a Hopf crossing (oscillatory pitch/forward mode)")
+    -- the same by parameter name: A(l1) = A + (l1 - l1_0) dA/dl1 from the builder
+    local sys = ins:hover_model()
+    local Dn, p0 = sys:direction("l1")
+    T.eq(p0, 0.3e-3)
+    T.ok((Dn - D):norm() <= 1e-9 * D:norm())
+    local tr2 = sys:transitions {param = "l1", from = 0.2e-6, to = 100e-6, n = 300, log = true}
+    local f2
+    for _, t in ipairs(tr2) do if t.kind == "unstable" and t.mode:find("pitch", 1, true) then f2 = t end end
+    T.rel(f2.value, l1star, 1e-8)
+    local sw = sys:sweep {params = {l1 = {values = {0.9 * l1star, 1.1 * l1star}}}}
+    local lon = function(j) -- largest real part of the longitudinal eigenvalues
+      local m = -math.huge
+      for _, z in ipairs(cubic_roots(-(a + c), a * c, -9.81 * mp.C3 * sw:point(j).l1 * d.Xu)) do m = math.max(m, z.re) end
+      return m
+    end
+    T.ok(lon(1) < 0 and lon(2) > 0)
+    T.err("not a parameter that A depends on affinely", sys.direction, sys, "mass")
+    T.err("was not built by", fd.ss {A = {{1}}}.direction, fd.ss {A = {{1}}}, "l1")
   end)
 end
 
@@ -479,7 +497,7 @@ test("every public control function is documented", function()
   for _, name in ipairs {"attitude_model", "hover_model", "lyap"} do
     T.ok(fd._docs[fd[name]], name)
   end
-  for _, name in ipairs {"export", "sweep", "transitions", "controllable", "stabilisable", "place", "lqr", "lqr_batch"} do
+  for _, name in ipairs {"export", "sweep", "transitions", "controllable", "stabilisable", "place", "lqr", "lqr_batch", "direction"} do
     T.ok(fd._docs[fd.StateSpace[name]], name)
   end
   for _, name in ipairs {"point", "eigenvalues", "csv", "plot"} do T.ok(fd._docs[fd.Sweep[name]], name) end
