@@ -283,6 +283,8 @@ do
     flops = 25 * 12 ^ 3 + 800, flops_note = "25 (2n)^3 + 800 = 44000 flop/solve (Schur method on the 12x12 Hamiltonian)",
     impls = {
       {name = "flapdyn", cmd = FD .. " " .. B("w3_lqr.lua") .. " " .. q(tmp .. "/w3_weights.csv") .. " " .. S},
+      {name = "flapdyn, 1 thread", fd = true, cmd = FD .. " " .. B("w3_lqr.lua") .. " " .. q(tmp .. "/w3_weights.csv") .. " " .. S .. " batch 1"},
+      {name = "flapdyn, sys:lqr per item", fd = true, cmd = FD .. " " .. B("w3_lqr.lua") .. " " .. q(tmp .. "/w3_weights.csv") .. " " .. S .. " loop"},
       {name = "scipy solve_continuous_are", peer = "py", target = 10,
        cmd = PYC(1) .. " " .. B("w3_lqr.py") .. " " .. q(tmp .. "/w3_weights.csv") .. " " .. S},
       {name = "Octave lqr", peer = "oct", target = 10, max_reps = 2, subset = S,

@@ -5,7 +5,7 @@
 # checksums were computed by the numpy/scipy peers (bench/w*.py), i.e. by a
 # second method: numpy.linalg.eigvals (OpenBLAS dgeev) for W1, scipy
 # solve_ivp DOP853 (stacked) for W2, scipy solve_continuous_are for W3, and a
-# numpy Gauss-Legendre rule split at the kink of |dC_L/dalpha| for W5f.
+# numpy Gauss-Legendre rule split at the kink of |dC_L/dalpha| for W5, W5f.
 # No time is asserted (speed is measured by make bench, never in tests).
 . tests/cli/setup.sh
 REPORT=$TMP/report.md
@@ -30,5 +30,6 @@ same() {
 same "W1 sum of spectral abscissae, 15^3 grid" "$(checksum W1)" -3018.5940741364261 1e-9
 same "W2 sum of |x(1 s)|, 100 runs" "$(checksum W2)" 123.87857592096302 1e-8
 same "W3 sum of |K_ij|, 500 LQR gains" "$(checksum W3)" 17660.187210841978 1e-7
+same "W5 sum of log|derivative|, 1000 morphologies, random kinematics" "$(checksum W5)" -158628.10098700388 1e-9
 same "W5f sum of log|derivative|, 1000 morphologies" "$(checksum W5f)" -157753.58340974612 1e-9
 finish test_bench
