@@ -27,4 +27,17 @@ run "$FD" "$ROOT/scripts/paper/fig3.lua" rate=-1
 check_status "fig3 bad rate" 2
 check_err "fig3 bad rate message" "rate"
 
+# delay margin: the crossing root sits on the imaginary axis; delayed runs
+# decay below the margin and grow above it
+run "$FD" "$ROOT/scripts/delay_margin.lua" --quick --csv -q
+check_status "delay_margin" 0
+check_out "delay_margin table" "tau,root,re,im"
+check_out "delay_margin runs" "delay_factor,delay,peak_first,peak_last"
+
+# wingbeat-resolved vs averaged (quick: 10 wingbeats, Floquet at s = 1)
+run "$FD" "$ROOT/scripts/wingbeat_vs_averaged.lua" --quick -q
+check_status "wingbeat_vs_averaged" 0
+check_out "wingbeat difference" "Largest |resolved - averaged|"
+check_out "wingbeat floquet" "Floquet exponents"
+
 finish sim
