@@ -466,7 +466,7 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
       end
       if #vals == 0 then error(("%s: %s has no values"):format(fname, name), 3) end
     end
-    return vals
+    return vals, lg and true or false
   end
 
   ------------------------------------------------------------ sweep
@@ -513,11 +513,11 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     elseif spec.K ~= nil then
       A0 = A0 + sys._B * base_K(sys, fname, spec.K)
     end
-    local D, V = {}, {}
+    local D, V, LG = {}, {}, {}
     for i, k in ipairs(names) do
       if gains[k] ~= nil then
         D[i] = gain_direction(sys, fname, k, spec.layout)
-        V[i] = grid(fname, k, gains[k])
+        V[i], LG[i] = grid(fname, k, gains[k])
       else
         local p = params[k]
         if type(p) ~= "table" then
@@ -535,7 +535,7 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
         end
         local g = {}
         for kk, vv in pairs(p) do if kk ~= "direction" then g[kk] = vv end end
-        V[i] = grid(fname, k, g)
+        V[i], LG[i] = grid(fname, k, g)
       end
     end
     local threads = spec.threads or 0
@@ -544,7 +544,7 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     end
     local re, im, ab, info = core._sweep(A0, D, V, threads, spec.general)
     return setmetatable({names = names, values = V, npoints = info.npoints, re = re, im = im,
-      abscissa = ab, info = info, states = sys.states, n = sys.n, system = sys}, Sweep)
+      abscissa = ab, info = info, states = sys.states, n = sys.n, system = sys, log = LG}, Sweep)
   end
 
   --- res:point(j) -> {name = value, ...} of point j (1-based).
@@ -624,7 +624,9 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     for j = 1, res.npoints do
       local p = res:point(j)
       local rr, ii = re:row(j), im:row(j)
-      for k = 1, res.n do f:write(num(rr[k]), " ", num(ii[k]), " ", num(p[res.names[1]]), "\n") end
+      local c = p[res.names[1]]
+      if res.log and res.log[1] then c = math.log(math.abs(c), 10) end
+      for k = 1, res.n do f:write(num(rr[k]), " ", num(ii[k]), " ", num(c), "\n") end
     end
     f:close()
     local out = file and (file .. ".tmp") or os.tmpname()
@@ -635,7 +637,8 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     s:write("set xlabel 'Re(lambda) [1/s]'\nset ylabel 'Im(lambda) [rad/s]'\nset grid\n")
     if file then
       s:write(("set cblabel '%s'\nplot '%s' using 1:2:3 with points pt 7 ps 0.4 palette notitle\n"):format(
-        res.names[1], data:gsub("'", "''")))
+        ((res.log and res.log[1]) and ("log10 |" .. res.names[1] .. "|") or res.names[1]):gsub("'", "''"),
+        (data:gsub("'", "''"))))
     else
       s:write(("plot '%s' using 1:2 with points pt '*' notitle\n"):format(data:gsub("'", "''")))
     end
