@@ -789,7 +789,9 @@ ins:trim{vary = "n" | "Phi"} -> trimmed Insect, report
       c[kk] = v
     end
     local ok, res = pcall(core._derivatives_batch, base._pack, c)
-    if not ok then error("flapdyn.derivatives_batch: " .. tostring(res):gsub("^insect: ", ""), 2) end
+    if not ok then
+      error("flapdyn.derivatives_batch: " .. tostring(res):gsub("^derivatives_batch: ", ""), 2)
+    end
     return res
   end
   doc(flapdyn.derivatives_batch, "flapdyn.derivatives_batch", [[

@@ -219,8 +219,30 @@ static int l_batch(lua_State *L) {
       lua_pop(L, 1);
       continue;
     }
-    size_t n;
-    cols[f] = lfd_tovector(L, -1, &n); /* the converted copy stays on the stack */
+    const char *name = flapdyn_batch_fields[f];
+    if (!lua_istable(L, -1))
+      return luaL_error(L, "derivatives_batch: field '%s' is a %s, expected an array of numbers",
+                        name, luaL_typename(L, -1));
+    lua_Integer len = (lua_Integer)lua_rawlen(L, -1);
+    if (len < 1 || (size_t)len > LFD_MAXELEMS)
+      return luaL_error(L, "derivatives_batch: field '%s' has %I values, expected 1..%I", name, len,
+                        (lua_Integer)LFD_MAXELEMS);
+    size_t n = (size_t)len;
+    double *buf = lfd_newbuf(L, n); /* stays on the stack until we return */
+    for (lua_Integer i = 1; i <= len; i++) {
+      int isnum;
+      lua_rawgeti(L, -2, i);
+      double x = lua_tonumberx(L, -1, &isnum);
+      if (!isnum)
+        return luaL_error(L, "derivatives_batch: %s[%I] is a %s, expected a number", name, i,
+                          luaL_typename(L, -1));
+      if (!isfinite(x))
+        return luaL_error(L, "derivatives_batch: %s[%I] is %s, expected a finite number", name, i,
+                          x != x ? "nan" : x > 0 ? "inf" : "-inf");
+      buf[i - 1] = x;
+      lua_pop(L, 1);
+    }
+    cols[f] = buf;
     if (any && n != count)
       return luaL_error(L, "derivatives_batch: field '%s' has %I values, expected %I like the "
                         "others", flapdyn_batch_fields[f], (lua_Integer)n, (lua_Integer)count);

@@ -263,6 +263,9 @@ test("derivatives_batch: scaling laws K ~ R^4 cbar, K1 ~ R^2 cbar, rates ~ n", f
   T.err("item 2: insect: field 'R' is -1", fd.derivatives_batch, ins, {R = {R0, -1}})
   T.err("has 1 values, expected 2", fd.derivatives_batch, ins, {R = {R0, R0}, n = {1}})
   T.err("unknown field 'Rr'", fd.derivatives_batch, ins, {Rr = {1}})
+  T.err("flapdyn.derivatives_batch: R[2] is a string, expected a number", fd.derivatives_batch, ins, {R = {1e-3, "x"}})
+  T.err("flapdyn.derivatives_batch: R[1] is nan", fd.derivatives_batch, ins, {R = {0 / 0}})
+  T.err("field 'R' has 0 values", fd.derivatives_batch, ins, {R = {}})
 end)
 
 ------------------------------------------------------------------ description and errors
