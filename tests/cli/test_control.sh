@@ -28,4 +28,13 @@ check_status "gain_study n=3 rejected" 2
 check_err "gain_study n error" "bad value for parameter n"
 run "$FD" "$GS" preset=nosuch
 check_status "gain_study bad preset" 2
+# export: Octave reads the model and its eig() gives spec s6's Table 6 pairs
+# (-14.046 +- 167.172i, -77.557 +- 343.694i, -3.725 +- 179.442i)
+if command -v octave-cli >/dev/null 2>&1; then
+  run "$FD" -e 'flapdyn.insect("paper"):attitude_model():feedback{k2 = -1, k4 = -1, k6 = -1}:export{format = "octave", file = "'"$TMP"'/att.m"}'
+  check_status "export octave" 0
+  timeout 120 octave-cli --norc --quiet --eval "run('$TMP/att.m'); e = eig(A); printf('%.3f %.3f\n', [real(e) abs(imag(e))]');" >"$OUT" 2>"$ERR" </dev/null
+  for pair in "-14.046 167.172" "-77.557 343.694" "-3.725 179.442"; do check_out "octave eig $pair" "$pair"; done
+  if grep -q "states = {'p', 'q', 'r', 'phi', 'theta', 'psi'};" "$TMP/att.m"; then ok; else bad "export octave: state names"; fi
+fi
 finish test_control
