@@ -188,6 +188,44 @@ return function(flapdyn)
     return atomic_write("csv", path, text)
   end
 
+  local function jnum(x)
+    if x ~= x or x == math.huge or x == -math.huge then return "null" end
+    if math.type(x) == "integer" then return tostring(x) end
+    return fmt("%.17g", x)
+  end
+  local function jstr(s) return '"' .. tostring(s):gsub('[%c"\\]', function(c)
+    return fmt("\\u%04x", c:byte()) end) .. '"' end
+
+  --- JSON: {"t": [...], "columns": {"name": [...]}, "units": {...}, "states": [...], "inputs": [...]}
+  function Tmeth.json(self, path)
+    checktraj(self, "json")
+    local out = {'{"t":['}
+    local nums = {}
+    for i, v in ipairs(self.t) do nums[i] = jnum(v) end
+    out[#out + 1] = table.concat(nums, ",") .. '],"columns":{'
+    local cols = {}
+    for _, s in ipairs(self.names) do
+      local c = {}
+      for i, v in ipairs(self.data[s]) do c[i] = jnum(v) end
+      cols[#cols + 1] = jstr(s) .. ":[" .. table.concat(c, ",") .. "]"
+    end
+    out[#out + 1] = table.concat(cols, ",") .. '},"units":{'
+    local us = {}
+    for _, s in ipairs(self.names) do
+      if self.units[s] then us[#us + 1] = jstr(s) .. ":" .. jstr(self.units[s]) end
+    end
+    local function list(t)
+      local l = {}
+      for i, s in ipairs(t) do l[i] = jstr(s) end
+      return "[" .. table.concat(l, ",") .. "]"
+    end
+    out[#out + 1] = table.concat(us, ",") .. '},"states":' .. list(self.states) .. ',"inputs":' ..
+      list(self.inputs) .. "}\n"
+    local text = table.concat(out)
+    if path == nil then return text end
+    return atomic_write("json", path, text)
+  end
+
   function Trajectory.__tostring(self)
     local n = #self.t
     local lines = {fmt("Trajectory: %d samples, t = %.6g .. %.6g s, %s", n, self.t[1], self.t[n],
@@ -1119,6 +1157,11 @@ flapdyn.plot{panels = {{series = {{x=, y=, label=, dash=, color='#rrggbb', width
 traj:csv([path] [, {deg = true}]) -> CSV text or path
   Header t,<states>,<inputs> after a '# units:' line; %.17g numbers.  With
   a path the file is written to path.tmp-XXXX and renamed (no half files).]=])
+  doc(Tmeth.json, "Trajectory:json", [=[
+traj:json([path]) -> JSON text or path
+  {"t": [...], "columns": {"<name>": [...]}, "units": {...}, "states": [...],
+  "inputs": [...]}; full-precision numbers, NaN/inf as null.  Written
+  atomically with a path.]=])
   doc(Tmeth.plot, "Trajectory:plot", [=[
 traj:plot{vars = {"phi", "theta"}, file = "x.svg", deg = true, title =} -> file or preview text
   Angles and rates are plotted in degrees unless deg = false.  Without file

@@ -367,6 +367,9 @@ test("Trajectory: at, final, series, csv (atomic), plot", function()
   T.ok(text:find("t,a,b\n0,0,0\n1,1,2\n2,2,4\n", 1, true), text)
   local ls = io.popen("ls " .. dir):read("a")
   T.ok(not ls:find("tmp", 1, true), "no temporary file left: " .. ls)
+  T.eq(tr:json(), '{"t":[0,1,2],"columns":{"a":[0,1,2],"b":[0,2,4]},"units":{},"states":["a","b"],"inputs":[]}\n')
+  tr:json(dir .. "/tr.json")
+  T.ok(io.open(dir .. "/tr.json"), "json file")
   local rot = fd.simulate {body = body, omega0 = {10, 0, 0}, t = 0.5, n = 51}
   local svg = rot:plot {vars = {"phi", "theta", "psi"}, file = dir .. "/p.svg"}
   local sf = assert(io.open(svg))
