@@ -429,8 +429,8 @@ return function(flapdyn)
     end
     if not isnum(T) or T <= 0 then argerr(fname, "t", T, "an end time > 0 s or a list of times") end
     npts = npts or 1001
-    if math.type(npts) ~= "integer" or npts < 2 or npts > 10000000 then
-      argerr(fname, "n", npts, "an integer number of output points in 2..1e7")
+    if math.type(npts) ~= "integer" or npts < 2 or npts > 1000000 then
+      argerr(fname, "n", npts, "an integer number of output points in 2..1e6")
     end
     local ts = {}
     for i = 0, npts - 1 do ts[i + 1] = t0 + T * i / (npts - 1) end
@@ -869,7 +869,7 @@ return function(flapdyn)
     if type(spec) ~= "table" then argerr("monte_carlo", "argument", spec, "a table {body =, runs =, rate_max =, seed =, ...}") end
     check_keys("monte_carlo", spec, SIM_KEYS)
     local N = spec.runs or 1000
-    if math.type(N) ~= "integer" or N < 1 or N > 10000000 then argerr("monte_carlo", "runs", N, "an integer 1..1e7") end
+    if math.type(N) ~= "integer" or N < 1 or N > 1000000 then argerr("monte_carlo", "runs", N, "an integer 1..1e6") end
     local seed = spec.seed or 1
     if math.type(seed) ~= "integer" or seed < 0 then argerr("monte_carlo", "seed", seed, "an integer >= 0") end
     local rmax = spec.rate_max or 20
