@@ -462,8 +462,14 @@ flapdyn.insect(name | description) -> Insect
       local ok, m = pcall(chord_moments, d.chord)
       if ok then d.chord, d.cbar, d.r1, d.r2, d.r3 = nil, m.cbar, m.r1, m.r2, m.r3 end
     end
+    -- first drop the aliases of every field given a value, then assign (so
+    -- the result does not depend on the order of pairs())
     for k, v in pairs(changes) do
-      for _, a in ipairs(alias[k] or {}) do d[a] = nil end
+      if v ~= false then
+        for _, a in ipairs(alias[k] or {}) do d[a] = nil end
+      end
+    end
+    for k, v in pairs(changes) do
       if (k == "Ixx" or k == "Iyy" or k == "Izz" or k == "Ixz") and type(d.inertia) == "table" then
         d.inertia[k] = v
         goto continue
