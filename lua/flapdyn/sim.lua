@@ -25,9 +25,10 @@ return function(flapdyn)
     error(fmt("%s: %s is %s, expected %s", fname, what, s, expected), (level or 2) + 1)
   end
   -- strip "bad argument ... (" wrappers from C errors re-raised at our level
+  -- (only our own library's positions: a user callback's error keeps its own)
   local function clean(msg)
     msg = tostring(msg)
-    return msg:gsub("^[^:\n]*:%d+: ", "")
+    return (msg:gsub("^[^:\n]*lua/flapdyn/[%w_]+%.lua:%d+: ", ""))
   end
   local function call(fname, f, ...)
     local r = table.pack(pcall(f, ...))
