@@ -55,7 +55,7 @@ return function(flapdyn)
   local function fields(v, colon)
     local out, seen = {}, {}
     local function add(k, val)
-      if type(k) == "string" and not seen[k] and is_ident(k) then
+      if type(k) == "string" and not seen[k] and is_ident(k) and not (colon and k:match("^__")) then
         if not colon or type(val) == "function" then seen[k] = true; out[#out + 1] = k end
       end
     end
@@ -69,6 +69,12 @@ return function(flapdyn)
       if type(mt) ~= "table" then break end
       if type(mt.methods) == "table" then for k, val in pairs(mt.methods) do add(k, val) end end
       local idx = rawget(mt, "__index")
+      if type(idx) == "function" and rawget(mt, "__name") then
+        -- a class whose __index is a function keeps its methods in itself
+        for k, val in pairs(mt) do
+          if type(k) == "string" and not k:match("^__") then add(k, val) end
+        end
+      end
       if type(idx) == "table" and idx ~= v then v = idx else break end
     end
     return out
