@@ -43,6 +43,12 @@ run "$LUA54" -e 'print(package.path) print(package.cpath)'
 check_out "lua5.4 path has LUA_LMOD" "$LMOD/?/init.lua"
 check_out "lua5.4 cpath has LUA_CMOD" "$CMOD/?.so"
 
+# ... and for PREFIX=/usr (a distribution package) too
+LMODU=$(make -s --no-print-directory PREFIX=/usr echo | sed -n 's/.*LUA_LMOD=\([^ ]*\).*/\1/p')
+CMODU=$(make -s --no-print-directory PREFIX=/usr echo | sed -n 's/.*LUA_CMOD=\([^ ]*\).*/\1/p')
+check_out "lua5.4 path has LUA_LMOD for PREFIX=/usr" "$LMODU/?/init.lua"
+check_out "lua5.4 cpath has LUA_CMOD for PREFIX=/usr" "$CMODU/?.so"
+
 # stock lua5.4 with the paths of the staging tree
 LUA_PATH="$S$LMOD/?.lua;$S$LMOD/?/init.lua;;"
 LUA_CPATH="$S$CMOD/?.so;;"
