@@ -19,10 +19,22 @@ return function(flapdyn)
   local CTRL_UNITS = {dPhi = "rad", dTheta = "rad", barPhi = "rad"}
 
   local function isnum(x) return type(x) == "number" and x == x and x ~= math.huge and x ~= -math.huge end
-  local function argerr(fname, what, v, expected, level)
+  -- Raise msg at the first stack frame outside the flapdyn library, so the
+  -- position in the message is the user's call, however deep the check was.
+  local function uerror(msg)
+    local lvl = 2
+    while true do
+      local info = debug.getinfo(lvl + 1, "S")
+      if info == nil then break end
+      if not (info.source or ""):find("lua/flapdyn/", 1, true) then break end
+      lvl = lvl + 1
+    end
+    error(msg, lvl + 1)
+  end
+  local function argerr(fname, what, v, expected)
     local s = type(v) == "string" and ("'" .. v .. "'") or tostring(v)
     if type(v) == "table" and getmetatable(v) == nil then s = "a table" end
-    error(fmt("%s: %s is %s, expected %s", fname, what, s, expected), (level or 2) + 1)
+    uerror(fmt("%s: %s is %s, expected %s", fname, what, s, expected))
   end
   -- strip "bad argument ... (" wrappers from C errors re-raised at our level
   -- (only our own library's positions: a user callback's error keeps its own)
@@ -32,7 +44,7 @@ return function(flapdyn)
   end
   local function call(fname, f, ...)
     local r = table.pack(pcall(f, ...))
-    if not r[1] then error(fname .. ": " .. clean(r[2]), 3) end
+    if not r[1] then uerror(fname .. ": " .. clean(r[2])) end
     return table.unpack(r, 2, r.n)
   end
 
@@ -70,8 +82,8 @@ return function(flapdyn)
 
   local function checktraj(self, fname)
     if getmetatable(self) ~= Trajectory then
-      error(fmt("%s: self is a %s, expected a Trajectory (use traj:%s(...))", fname, type(self),
-        fname:match("[%w_]+$")), 3)
+      uerror(fmt("%s: self is a %s, expected a Trajectory (use traj:%s(...))", fname, type(self),
+        fname:match("[%w_]+$")))
     end
     return self
   end
@@ -162,19 +174,19 @@ return function(flapdyn)
     if type(path) ~= "string" or path == "" then argerr(fname, "path", path, "a file name") end
     local tmp = fmt("%s.tmp-%04x%04x", path, math.random(0, 0xffff), math.random(0, 0xffff))
     local f, err = io.open(tmp, "w")
-    if not f then error(fmt("%s: cannot write '%s': %s", fname, path, tostring(err)), 3) end
+    if not f then uerror(fmt("%s: cannot write '%s': %s", fname, path, tostring(err))) end
     -- pcall: a raised error (bad text, Ctrl-C) must not leave the temporary behind
     local pok, ok, werr = pcall(f.write, f, text)
     if not pok then ok, werr = nil, ok end
     local cok, cerr = f:close()
     if not ok or not cok then
       os.remove(tmp)
-      error(fmt("%s: writing '%s' failed: %s", fname, path, tostring(werr or cerr)), 3)
+      uerror(fmt("%s: writing '%s' failed: %s", fname, path, tostring(werr or cerr)))
     end
     local rok, rerr = os.rename(tmp, path)
     if not rok then
       os.remove(tmp)
-      error(fmt("%s: cannot rename to '%s': %s", fname, path, tostring(rerr)), 3)
+      uerror(fmt("%s: cannot rename to '%s': %s", fname, path, tostring(rerr)))
     end
     return path
   end
@@ -347,7 +359,7 @@ return function(flapdyn)
     out[#out + 1] = "set output"
     local script = table.concat(data, "\n") .. "\n" .. table.concat(out, "\n") .. "\n"
     if not have_gnuplot() then
-      error("plot: gnuplot was not found on PATH (Debian: apt-get install gnuplot-nox)", 2)
+      uerror("plot: gnuplot was not found on PATH (Debian: apt-get install gnuplot-nox)")
     end
     local sf = os.tmpname()
     local f = assert(io.open(sf, "w"))
@@ -362,7 +374,7 @@ return function(flapdyn)
     os.remove(ef)
     if not (ok == true or ok == 0) then
       os.remove(tmpout)
-      error("plot: gnuplot failed: " .. errtext:sub(1, 500), 2)
+      uerror("plot: gnuplot failed: " .. errtext:sub(1, 500))
     end
     if term == "dumb" then
       local rf = io.open(tmpout)
@@ -375,7 +387,7 @@ return function(flapdyn)
     local rok, rerr = os.rename(tmpout, file)
     if not rok then
       os.remove(tmpout)
-      error(fmt("plot: cannot rename to '%s': %s", file, tostring(rerr)), 2)
+      uerror(fmt("plot: cannot rename to '%s': %s", file, tostring(rerr)))
     end
     return file
   end
@@ -468,7 +480,7 @@ return function(flapdyn)
 
   local function checksys(sys, fname)
     if getmetatable(sys) ~= StateSpace then
-      error(fmt("%s: self is a %s, expected a StateSpace (use sys:%s(...))", fname, type(sys), fname), 3)
+      uerror(fmt("%s: self is a %s, expected a StateSpace (use sys:%s(...))", fname, type(sys), fname))
     end
     return sys
   end
@@ -502,7 +514,7 @@ return function(flapdyn)
   end
 
   local function input_index(sys, input, fname)
-    if sys.m == 0 then error(fname .. ": the system has no inputs (B is missing)", 3) end
+    if sys.m == 0 then uerror(fname .. ": the system has no inputs (B is missing)") end
     if input == nil then return 1 end
     if math.type(input) == "integer" and input >= 1 and input <= sys.m then return input end
     local i = sys.input_index[input]
@@ -553,7 +565,7 @@ return function(flapdyn)
     if type(t) ~= "table" or #t < 2 then argerr("lsim", "t", t, "a list of at least 2 sample times (s)") end
     local method = opts.method or "foh"
     if method ~= "foh" and method ~= "zoh" then argerr("lsim", "method", method, "'foh' or 'zoh'") end
-    if sys.m == 0 then error("lsim: the system has no inputs (B is missing)", 2) end
+    if sys.m == 0 then uerror("lsim: the system has no inputs (B is missing)") end
     local U
     if type(u) == "function" then
       U = matrix(#t, sys.m, 0)
@@ -606,10 +618,10 @@ return function(flapdyn)
     local ok_d, has = pcall(function() return type(b.derivatives) == "function" end)
     if ok_d and has then
       local okx, dd = pcall(b.derivatives, b)
-      if not okx then error(fname .. ": body:derivatives() failed: " .. clean(dd), 3) end
+      if not okx then uerror(fname .. ": body:derivatives() failed: " .. clean(dd)) end
       d = dd
       local oki, ii = pcall(b.inertia, b)
-      if not oki then error(fname .. ": body:inertia() failed: " .. clean(ii), 3) end
+      if not oki then uerror(fname .. ": body:inertia() failed: " .. clean(ii)) end
       I = tomat(fname, "body:inertia()", ii, 3, 3)
     else
       d = b
@@ -653,7 +665,7 @@ return function(flapdyn)
     if K == nil then return nil end
     if type(K) == "table" and getmetatable(K) == nil and K[1] == nil then
       local ok, m = pcall(flapdyn.paper_gains, K)
-      if not ok then error(fname .. ": K: " .. clean(m), 3) end
+      if not ok then uerror(fname .. ": K: " .. clean(m)) end
       return m
     end
     return tomat(fname, "K", K, 3, 6)
@@ -686,7 +698,7 @@ return function(flapdyn)
     m.K = gain_matrix(fname, spec.K)
     if spec.law ~= nil then
       if type(spec.law) ~= "function" then argerr(fname, "law", spec.law, "a function law(t, x) returning {dPhi, dTheta, barPhi}", 2) end
-      if m.K ~= nil then error(fname .. ": give either K or law, not both", 3) end
+      if m.K ~= nil then uerror(fname .. ": give either K or law, not both") end
       m.law = spec.law
     end
     m.c0 = vec3(fname, "c0", spec.c0)
@@ -744,8 +756,11 @@ return function(flapdyn)
   local SIM_KEYS = {body = 1, x0 = 1, omega0 = 1, omega0_deg = 1, angles0 = 1, angles0_deg = 1,
     impulse = 1, t = 1, n = 1, form = 1, K = 1, law = 1, c0 = 1, saturation = 1, delay = 1,
     history = 1, torque = 1, t_on = 1, t_off = 1, method = 1, rtol = 1, atol = 1, h = 1, hmax = 1,
-    max_steps = 1, threads = 1, settle_frac = 1, seed = 1, rate_max = 1, angle_max = 1, runs = 1,
-    t0 = 1}
+    max_steps = 1, t0 = 1}
+  local BATCH_KEYS, MC_KEYS = {threads = 1, settle_frac = 1}, {threads = 1, settle_frac = 1,
+    seed = 1, rate_max = 1, angle_max = 1, runs = 1}
+  for k in pairs(SIM_KEYS) do BATCH_KEYS[k], MC_KEYS[k] = 1, 1 end
+  BATCH_KEYS.n, MC_KEYS.n, MC_KEYS.x0 = nil, nil, nil
 
   local function check_keys(fname, spec, allowed)
     for k in pairs(spec) do
@@ -764,7 +779,14 @@ return function(flapdyn)
     local m, bp = rot_model("simulate", spec)
     local x0 = rot_x0("simulate", spec, bp)
     local ts = time_grid("simulate", spec.t or 2, spec.n, spec.t0)
-    local X, C, stats = call("simulate", core._rot3, m, x0, ts, ode_opts(spec))
+    local ok, X, C, stats = pcall(core._rot3, m, x0, ts, ode_opts(spec))
+    if not ok then
+      local msg = clean(X)
+      if m.form == "euler" and msg:find("non-finite", 1, true) then
+        msg = msg .. " (ZYX Euler angles are singular at theta = +-90 deg; form = 'quaternion' is not)"
+      end
+      uerror("simulate: " .. msg)
+    end
     local has_ctrl = m.K or m.law or m.c0 or m.cmin
     return new_traj(ts, X, ROT_STATES, ROT_UNITS, has_ctrl and C or nil, has_ctrl and CONTROLS or nil,
       CTRL_UNITS, {form = m.form, steps = stats.steps, rejected = stats.rejected, x0 = x0,
@@ -796,7 +818,7 @@ return function(flapdyn)
 
   local function batch_impl(fname, spec)
     local m = rot_model(fname, spec)
-    if m.law then error(fname .. ": a batch runs in C threads; give a gain matrix K instead of law", 2) end
+    if m.law then uerror(fname .. ": a batch runs in C threads; give a gain matrix K instead of law") end
     local X0 = spec.x0
     local ok, M0 = pcall(matrix, X0)
     if not ok then argerr(fname, "x0", X0, "an N x 6 matrix of initial states (p, q, r, phi, theta, psi)") end
@@ -827,7 +849,7 @@ return function(flapdyn)
 
   function flapdyn.simulate_batch(spec)
     if type(spec) ~= "table" then argerr("simulate_batch", "argument", spec, "a table {body =, x0 = Matrix N x 6, t = ...}") end
-    check_keys("simulate_batch", spec, SIM_KEYS)
+    check_keys("simulate_batch", spec, BATCH_KEYS)
     return batch_impl("simulate_batch", spec)
   end
 
@@ -849,7 +871,7 @@ return function(flapdyn)
   end
 
   function Batch.csv(r, path)
-    if getmetatable(r) ~= Batch then error("csv: self is not a BatchResult (use res:csv(path))", 2) end
+    if getmetatable(r) ~= Batch then uerror("csv: self is not a BatchResult (use res:csv(path))") end
     local out = {"# units: p0=rad/s q0=rad/s r0=rad/s phi0=rad theta0=rad psi0=rad p=rad/s q=rad/s r=rad/s phi=rad theta=rad psi=rad settle=s",
       "run,p0,q0,r0,phi0,theta0,psi0,p,q,r,phi,theta,psi,peak_phi,peak_theta,peak_psi,settle,steps"}
     for i = 1, #r.settle do
@@ -868,7 +890,7 @@ return function(flapdyn)
 
   function flapdyn.monte_carlo(spec)
     if type(spec) ~= "table" then argerr("monte_carlo", "argument", spec, "a table {body =, runs =, rate_max =, seed =, ...}") end
-    check_keys("monte_carlo", spec, SIM_KEYS)
+    check_keys("monte_carlo", spec, MC_KEYS)
     local N = spec.runs or 1000
     if math.type(N) ~= "integer" or N < 1 or N > 1000000 then argerr("monte_carlo", "runs", N, "an integer 1..1e6") end
     local seed = spec.seed or 1
@@ -877,7 +899,7 @@ return function(flapdyn)
     if not isnum(rmax) or rmax < 0 then argerr("monte_carlo", "rate_max", rmax, "a rate >= 0 rad/s") end
     local amax = spec.angle_max or 0
     if not isnum(amax) or amax < 0 then argerr("monte_carlo", "angle_max", amax, "an angle >= 0 rad") end
-    if spec.x0 ~= nil then error("monte_carlo: x0 is drawn at random; use simulate_batch for given states", 2) end
+    if spec.x0 ~= nil then uerror("monte_carlo: x0 is drawn at random; use simulate_batch for given states") end
     local u = core._uniform(seed, 6 * N, -1, 1)
     local X0 = matrix(N, 6, 0)
     for i = 1, N do
@@ -910,7 +932,7 @@ return function(flapdyn)
 
   local function delayed_loop(sys, K, fname)
     checksys(sys, fname)
-    if sys._B == nil then error(fname .. ": the system has no inputs (B is missing)", 3) end
+    if sys._B == nil then uerror(fname .. ": the system has no inputs (B is missing)") end
     local Km
     if type(K) == "table" and getmetatable(K) == nil and K[1] == nil then Km = flapdyn.paper_gains(K)
     else
@@ -1018,7 +1040,7 @@ return function(flapdyn)
       local K = spec.K
       if type(K) == "table" and getmetatable(K) == nil and K[1] == nil then
         local ok, k6 = pcall(flapdyn.paper_gains, K)
-        if not ok then error(fname .. ": K: " .. clean(k6), 3) end
+        if not ok then uerror(fname .. ": K: " .. clean(k6)) end
         -- attitude gains (p, q, r, phi, theta, psi) -> columns 7..12
         local K12 = matrix(3, 12, 0)
         for i = 1, 3 do for j = 1, 6 do K12[i][6 + j] = k6[i][j] end end
