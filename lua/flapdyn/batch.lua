@@ -1293,8 +1293,8 @@ flapdyn.progress(label, total) -> bar
   A progress bar for a Lua loop over total items, drawn on stderr with the
   elapsed time and an estimate of the time left -- only when stderr is a
   terminal, flapdyn.quiet is not set (-q) and the loop lasts over 0.5 s;
-  FLAPDYN_PROGRESS=always shows it anyway (a line every 5 s when stderr is
-  not a terminal), =never never.  Methods:
+  FLAPDYN_PROGRESS=always shows it also in a log (a line every 5 s and at
+  the end) and at once on a terminal; =never never.  Methods:
   bar:step([n]), bar:update(done), bar:count(), bar:done() (clears it; also
   run when the bar is collected or closed: local bar <close> = ...).]==])
     doc(flapdyn.progress_enabled, "flapdyn.progress_enabled",

@@ -1,8 +1,9 @@
 /* lflapdyn_progress.c -- a progress bar with a time estimate on stderr.
  *
  * The bar is drawn only when stderr is a terminal and flapdyn.quiet is not
- * set (flapdyn -q, a script's -q); FLAPDYN_PROGRESS=always draws it anyway
- * (no 0.5 s grace; in a log, a line every 5 s), FLAPDYN_PROGRESS=never never does.  The
+ * set (flapdyn -q, a script's -q), and only for loops longer than 0.5 s;
+ * FLAPDYN_PROGRESS=always draws it anyway (at once on a terminal; in a log a
+ * line every 5 s), FLAPDYN_PROGRESS=never never does.  The
  * same drawing serves engine loops (lfd_progress_init/done, via
  * flapdyn_progress) and Lua loops (flapdyn.progress(label, total) objects).
  */
@@ -63,7 +64,9 @@ static void draw(void *vctx, size_t done, size_t total) {
      write a line every 5 s and at the end */
   if (c->active && t - c->last < (tty ? 0.1 : 5.0) && done < total) return;
   if (!tty && c->active && done == total && c->last < 0) return; /* end line written */
-  if (!c->active && t - c->t0 < 0.5 && forced() != 1) return; /* short loops draw nothing */
+  /* short loops show nothing (not even in a log: engine calls are many);
+     FLAPDYN_PROGRESS=always on a terminal draws at once */
+  if (!c->active && t - c->t0 < 0.5 && !(tty && forced() == 1)) return;
   c->last = t;
   c->active = 1;
   double f = total ? (double)done / (double)total : 1.0;

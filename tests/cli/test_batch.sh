@@ -190,8 +190,16 @@ check_err "unwritable -o named" "/proc/nonexistent/x"
 run "$FD" "$SW" --quick --csv
 if [ -s "$ERR" ]; then bad "stderr not empty without a terminal: $(cat "$ERR")"; else ok; fi
 FLAPDYN_PROGRESS=always; export FLAPDYN_PROGRESS
+# in a log: nothing for a short loop, lines for a long one (busy 0.9 s of CPU)
 run "$FD" "$SW" --quick --csv
-check_err "forced progress in a log: lines" "sweep: 100% 8/8 "
+if [ -s "$ERR" ]; then bad "a short loop logged progress: $(cat "$ERR")"; else ok; fi
+cat > long.lua <<'EOF'
+local bar = flapdyn.progress("wait", 3)
+for _ = 1, 3 do local t = os.clock(); while os.clock() - t < 0.3 do end; bar:step() end
+bar:done()
+EOF
+run "$FD" long.lua
+check_err "forced progress in a log: lines" "wait: 100% 3/3 "
 check_err "progress has a time estimate" "left"
 check_no_out "progress is not on stdout" "left"
 # on a terminal (a pty from script(1)): a bar redrawn with CR, cleared at the end
