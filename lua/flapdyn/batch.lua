@@ -659,6 +659,22 @@ See flapdyn(1).]]
       error(("%s: p is a %s, expected the result of flapdyn.params"):format(fname,
         type(p) == "table" and "plain table" or type(p)), 3)
     end
+    if info[p] == nil then
+      error(("%s: p was not made by flapdyn.params (a copy?)"):format(fname), 3)
+    end
+    -- fields a script may have changed by hand
+    local sh = p.shard
+    if sh ~= nil and not (type(sh) == "table" and math.type(sh.i) == "integer" and
+        math.type(sh.n) == "integer" and sh.i >= 1 and sh.i <= sh.n) then
+      error(("%s: p.shard is %s, expected nil or {i = , n = } with 1 <= i <= n"):format(fname,
+        tostring(sh)), 3)
+    end
+    if p.out ~= nil and (type(p.out) ~= "string" or p.out == "") then
+      error(("%s: p.out is %s, expected nil or a directory name"):format(fname, tostring(p.out)), 3)
+    end
+    if math.type(p.seed) ~= "integer" then
+      error(("%s: p.seed is %s, expected an integer"):format(fname, tostring(p.seed)), 3)
+    end
   end
 
   function flapdyn.shard_range(p, n)

@@ -386,3 +386,15 @@ test("emit: large results are rendered in chunks, same text as row by row", func
   T.eq(lines[101], flapdyn.core._render_rows(rows, 2000, "csv", 100, 100))
   T.eq(select(2, lines[65]:gsub(",", "")), 1999)
 end)
+
+test("p changed by hand or faked is a clear error", function()
+  local p = parse {}
+  p.shard = {i = 5, n = 4}
+  T.err("flapdyn.shard_range: p.shard is", flapdyn.shard_range, p, 10)
+  p.shard, p.out = nil, 42
+  T.err("flapdyn.emit: p.out is 42", flapdyn.emit, p, {name = "a", columns = {"x"}, rows = {}})
+  p.out, p.seed = nil, 1.5
+  T.err("p.seed is 1.5", flapdyn.shard_range, p, 10)
+  local fake = setmetatable({seed = 1}, flapdyn.Params)
+  T.err("p was not made by flapdyn.params", flapdyn.emit, fake, {name = "a", columns = {"x"}, rows = {}})
+end)
