@@ -562,6 +562,8 @@ local function run_startup(w)
      argv = {"lua5.4", "-e", "print('RESULT n=1 t=0 sum=0')"}},
     {name = "empty C program linked with LAPACKE, LAPACK, GSL", info = true, probe = TOOLS .. "/empty_linked",
      argv = {TOOLS .. "/empty_linked"}, nocheck = true},
+    {name = "flapdyn -e '' with OPENBLAS_NUM_THREADS=1", info = true,
+     env = {"env", "OPENBLAS_NUM_THREADS=1"}, argv = {FLAPDYN, "-e", "print('RESULT n=1 t=0 sum=0')"}},
     {name = "flapdyn -e '' with Debian's reference BLAS/LAPACK", info = true, probe = REFBLAS .. "/blas/libblas.so.3",
      env = {"env", "LD_LIBRARY_PATH=" .. REFBLAS .. "/blas:" .. REFBLAS .. "/lapack"},
      argv = {FLAPDYN, "-e", "print('RESULT n=1 t=0 sum=0')"}},
