@@ -257,6 +257,8 @@ do
        cmd = PYC(1) .. " " .. B("w2_sim.py") .. " " .. q(tmp .. "/w2_x0.csv") .. " stacked " .. S .. "," .. So},
       {name = "Octave ode45 per run", peer = "oct", max_reps = 2, subset = So,
        cmd = OCT .. " " .. B("w2_sim.m") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. So},
+      {name = "Octave ode45 stacked", peer = "oct", max_reps = 3,
+       cmd = OCT .. " " .. B("w2_sim.m") .. " " .. q(tmp .. "/w2_x0.csv") .. " " .. So .. " stacked"},
     },
   }
 end
