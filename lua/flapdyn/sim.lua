@@ -54,7 +54,10 @@ return function(flapdyn)
   flapdyn.Trajectory = Trajectory
   local Tmeth = Trajectory -- methods live in the class table
   Trajectory.__index = Trajectory
-  Trajectory.__len = function(self) return #self.t end
+  Trajectory.__len = function(self)
+    local t = rawget(self, "t")
+    return type(t) == "table" and #t or 0
+  end
 
   --- Build a trajectory: t (array), X (Matrix nt x n), names; C, cnames optional.
   local function new_traj(t, X, names, units, C, cnames, cunits, extra)
@@ -81,7 +84,9 @@ return function(flapdyn)
   flapdyn._new_trajectory = new_traj
 
   local function checktraj(self, fname)
-    if getmetatable(self) ~= Trajectory then
+    if getmetatable(self) ~= Trajectory or type(rawget(self, "t")) ~= "table" or
+      type(rawget(self, "data")) ~= "table" or type(rawget(self, "names")) ~= "table" or
+      type(rawget(self, "units")) ~= "table" then
       uerror(fmt("%s: self is a %s, expected a Trajectory (use traj:%s(...))", fname, type(self),
         fname:match("[%w_]+$")))
     end
@@ -526,6 +531,7 @@ return function(flapdyn)
   function StateSpace.initial(sys, x0, T, opts)
     checksys(sys, "initial")
     opts = opts or {}
+    if type(opts) ~= "table" then argerr("initial", "opts", opts, "a table {n = , x0 = }") end
     local ts = lti_times(sys, "initial", T, opts.n)
     local X = call("initial", core._lsim, sys._A, nil, state_vector(sys, x0, "initial"), ts)
     return lti_traj(sys, ts, X, nil, "initial (expm)")
@@ -540,6 +546,7 @@ return function(flapdyn)
   function StateSpace.step(sys, input, T, opts)
     checksys(sys, "step")
     opts = opts or {}
+    if type(opts) ~= "table" then argerr("step", "opts", opts, "a table {n = , x0 = }") end
     local j = input_index(sys, input, "step")
     local ts = lti_times(sys, "step", T, opts.n)
     local U = unit_input(sys, j, #ts)
@@ -550,6 +557,7 @@ return function(flapdyn)
   function StateSpace.impulse(sys, input, T, opts)
     checksys(sys, "impulse")
     opts = opts or {}
+    if type(opts) ~= "table" then argerr("impulse", "opts", opts, "a table {n = , x0 = }") end
     local j = input_index(sys, input, "impulse")
     local ts = lti_times(sys, "impulse", T, opts.n)
     local x0 = {}
@@ -1114,6 +1122,7 @@ return function(flapdyn)
     local p = ins._pack
     local o = ode_opts(opts)
     o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
+    o.max_steps = o.max_steps or 1000000
     local r = call("floquet_wingbeat", core._wingbeat_floquet,
       {mass = p.mass, g = p.g, I = ins:inertia(), pack = p}, o)
     r.n = p.n

@@ -689,6 +689,7 @@ static int l_rot6(lua_State *L) {
 /* _wingbeat_floquet(model (with pack), opts) -> table */
 static int l_wb_floquet(lua_State *L) {
   lua_settop(L, 2);
+  luaL_checktype(L, 1, LUA_TTABLE);
   flapdyn_ode_opts o;
   check_opts(L, 2, &o);
   flapdyn_rot6 mr, ma;

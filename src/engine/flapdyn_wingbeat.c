@@ -52,7 +52,7 @@ int flapdyn_wingbeat_floquet(const flapdyn_rot6 *resolved, const flapdyn_rot6 *a
   if (st) return st;
   double z[8] = {0}, Y[16], tt[2] = {0, T}, M[64], A[64];
   /* Newton on F(z) = phi_T(z) - z */
-  for (int it = 0; it < 8; it++) {
+  for (int it = 0; it < 6; it++) {
     st = flapdyn_ode_solve(8, red_rhs, &rc, z, 2, tt, Y, o, NULL, NULL, err);
     if (st) return st;
     double Fz[8], nf = 0;
