@@ -492,3 +492,21 @@ test("wingbeat-resolved periodic orbit; Floquet exponents approach the averaged 
   T.ok(d4 < d1 / 4, ("max |exponent - eigenvalue|: %g at n, %g at 4n"):format(d1, d4))
   T.ok(tostring(r):find("averaged eigenvalue", 1, true))
 end)
+
+test("delay margin agrees with delayed time-domain runs (decay below, growth above)", function()
+  local sys = attitude_ss()
+  local K = {k2 = -1, k4 = -1, k6 = -1}
+  local tau = sys:delay_margin(K, {tau_max = 0.01})
+  local function growth(f)
+    local tr = fd.simulate {body = body, omega0 = {1, 1, 1}, t = 0.6, n = 601, form = "linear", K = K,
+      delay = f * tau, history = "initial", rtol = 1e-9, atol = 1e-12}
+    local function peak(a, b)
+      local m = 0
+      for i = a, b do m = math.max(m, math.abs(tr.p[i]), math.abs(tr.q[i]), math.abs(tr.r[i])) end
+      return m
+    end
+    return peak(481, 601) / peak(1, 121)
+  end
+  T.ok(growth(0.8) < 1, "decays at 0.8 tau*")
+  T.ok(growth(1.2) > 1, "grows at 1.2 tau*")
+end)
