@@ -5,7 +5,8 @@
 --    against the same body with stroke-averaged blade-element loads (nonlinear
 --    averaged) and with the stroke-averaged derivatives (the paper's model),
 --    after the same disturbance of the rates, in closed loop on the attitude
---    angles (paper's gains k2 = k4 = k6 = k).  The resolved run starts on its
+--    angles (paper's gains k2 = k4 = k6 = k), and with the linearisation of the
+--    derivative model at hover (exact matrix exponential).  The resolved run starts on its
 --    periodic hover orbit; its perturbation is x(t) - x_ref(t), x_ref the
 --    undisturbed resolved run, sampled once per wingbeat.
 -- 2. Floquet: multipliers and exponents of the resolved model linearised
@@ -56,16 +57,53 @@ local dx0 = {0, 0, 0, 0, 0, 0, p.p0, p.q0, p.r0, 0, 0, 0}
 local avg = run6 {x0 = dx0, t = times, loads = "bem_average", rtol = 1e-8, atol = 1e-11}
 local der = run6 {x0 = dx0, t = times, loads = "derivatives"}
 
+-- the linear averaged model: the derivative model linearised at hover
+-- (12 states, the order of flapdyn.simulate6), closed loop, exact exponential
+local d = ins:derivatives()
+local m, g = ins._pack.mass, ins._pack.g
+local I = ins:inertia():totable()
+local a, b, c = I[1], I[2], I[3]
+local det = a[1] * (b[2] * c[3] - b[3] * c[2]) - a[2] * (b[1] * c[3] - b[3] * c[1]) + a[3] * (b[1] * c[2] - b[2] * c[1])
+local Ii = {
+  {(b[2] * c[3] - b[3] * c[2]) / det, (a[3] * c[2] - a[2] * c[3]) / det, (a[2] * b[3] - a[3] * b[2]) / det},
+  {(b[3] * c[1] - b[1] * c[3]) / det, (a[1] * c[3] - a[3] * c[1]) / det, (a[3] * b[1] - a[1] * b[3]) / det},
+  {(b[1] * c[2] - b[2] * c[1]) / det, (a[2] * c[1] - a[1] * c[2]) / det, (a[1] * b[2] - a[2] * b[1]) / det}}
+local A = fd.zeros(12)
+local B = fd.zeros(12, 3)
+for i = 1, 3 do A[i][3 + i] = 1; A[9 + i][6 + i] = 1 end -- position and angle kinematics
+A[4][4], A[4][11] = d.Xu / m, g
+A[5][5], A[5][10] = d.Yv / m, -g
+A[6][6] = d.Zw / m
+local mom_v = {{0, d.Lv, 0}, {d.Mu, 0, 0}, {0, 0, 0}}   -- moments per (u, v, w)
+local mom_w = {{d.Lp, 0, 0}, {0, d.Mq, 0}, {0, 0, d.Nr}} -- per (p, q, r)
+local mom_c = {{d.L_dPhi, 0, 0}, {0, 0, d.M_barPhi}, {0, d.N_dTheta, 0}} -- per (dPhi, dTheta, barPhi)
+for i = 1, 3 do
+  for j = 1, 3 do
+    local sv, sw, sc = 0, 0, 0
+    for k = 1, 3 do
+      sv = sv + Ii[i][k] * mom_v[k][j]
+      sw = sw + Ii[i][k] * mom_w[k][j]
+      sc = sc + Ii[i][k] * mom_c[k][j]
+    end
+    A[6 + i][3 + j], A[6 + i][6 + j], B[6 + i][j] = sv, sw, sc
+  end
+end
+local sys12 = fd.ss {A = A, B = B, states = fd.STATES12, inputs = {"dPhi", "dTheta", "barPhi"}}
+local K12 = fd.zeros(3, 12)
+local k6 = fd.paper_gains(K)
+for i = 1, 3 do for j = 1, 6 do K12[i][6 + j] = k6[i][j] end end
+local lin = sys12:feedback(K12):initial(dx0, times)
+
 local deg = fd.deg
 local rows = {}
-local maxd = {bem_average = {}, derivatives = {}}
+local maxd = {bem_average = {}, derivatives = {}, linear = {}}
 local show = {"u", "w", "q", "theta", "v", "p", "r", "phi"} -- the hover model's order (Eq. 4)
 for k = 1, #times do
   local row = {beat = k - 1, t = times[k]}
   for _, s in ipairs(show) do
     local d = res[s][k] - ref[s][k]
     row[s] = d
-    for name, tr in pairs {bem_average = avg, derivatives = der} do
+    for name, tr in pairs {bem_average = avg, derivatives = der, linear = lin} do
       local e = math.abs(d - tr[s][k])
       maxd[name][s] = math.max(maxd[name][s] or 0, e)
     end
@@ -93,12 +131,15 @@ fd.emit(p.csv and p or nil, {
 
 local diff = {}
 for _, s in ipairs(show) do
-  diff[#diff + 1] = {state = s, unit = units[s], bem_average = maxd.bem_average[s], derivatives = maxd.derivatives[s]}
+  diff[#diff + 1] = {state = s, unit = units[s], bem_average = maxd.bem_average[s],
+    derivatives = maxd.derivatives[s], linear = maxd.linear[s]}
 end
 fd.emit(p.csv and p or nil, {
-  name = "wingbeat_difference", columns = {"state", "unit", "bem_average", "derivatives"},
+  name = "wingbeat_difference", columns = {"state", "unit", "bem_average", "derivatives", "linear"},
   rows = diff,
-  title = ("Largest |resolved - averaged| over %d wingbeats (per-beat samples)"):format(p.beats),
+  title = ("Largest |resolved - averaged| over %d wingbeats (per-beat samples): bem_average = nonlinear "
+    .. "stroke-averaged blade-element loads, derivatives = the derivative model (nonlinear body), "
+    .. "linear = its linearisation at hover (exact exponential)"):format(p.beats),
 })
 
 -- 2. Floquet exponents vs averaged eigenvalues ------------------------------
