@@ -41,6 +41,18 @@ end
 M.fmtnum_lua = fmtnum
 M.fmtnum = function(x, nonfinite) return fmtnum(x, nonfinite) end
 
+-- A user value in an error message, without running its __tostring
+-- (which could raise, or not return a string).
+local function showv(v)
+  local t = type(v)
+  if t == "string" then return "'" .. (#v > 60 and v:sub(1, 57) .. "..." or v) .. "'" end
+  if t == "number" or t == "boolean" or t == "nil" then return tostring(v) end
+  local mt = getmetatable(v)
+  local name = type(mt) == "table" and rawget(mt, "__name")
+  return "a " .. (type(name) == "string" and name or t)
+end
+M.showv = showv
+
 local function shquote(s)
   s = tostring(s)
   if s:match("^[%w%-%+%./_=:,@%%]+$") then return s end
@@ -349,7 +361,7 @@ local function install(flapdyn)
   local function declare(name, d)
     local where = "flapdyn.params: parameter '" .. tostring(name) .. "'"
     if type(name) ~= "string" or not name:match("^[%a_][%w_]*$") then
-      error(("flapdyn.params: parameter name %s is not an identifier"):format(tostring(name)), 3)
+      error(("flapdyn.params: parameter name %s is not an identifier"):format(showv(name)), 3)
     end
     if RESERVED[name] then
       error(("%s is reserved for the option --%s (choose another name)"):format(where, name), 3)
@@ -372,8 +384,8 @@ local function install(flapdyn)
     end
     local okt = {number = true, integer = true, string = true, boolean = true, list = true}
     if not okt[r.type] then
-      error(("%s: type is '%s', expected number, integer, string, boolean or list")
-        :format(where, tostring(r.type)), 3)
+      error(("%s: type is %s, expected number, integer, string, boolean or list")
+        :format(where, showv(r.type)), 3)
     end
     for _, k in ipairs {"min", "max"} do
       if r[k] ~= nil and type(r[k]) ~= "number" then error(("%s: %s must be a number"):format(where, k), 3) end
@@ -667,13 +679,13 @@ See flapdyn(1).]]
     if sh ~= nil and not (type(sh) == "table" and math.type(sh.i) == "integer" and
         math.type(sh.n) == "integer" and sh.i >= 1 and sh.i <= sh.n) then
       error(("%s: p.shard is %s, expected nil or {i = , n = } with 1 <= i <= n"):format(fname,
-        tostring(sh)), 3)
+        showv(sh)), 3)
     end
     if p.out ~= nil and (type(p.out) ~= "string" or p.out == "") then
-      error(("%s: p.out is %s, expected nil or a directory name"):format(fname, tostring(p.out)), 3)
+      error(("%s: p.out is %s, expected nil or a directory name"):format(fname, showv(p.out)), 3)
     end
     if math.type(p.seed) ~= "integer" then
-      error(("%s: p.seed is %s, expected an integer"):format(fname, tostring(p.seed)), 3)
+      error(("%s: p.seed is %s, expected an integer"):format(fname, showv(p.seed)), 3)
     end
   end
 
@@ -682,7 +694,7 @@ See flapdyn(1).]]
     local nn = type(n) == "number" and math.tointeger(n)
     if not nn or nn < 0 then
       error(("flapdyn.shard_range: n is %s, expected a non-negative integer (the number of items)")
-        :format(tostring(n)), 2)
+        :format(showv(n)), 2)
     end
     n = nn
     if not p.shard then return 1, n end
@@ -704,11 +716,11 @@ See flapdyn(1).]]
     seed = math.tointeger(seed)
     if seed == nil then
       error(("flapdyn.item_seed: seed is %s, expected the result of flapdyn.params or an integer")
-        :format(tostring(p_or_seed)), 2)
+        :format(showv(p_or_seed)), 2)
     end
     local kk = math.tointeger(k)
     if kk == nil then
-      error(("flapdyn.item_seed: k is %s, expected an integer item index"):format(tostring(k)), 2)
+      error(("flapdyn.item_seed: k is %s, expected an integer item index"):format(showv(k)), 2)
     end
     local z = mix(mix(seed) + kk) >> 11   -- 53 bits: exact as a double too
     if z == 0 then z = 1 end
@@ -724,17 +736,17 @@ See flapdyn(1).]]
     local name = t.name
     if type(name) ~= "string" or not name:match("^[%w_][%w_%.%-]*$") then
       error(("flapdyn.emit: name is %s, expected a file-name-safe string (letters, digits, _ . -)")
-        :format(type(name) == "string" and ("'" .. name .. "'") or tostring(name)), 3)
+        :format(showv(name)), 3)
     end
     local cols = t.columns
     if type(cols) ~= "table" or #cols == 0 then
-      error(("flapdyn.emit: columns is %s, expected a non-empty list of names"):format(tostring(cols)), 3)
+      error(("flapdyn.emit: columns is %s, expected a non-empty list of names"):format(showv(cols)), 3)
     end
     local ncol = #cols
     local colset = {}
     for j = 1, ncol do
       if type(cols[j]) ~= "string" or cols[j] == "" then
-        error(("flapdyn.emit: columns[%d] is %s, expected a non-empty string"):format(j, tostring(cols[j])), 3)
+        error(("flapdyn.emit: columns[%d] is %s, expected a non-empty string"):format(j, showv(cols[j])), 3)
       end
       if colset[cols[j]] then error(("flapdyn.emit: columns[%d] '%s' repeats a name"):format(j, cols[j]), 3) end
       colset[cols[j]] = j
@@ -748,7 +760,7 @@ See flapdyn(1).]]
     for j = 1, ncol do
       local x = u and (u[j] or u[cols[j]]) or ""
       if type(x) ~= "string" then
-        error(("flapdyn.emit: units[%d] is %s, expected a string"):format(j, tostring(x)), 3)
+        error(("flapdyn.emit: units[%d] is %s, expected a string"):format(j, showv(x)), 3)
       end
       units[j] = x
     end
@@ -763,14 +775,14 @@ See flapdyn(1).]]
     end
     local rows = t.rows
     if type(rows) ~= "table" then
-      error(("flapdyn.emit: rows is %s, expected a list of rows"):format(tostring(rows)), 3)
+      error(("flapdyn.emit: rows is %s, expected a list of rows"):format(showv(rows)), 3)
     end
     local R = setmetatable({}, ARRAY)
     for i = 1, #rows do
       local r = rows[i]
       if type(r) ~= "table" then
         error(("flapdyn.emit: rows[%d] is %s, expected a table (a list or keyed by column)")
-          :format(i, tostring(r)), 3)
+          :format(i, showv(r)), 3)
       end
       local row = setmetatable({n = ncol}, ARRAY)
       for j = 1, ncol do

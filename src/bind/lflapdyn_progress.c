@@ -169,7 +169,10 @@ static size_t checkcount(lua_State *L, int idx, const char *fname, const char *w
   int isnum = 0;
   lua_Integer n = lua_tointegerx(L, idx, &isnum);
   if (!isnum || n < 0) {
-    const char *v = luaL_tolstring(L, idx, NULL);
+    /* no luaL_tolstring: a __tostring metamethod could raise or yield */
+    int t = lua_type(L, idx);
+    const char *v = (t == LUA_TNUMBER || t == LUA_TSTRING) ? lua_tostring(L, idx)
+                                                          : luaL_typename(L, idx);
     return (size_t)luaL_error(L, "bad argument #%d to '%s' (%s is %s, expected a non-negative integer)",
                               idx, fname, what, v);
   }

@@ -159,7 +159,7 @@ test("item_seed: splitmix64 reference value, independent of sharding", function(
   local s = flapdyn.item_seed(p1, 1)
   T.ok(s > 0 and s < 2 ^ 53)
   T.err("k is 1.5", flapdyn.item_seed, p1, 1.5)
-  T.err("seed is x", flapdyn.item_seed, "x", 1)
+  T.err("seed is 'x'", flapdyn.item_seed, "x", 1)
 end)
 
 test("json: encode/decode round trip, sorted keys, full precision", function()
