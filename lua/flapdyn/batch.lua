@@ -449,8 +449,8 @@ local function install(flapdyn)
       local a, b, n = s:match("^([^:,]+):([^:,]+):([^:,]+)$")
       if a then
         a, b, n = tonumber(a), tonumber(b), math.tointeger(tonumber(n))
-        if not (a and b and n and n >= 1 and a == a and b == b) then
-          return nil, "expected first:last:count with numbers and count >= 1"
+        if not (a and b and n and n >= 1 and n <= 10000000 and a == a and b == b) then
+          return nil, "expected first:last:count with numbers and 1 <= count <= 10000000"
         end
         for i = 1, n do v[i] = n == 1 and a + 0.0 or a + (b - a) * (i - 1) / (n - 1) end
       elseif s ~= "" then

@@ -79,6 +79,7 @@ test("params: usage errors name the argument and give status 2", function()
     {{"mode=c"}, "expected one of a, b"},
     {{"k2=nan"}, "parameter k2: 'nan'"},
     {{"ks=1,x"}, "parameter ks: '1,x'"},
+    {{"ks=0:1:100000000000"}, "1 <= count <= 10000000"},
     {{"--shard", "0/4"}, "bad --shard '0/4'"},
     {{"--shard", "5/4"}, "bad --shard '5/4'"},
     {{"--shard"}, "bad --shard (missing)"},
