@@ -322,6 +322,7 @@ local function install(flapdyn)
   if core and core._sha256 then sha256 = core._sha256 end
   local info = setmetatable({}, {__mode = "k"})   -- info[p] = {spec, names, script, argv}
 
+  local run_id
   local Params = {}
   Params.__name = "flapdyn.Params"
   Params.__index = Params
@@ -841,7 +842,9 @@ See flapdyn(1).]]
     local out = {}
     local hasu = false
     for _, x in ipairs(r.units) do if x ~= "" then hasu = true end end
-    if shard then out[#out + 1] = ("# shard %d/%d"):format(shard.i, shard.n) end
+    if shard then
+      out[#out + 1] = ("# shard %d/%d"):format(shard.i, shard.n) .. (shard.run and (" run " .. shard.run) or "")
+    end
     if hasu then
       local parts = {}
       for j, c in ipairs(r.columns) do
@@ -865,7 +868,7 @@ See flapdyn(1).]]
     field("columns", encode(r.columns))
     field("units", encode(r.units))
     if r.meta ~= nil then field("meta", encode(r.meta)) end
-    if shard then field("shard", encode({i = shard.i, n = shard.n})) end
+    if shard then field("shard", encode({i = shard.i, n = shard.n, run = shard.run})) end
     if #r.rows == 0 then out[#out + 1] = '  "rows": []'
     else out[#out + 1] = '  "rows": [\n' .. render_rows(r.rows, #r.columns, "json") .. "\n  ]" end
     out[#out + 1] = "}"
@@ -967,11 +970,31 @@ See flapdyn(1).]]
     return encode(m, "  ") .. "\n"
   end
 
+  -- What makes the shards of one run one run: script text, parameters, seed,
+  -- --quick, flapdyn version and result name.  Shards whose ids differ are
+  -- refused by merge (a shard run with another seed or value would
+  -- otherwise join silently).
+  function run_id(p, si, r)
+    local params = {}
+    for _, name in ipairs(si.names) do
+      local v = p[name]
+      if type(v) == "table" then v = setmetatable({table.unpack(v)}, ARRAY) end
+      params[name] = v
+    end
+    local f = io.open(si.script, "rb")
+    local script = f and f:read("a")
+    if f then f:close() end
+    local key = encode({flapdyn = flapdyn.version, script = script and sha256(script) or
+      si.script:match("[^/]*$"), parameters = params, seed = p.seed, quick = p.quick, name = r.name})
+    return sha256(key):sub(1, 16)
+  end
+
   function flapdyn.emit(p, t)
     if p ~= nil then checkp("flapdyn.emit", p) end
     local r = normalise(t)
     local si = p and info[p]
     local shard = p and p.shard
+    if shard then shard = {i = shard.i, n = shard.n, run = run_id(p, info[p], r)} end
     if p and p.out then
       local dir = p.out
       if not ensure_dir(dir) then
@@ -1046,14 +1069,17 @@ See flapdyn(1).]]
       -- the layout render_json writes: raw newlines occur only between its
       -- lines (strings escape theirs), so the shard line and the rows can be
       -- cut out as text, without decoding every row
-      local head, si_, sn, rest = text:match('^(%{\n.-)\n  "shard": {"i": (%d+), "n": (%d+)},\n  "rows": (.*)$')
+      local head, si_, sn, run, rest = text:match(
+        '^(%{\n.-)\n  "shard": {"i": (%d+), "n": (%d+)(.-)},\n  "rows": (.*)$')
+      if run and run ~= "" then run = run:match('^, "run": "(%x+)"$') or false else run = nil end
+      if run == false then return nil, "not in flapdyn's layout" end
       local body
       if rest == "[]\n}\n" then body = ""
       elseif rest then body = rest:match("^%[\n(    %[.*%])\n  %]\n}\n$") end
       if body then
         local _, nl = body:gsub("\n", "")
         return {format = "json", fast = true, shard = {i = math.tointeger(tonumber(si_)),
-          n = math.tointeger(tonumber(sn))}, head = head, body = body,
+          n = math.tointeger(tonumber(sn)), run = run}, head = head, body = body,
           nrows = body == "" and 0 or nl + 1}
       end
       return nil, "not in flapdyn's layout"
@@ -1071,21 +1097,23 @@ See flapdyn(1).]]
       local rows = d.rows
       d.rows, d.shard = nil, nil
       -- compare everything but rows and shard
-      return {format = "json", shard = {i = sh.i, n = sh.n}, head = encode(d), doc = d, rows = rows}
+      return {format = "json", shard = {i = sh.i, n = sh.n, run = type(sh.run) == "string" and sh.run or nil},
+        head = encode(d), doc = d, rows = rows}
     end
     local recs = csv_records(text)
-    local r1 = recs[1] and recs[1]:match("^# shard (%d+)/(%d+)$")
+    local r1 = recs[1] and (recs[1]:match("^# shard (%d+)/(%d+)$") or recs[1]:match("^# shard (%d+)/(%d+) run %x+$"))
     if not r1 then
       return nil, path .. ": first line is not '# shard i/N' (was it made with --shard i/N --csv?)"
     end
-    local i, n = recs[1]:match("^# shard (%d+)/(%d+)$")
+    local i, n, run = recs[1]:match("^# shard (%d+)/(%d+) run (%x+)$")
+    if not i then i, n = recs[1]:match("^# shard (%d+)/(%d+)$") end
     local head, k = {}, 2
     while recs[k] and recs[k]:sub(1, 1) == "#" do head[#head + 1] = recs[k]; k = k + 1 end
     if not recs[k] then return nil, path .. ": no CSV header line" end
     head[#head + 1] = recs[k]
     local rows = {}
     for j = k + 1, #recs do rows[#rows + 1] = recs[j] end
-    return {format = "csv", shard = {i = math.tointeger(tonumber(i)), n = math.tointeger(tonumber(n))},
+    return {format = "csv", shard = {i = math.tointeger(tonumber(i)), n = math.tointeger(tonumber(n)), run = run},
       head = table.concat(head, "\n"), headlines = head, rows = rows}
   end
 
@@ -1138,6 +1166,10 @@ See flapdyn(1).]]
       end
       if s.shard.i < 1 or s.shard.i > n then
         return nil, ("%s: shard %d/%d is out of range"):format(s.path, s.shard.i, n)
+      end
+      if s.shard.run ~= shards[1].shard.run then
+        return nil, ("%s and %s come from different runs (script, parameters, seed, --quick or flapdyn version differ)")
+          :format(shards[1].path, s.path)
       end
       if by[s.shard.i] then
         return nil, ("%s and %s are both shard %d/%d"):format(by[s.shard.i].path, s.path, s.shard.i, n)
@@ -1291,8 +1323,10 @@ flapdyn.emit(p, {name =, columns = {...}, units = {...}, rows = {...},
   shard, SHA-256 of the script and outputs) atomically, and returns the
   file names.  units is a list parallel
   to columns or a table by column name; a row is a list or keyed by column.
-  A sharded run (--shard i/N) marks its output "# shard i/N" (CSV) or
-  "shard" (JSON) and names its files NAME.shard-i-of-N.*.]==])
+  A sharded run (--shard i/N) marks its output "# shard i/N run ID" (CSV)
+  or "shard" (JSON; ID hashes script, parameters, seed, --quick, version,
+  so merge refuses shards of different runs) and names its files
+  NAME.shard-i-of-N.*.]==])
   doc(flapdyn.shard_range, "flapdyn.shard_range", [==[
 flapdyn.shard_range(p, n) -> first, last
   The items first..last (1-based, inclusive, possibly empty) that this run

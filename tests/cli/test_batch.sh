@@ -131,6 +131,13 @@ check_err "missing shard" "missing shard(s) 4/4"
 run "$FD" merge s1.csv s1.csv s2.csv s3.csv
 check_status "duplicate shard" 1
 check_err "duplicate shard" "both shard 1/4"
+"$FD" "$SW" n=9 trials=3 --csv --seed 5 --shard 2/4 > s2seed.csv
+run "$FD" merge s1.csv s2seed.csv s3.csv s4.csv
+check_status "shard of another seed" 1
+check_err "shard of another seed" "come from different runs"
+"$FD" "$SW" n=9 trials=4 --csv --shard 2/4 > s2par.csv
+run "$FD" merge s1.csv s2par.csv s3.csv s4.csv
+check_status "shard with another parameter" 1
 run "$FD" merge full.csv
 check_status "not a shard" 1
 check_err "not a shard" "first line is not '# shard i/N'"

@@ -213,7 +213,7 @@ test("emit: text, text function and sharded marks", function()
   s = capture(flapdyn.emit, nil, {name = "r", columns = {"a"}, rows = {{1}}, text = "plain"})
   T.eq(s, "plain\n")
   s = capture(flapdyn.emit, parse {"--csv", "--shard", "2/3"}, {name = "r", columns = {"a"}, rows = {{1}}})
-  T.eq(s, "# shard 2/3\na\n1\n")
+  T.ok(s:match("^# shard 2/3 run %x+\na\n1\n$"), s)
 end)
 
 test("emit: bad results name the field", function()
@@ -275,6 +275,15 @@ test("merge: 4 shards in any order give the unsharded output byte for byte", fun
   T.ok(err:find("both shard 1/4", 1, true), err)
   _, err = batch.merge {p1, d .. "/s2--json"}
   T.ok(err:find("one format", 1, true), err)
+  -- shards of runs with another seed or parameter value are refused
+  local other = ("%s/other.csv"):format(d)
+  local f = assert(io.open(other, "wb")); f:write(run({"--csv", "--seed", "2", "--shard", "2/4"}, 10)); f:close()
+  _, err = batch.merge {p1, other, ("%s/s3--csv"):format(d), ("%s/s4--csv"):format(d)}
+  T.ok(err and err:find("come from different runs", 1, true), err)
+  local other2 = ("%s/other2.json"):format(d)
+  f = assert(io.open(other2, "wb")); f:write(run({"--json", "k2=5", "--shard", "2/4"}, 10)); f:close()
+  _, err = batch.merge {("%s/s1--json"):format(d), other2, ("%s/s3--json"):format(d), ("%s/s4--json"):format(d)}
+  T.ok(err and err:find("come from different runs", 1, true), err)
   _, err = batch.merge {d .. "/nonexistent"}
   T.ok(err:find("nonexistent", 1, true), err)
   os.execute("rm -rf " .. d)
