@@ -33,6 +33,35 @@ static int checkdims(size_t n, size_t m, flapdyn_err *err) {
   return FLAPDYN_OK;
 }
 
+/* Singular values (and, if Vt != NULL, all right singular vectors V^H,
+   row-major cols x cols) of the row-major rows x cols complex matrix a.
+   Column-major in a padded buffer of our own: OpenBLAS 0.3.21's zgemv kernel
+   reads past the end of some matrices (seen with LAPACKE's row-major copy
+   under ASan and valgrind). */
+static lapack_int zsvd(size_t rows, size_t cols, const zc *a, double *sv, zc *Vt) {
+  size_t k = rows < cols ? rows : cols;
+  zc *c = malloc(sizeof(zc) * (rows * cols + (Vt ? cols * cols : 0) + 64));
+  double *superb = malloc(sizeof(double) * (k + 1));
+  if (!c || !superb) {
+    free(c);
+    free(superb);
+    return -1000;
+  }
+  memset(c, 0, sizeof(zc) * (rows * cols + (Vt ? cols * cols : 0) + 64));
+  zc *vt = c + rows * cols;
+  for (size_t i = 0; i < rows; i++)
+    for (size_t j = 0; j < cols; j++) c[j * rows + i] = a[i * cols + j];
+  lapack_int info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', Vt ? 'A' : 'N', (lapack_int)rows,
+                                   (lapack_int)cols, c, (lapack_int)rows, sv, NULL, 1,
+                                   Vt ? vt : NULL, Vt ? (lapack_int)cols : 1, superb);
+  if (info == 0 && Vt)
+    for (size_t i = 0; i < cols; i++)
+      for (size_t j = 0; j < cols; j++) Vt[i * cols + j] = vt[j * cols + i];
+  free(c);
+  free(superb);
+  return info;
+}
+
 /* ------------------------------------------------------------ PBH */
 
 int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol, double *wr,
@@ -45,13 +74,14 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
   if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
   if ((st = flapdyn_eig(n, A, wr, wi, NULL, NULL, err))) return st;
   size_t w = n + m;
-  zc *M = malloc(sizeof(zc) * n * w);
+  zc *M = malloc(sizeof(zc) * (n * w + 64));
   double *Bs = malloc(sizeof(double) * (n * m + n + n));
   if (!M || !Bs) {
     free(M);
     free(Bs);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for the PBH test");
   }
+  memset(M, 0, sizeof(zc) * (n * w + 64));
   double *sv = Bs + n * m, *superb = sv + n;
   double nA = fro(n * n, A), tgt = nA > 0 ? nA : 1;
   memcpy(Bs, B, sizeof(double) * n * m);
@@ -79,12 +109,15 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
         mi += wi[j];
       }
     zc lam = mr / (double)nm + mi / (double)nm * _Complex_I;
+    /* column-major in our own (padded) buffer: OpenBLAS 0.3.21's zgemv
+       kernel reads past the end of some matrices, which LAPACKE's row-major
+       copy does not allow for */
     for (size_t i = 0; i < n; i++) {
-      for (size_t j = 0; j < n; j++) M[i * w + j] = A[i * n + j] - (i == j ? lam : 0);
-      for (size_t j = 0; j < m; j++) M[i * w + n + j] = Bs[i * m + j];
+      for (size_t j = 0; j < n; j++) M[j * n + i] = A[i * n + j] - (i == j ? lam : 0);
+      for (size_t j = 0; j < m; j++) M[(n + j) * n + i] = Bs[i * m + j];
     }
-    lapack_int info = LAPACKE_zgesvd(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)w,
-                                     M, (lapack_int)w, sv, NULL, 1, NULL, 1, superb);
+    lapack_int info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)w,
+                                     M, (lapack_int)n, sv, NULL, 1, NULL, 1, superb);
     if (info != 0) {
       st = flapdyn_fail(err, FLAPDYN_ENOCONV, "PBH: SVD failed (zgesvd info=%d)", (int)info);
       break;
@@ -472,8 +505,7 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
                             sv, NULL, 1, Vr, (lapack_int)n, sv + n);
       for (size_t a = 0; a < nn; a++) Vt[a] = Vr[a];
     } else
-      info = LAPACKE_zgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)r, (lapack_int)n, Mz, (lapack_int)n,
-                            sv, NULL, 1, Vt, (lapack_int)n, sv + n);
+      info = zsvd(r, n, Mz, sv, Vt);
     if (info != 0) {
       st = flapdyn_fail(err, FLAPDYN_ENOCONV, "place: SVD failed (zgesvd info=%d)", (int)info);
       goto done;
@@ -555,9 +587,7 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
       Y[j * n + i] = X[i * n + j];                                  /* X^T */
       Mz[j * n + i] = X[i * n + j] * (sr[j] + si[j] * _Complex_I);  /* (X Lambda)^T */
     }
-  memcpy(Wz, X, sizeof(zc) * nn);
-  info = LAPACKE_zgesvd(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)n, Wz, (lapack_int)n,
-                        sv, NULL, 1, NULL, 1, sv + n);
+  info = zsvd(n, n, X, sv, NULL);
   *cond = (info == 0 && sv[n - 1] > 0) ? sv[0] / sv[n - 1] : HUGE_VAL;
   info = LAPACKE_zgesv(LAPACK_ROW_MAJOR, (lapack_int)n, (lapack_int)n, Y, (lapack_int)n, ipiv, Mz, (lapack_int)n);
   if (info != 0 || !isfinite(*cond) || *cond > 1e14) {
