@@ -108,6 +108,9 @@ return function(flapdyn)
     local ts = self.t
     local n = #ts
     if not isnum(t) then argerr("at", "t", t, "a finite time in s") end
+    if n == 0 or type(ts[1]) ~= "number" or type(ts[n]) ~= "number" then
+      uerror("at: the trajectory has no valid times (a broken copy?)")
+    end
     if t < ts[1] or t > ts[n] then
       argerr("at", "t", t, fmt("a time in [%.9g, %.9g] s (the trajectory's span)", ts[1], ts[n]))
     end
@@ -245,6 +248,7 @@ return function(flapdyn)
   end
 
   function Trajectory.__tostring(self)
+    if not pcall(checktraj, self, "tostring") or #self.t == 0 then return "Trajectory (empty or broken)" end
     local n = #self.t
     local lines = {fmt("Trajectory: %d samples, t = %.6g .. %.6g s, %s", n, self.t[1], self.t[n],
       table.concat(self.names, ", "))}
@@ -862,7 +866,10 @@ return function(flapdyn)
   end
 
   function Batch.__tostring(r)
-    local s = r.summary
+    local s = rawget(r, "summary")
+    if type(s) ~= "table" or type(s.settle) ~= "table" or type(s.peak_angle) ~= "table" then
+      return "BatchResult (empty or broken)"
+    end
     local lines = {fmt("BatchResult: %d runs to t = %g s (%s)", s.runs, r.t, r.form)}
     local st = s.settle
     if st.count > 0 then
@@ -1130,6 +1137,10 @@ return function(flapdyn)
   end
 
   function FloquetResult.__tostring(r)
+    if type(rawget(r, "T")) ~= "number" or type(rawget(r, "exponents")) ~= "table" or
+      type(rawget(r, "averaged")) ~= "table" or type(rawget(r, "multipliers")) ~= "table" then
+      return "FloquetResult (empty or broken)"
+    end
     local out = {fmt("Floquet analysis of the hover orbit, n = %.6g Hz (T = %.6g ms), %d Newton steps, residual %.2g",
       r.n, r.T * 1e3, r.iterations, r.residual),
       fmt("%4s  %-26s %-24s %-24s", "", "multiplier", "exponent (1/s)", "averaged eigenvalue (1/s)")}
