@@ -3,6 +3,7 @@
 #include "flapdyn_ode.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -65,6 +66,11 @@ int flapdyn_check_times(size_t nt, const double *t, flapdyn_err *err) {
   return FLAPDYN_OK;
 }
 
+/* GSL's default error handler aborts; the engine never does.  Set once
+   (batches allocate workspaces from several threads). */
+static pthread_once_t gsl_once = PTHREAD_ONCE_INIT;
+static void gsl_handler_off(void) { gsl_set_error_handler_off(); }
+
 struct flapdyn_ode {
   size_t n;
   flapdyn_ode_opts o;
@@ -94,7 +100,7 @@ flapdyn_ode *flapdyn_ode_alloc(size_t n, const flapdyn_ode_opts *o, flapdyn_err 
     return NULL;
   }
   if (flapdyn_ode_check_opts(o, err)) return NULL;
-  gsl_set_error_handler_off(); /* the engine never aborts */
+  pthread_once(&gsl_once, gsl_handler_off);
   flapdyn_ode *w = calloc(1, sizeof *w);
   if (w == NULL) goto nomem;
   w->n = n;
