@@ -711,7 +711,7 @@ ins:linearise() -> {J=, abserr_J=, numeric=, abserr=, analytic=, hover=, rows=, 
   function Insect:hover()
     local p = chk(self, "hover")
     local d = core._insect_derivs(p)
-    local l = self:loads()
+    local l = Insect.loads(self)
     local W = p.mass * p.g
     return {weight = W, lift = d.lift, lift_bem = l.Z, ratio = d.lift / W, loads = l}
   end
@@ -751,7 +751,7 @@ ins:hover() -> {weight=, lift=, lift_bem=, ratio=, loads=}
     end
     local ok, x, loads = pcall(core._bem_trim, self._pack, vary)
     if not ok then error("Insect:trim: " .. tostring(x):gsub("^trim: ", ""), 2) end
-    local t = self:with({[vary] = x})
+    local t = Insect.with(self, {[vary] = x})
     local W = self._pack.mass * self._pack.g
     local res = {X = loads[1], Y = loads[2], Z = loads[3] - W, L = loads[4], M = loads[5], N = loads[6]}
     return t, setmetatable({insect = self.name, vary = vary, value = x, before = self._pack[vary],
