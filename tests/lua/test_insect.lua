@@ -50,6 +50,25 @@ test("stroke factors: closed forms with constant and linear coefficients", funct
   T.near(besselj(0, rad(65)) + besselj(2, rad(65)), 0.847523, 1e-6)
 end)
 
+test("morphology-free ratios: variants A and B of spec section 5", function()
+  -- paper ratios R1 = Lp/Mq, R2 = L_dPhi/M_barPhi, R3 = Nr/Lp, R4 = M_barPhi/|Nr| and the
+  -- spec's deviations of variant A (Psi_a 60) and B (Psi_a 30, as printed)
+  local paper = {2.0027, 0.7485, 3.5166, 613.94}
+  local dev = {A = {60, {0.0002, -0.0022, 0.0000, -0.0016}}, B = {30, {-0.217, 0.025, 0.146, -0.512}}}
+  for v, t in pairs(dev) do
+    local d = drosophila():with{Psi_a_deg = t[1]}:derivatives()
+    local R = {d.Lp / d.Mq, d.L_dPhi / d.M_barPhi, d.Nr / d.Lp, d.M_barPhi / math.abs(d.Nr)}
+    for i = 1, 4 do
+      T.near(R[i] / paper[i] - 1, t[2][i], 6e-4, ("variant %s R%d"):format(v, i))
+    end
+  end
+  -- R1 = 2.0031 from the |CL'| weights, not the constant-coefficient (Phi + sin Phi)/(Phi - sin Phi)
+  local d = drosophila():derivatives()
+  T.near(d.Lp / d.Mq, 2.0031, 1e-4)
+  local Phi = rad(130)
+  T.ok(math.abs(d.Lp / d.Mq - (Phi + math.sin(Phi)) / (Phi - math.sin(Phi))) > 0.01)
+end)
+
 test("aero curves as functions are tabulated and give the same factors", function()
   local G = fd.stroke_factors{Phi_deg = 130, Psi_a_deg = 60, aero = {
     CL = function(a) return 0.225 + 1.58 * math.sin(rad(2.13 * fd.deg(a) - 7.2)) end,
