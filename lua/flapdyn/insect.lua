@@ -434,12 +434,14 @@ return function(flapdyn)
   doc(flapdyn.insect, "flapdyn.insect", [[
 flapdyn.insect(name | description) -> Insect
   An insect from a preset name ("drosophila", "paper"; see flapdyn.presets)
-  or a description table (flapdyn-species(5)): rho, g, mass or body
-  (ellipsoids), inertia, chi0_deg, l1, R, cbar, r1 [, r2, r3, rcp], Phi_deg,
-  n, Psi_a_deg (or alpha_mid_deg), aero.  Validated once: an error names the
-  field, its value and what was expected; unknown fields are errors.
-  Fields of the result (SI): name, rho, g, mass, l1, R, cbar, r1, r2, r3,
-  rcp, Phi, n, Psi_a, Ixx, Iyy, Izz, Ixz.]])
+  or a description table (flapdyn-species(5)): rho, g, mass and/or body
+  (ellipsoids), inertia (or Ixx, Iyy, Izz, Ixz), chi0_deg, l1 or hinge, R,
+  cbar, r1 [, r2, r3] or chord, rcp, Phi_deg, n, Psi_a_deg (or
+  alpha_mid_deg), aero.  Validated once: an error names the field, its value
+  and what was expected; unknown fields are errors.
+  Fields of the result (SI, for reading; change with ins:with): name, rho,
+  g, mass, l1, xh, R, cbar, r1, r2, r3, rcp, Phi, n, Psi_a, Ixx, Iyy, Izz,
+  Ixz.]])
   doc(nil, "flapdyn.presets", "flapdyn.presets\n  The names of the insect presets.")
 
   function Insect:with(changes)
