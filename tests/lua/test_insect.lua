@@ -248,6 +248,42 @@ test("linearise: Jacobian equals the analytic derivatives where the models agree
   T.ok(tostring(lin):find("analytic", 1, true))
 end)
 
+test("linearise: Zw, Lp, Mq of the blade elements against their closed forms (weight dCL/da + CD)", function()
+  -- a strip at inflow angle e = (vertical velocity)/U sees alpha - e; its lift
+  -- tilts with the flow and its drag gets a vertical part, so
+  --   dFz/d(vertical velocity) = -1/2 rho c U (dCL/da + CD)   (signed slope)
+  -- giving, with l1 = 0 and Kb = rho R^4 cbar r3^3 of the strips' wing,
+  --   Zw = -1/2 K1 Phi n <(CL' + CD) |w|>,  Lp = -1/2 Kb Phi n <(CL' + CD) cos^2 phi |w|>,
+  --   Mq = -1/2 Kb Phi n <(CL' + CD) sin^2 phi |w|>
+  local ins = drosophila():with{l1 = 0, rcp = false}
+  local lin = ins:linearise()
+  local Phi, Psi = rad(130), rad(60)
+  local function dls(a) -- plain-Lua DLS99 (a in rad)
+    local ad = fd.deg(a)
+    return 1.58 * 2.13 * math.cos(rad(2.13 * ad - 7.2)), 1.92 - 1.55 * math.cos(rad(2.04 * ad - 9.82))
+  end
+  local function avg(weight) -- 4 x composite Simpson on [0, 1/4]
+    local N, s = 4000, 0
+    for i = 0, N do
+      local t = 0.25 * i / N
+      local c = math.cos(2 * pi * t)
+      local phi = Phi / 2 * math.sin(2 * pi * t)
+      local dcl, cd = dls(pi / 2 - Psi * c)
+      local f = (dcl + cd) * weight(phi) * 2 * pi * c
+      s = s + f * ((i == 0 or i == N) and 1 or (i % 2 == 1 and 4 or 2))
+    end
+    return 4 * s * 0.25 / N / 3
+  end
+  local K1 = 1.2 * 2.5e-3 ^ 2 * 0.8e-3 * 0.513
+  local Kb = 1.2 * 2.5e-3 ^ 4 * 0.8e-3 * ins.r3 ^ 3
+  local n = 212
+  -- 5e-6: near reversal the inflow flips the lift (a kink inside the half
+  -- stroke) that the 48-point stroke average resolves to about 1e-6
+  T.rel(lin.numeric.Zw, -0.5 * K1 * Phi * n * avg(function() return 1 end), 5e-6, "Zw")
+  T.rel(lin.numeric.Lp, -0.5 * Kb * Phi * n * avg(function(p) return math.cos(p) ^ 2 end), 5e-6, "Lp")
+  T.rel(lin.numeric.Mq, -0.5 * Kb * Phi * n * avg(function(p) return math.sin(p) ^ 2 end), 5e-6, "Mq")
+end)
+
 test("trim: lift = weight, against the closed form for n and Phi", function()
   local ins = drosophila()
   local G = ins:derivatives().G
