@@ -284,6 +284,27 @@ test("linearise: Zw, Lp, Mq of the blade elements against their closed forms (we
   T.rel(lin.numeric.Mq, -0.5 * Kb * Phi * n * avg(function(p) return math.sin(p) ^ 2 end), 5e-6, "Mq")
 end)
 
+test("linearise: L_dPhi of the blade elements against its closed form", function()
+  -- L = sum y F_z with y = R r cos(phi_i), F_z ~ Phi_i^2 (Phi_i = Phi +- dPhi):
+  -- d/dPhi_i [Phi_i^2 cos(Phi_i sin(th)/2)] = 2 Phi cos phi - Phi phi sin phi, so
+  -- L_dPhi = 1/4 Kb n^2 Phi <CL w^2 (2 cos phi - phi sin phi)>
+  local ins = drosophila():with{rcp = false}
+  local lin = ins:linearise()
+  local Phi, Psi = rad(130), rad(60)
+  local N, s = 4000, 0
+  for i = 0, N do
+    local t = 0.25 * i / N
+    local c = math.cos(2 * pi * t)
+    local phi = Phi / 2 * math.sin(2 * pi * t)
+    local cl = 0.225 + 1.58 * math.sin(rad(2.13 * (90 - fd.deg(Psi) * c) - 7.2))
+    local f = cl * (2 * pi * c) ^ 2 * (2 * math.cos(phi) - phi * math.sin(phi))
+    s = s + f * ((i == 0 or i == N) and 1 or (i % 2 == 1 and 4 or 2))
+  end
+  local avg = 4 * s * 0.25 / N / 3
+  local Kb = 1.2 * 2.5e-3 ^ 4 * 0.8e-3 * ins.r3 ^ 3
+  T.rel(lin.numeric.L_dPhi, 0.25 * Kb * 212 ^ 2 * Phi * avg, 1e-7)
+end)
+
 test("trim: lift = weight, against the closed form for n and Phi", function()
   local ins = drosophila()
   local G = ins:derivatives().G
