@@ -252,6 +252,19 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
 
   --- flapdyn._classify_mode(mode, states): a name from the dominant variables.
   function flapdyn._classify_mode(mode, states)
+    if type(mode) ~= "table" or type(mode.vector) ~= "table" or type(mode.re) ~= "number"
+       or type(mode.im) ~= "number" then
+      error(("_classify_mode: mode is %s, expected a mode table from flapdyn.modes"):format(tostring(mode)), 2)
+    end
+    if type(states) ~= "table" then
+      error(("_classify_mode: states is %s, expected a table of state names"):format(tostring(states)), 2)
+    end
+    for i, s in ipairs(states) do
+      if type(s) ~= "string" or not (flapdyn.Complex and getmetatable(mode.vector[i]) == getmetatable(flapdyn.complex(0))) then
+        error(("_classify_mode: state %d (%s) or mode.vector[%d] is invalid, expected a name and a complex component"):format(
+          i, tostring(s), i), 2)
+      end
+    end
     local best, order = {}, {}
     for i, s in ipairs(states) do
       local gname = groups[s] or s
@@ -738,9 +751,9 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
   --- sys:direction(name) -> D, p0: dA/dp of a model parameter (A is affine in it), current value.
   function StateSpace.direction(sys, name)
     checksys(sys, "direction")
-    local meta = sys.meta or {}
+    local meta = type(sys.meta) == "table" and sys.meta or {}
     local spec = meta.spec
-    if spec == nil or (meta.kind ~= "hover" and meta.kind ~= "attitude") then
+    if type(spec) ~= "table" or (meta.kind ~= "hover" and meta.kind ~= "attitude") then
       error("direction: the system was not built by flapdyn.hover_model or flapdyn.attitude_model; pass direction = D", 2)
     end
     if not affine[name] then

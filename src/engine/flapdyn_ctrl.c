@@ -394,8 +394,9 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
   free(Rc);
   if (st == FLAPDYN_OK && wr[n - 1] >= 0)
     return flapdyn_fail(err, FLAPDYN_ENOCONV,
-                        "the computed Riccati solution is not stabilising (closed-loop eigenvalue "
-                        "%g%+gi, residual %.3g): the problem is too ill-conditioned; rescale Q and R",
+                        "no stabilising Riccati solution found (closed-loop eigenvalue %g%+gi, "
+                        "residual %.3g): (A, B) may not be stabilisable or (A, Q) not detectable, "
+                        "or the problem is too ill-conditioned (rescale Q and R)",
                         wr[n - 1], wi[n - 1], *resid);
   return st;
 }
