@@ -79,11 +79,14 @@ local function sandbox_on()
   os.execute = function(c) if c == nil then return false end return nil, "exit", 127 end
   io.popen = function() return nil, "fuzz: io.popen disabled" end
   os.remove = function(n)
-    if type(n) == "string" and n:find("/", 1, true) then return nil, "fuzz: remove outside cwd" end
+    if type(n) == "string" and n:find("/", 1, true) and not n:match("^/tmp/") then
+      return nil, "fuzz: remove outside cwd"
+    end
     return real.remove(n)
   end
   os.rename = function(a, b)
-    if type(a) == "string" and type(b) == "string" and (a .. b):find("/", 1, true) then
+    local function outside(x) return type(x) == "string" and x:find("/", 1, true) and not x:match("^/tmp/") end
+    if outside(a) or outside(b) then
       return nil, "fuzz: rename outside cwd"
     end
     return real.rename(a, b)
@@ -120,6 +123,10 @@ local EXCLUDE = {
 -- Targets (found by name pattern) whose size-like arguments are capped so a
 -- legitimate call cannot take long; see `cap` in gen_number.
 local ITERATION_BUDGET = 20000000 -- Lua VM instructions per top-level call
+-- CPU seconds a single target may use in one run; a target past it is no
+-- longer picked (legitimately expensive calls, e.g. a wingbeat-resolved
+-- Floquet analysis, would otherwise eat the run).  Listed in the report.
+local TARGET_CPU = tonumber(os.getenv("FUZZ_TARGET_CPU")) or 1.5
 
 ------------------------------------------------------------------ discovery
 local targets, target_by_name = {}, {}
@@ -600,6 +607,7 @@ local function make_args(t)
 end
 
 call_target = function(t, nested)
+  if (t.cpu or 0) > TARGET_CPU then t.throttled = true; return end
   local args = make_args(t)
   if LOG and not nested then stderr:write(("[%d] %s\n"):format(stats.calls + 1, describe_call(t, args))) end
   t.calls = t.calls + 1
@@ -607,6 +615,7 @@ call_target = function(t, nested)
   local t0, kb0 = real.clock(), real.collect("count")
   local res = table.pack(pcall(t.fn, table.unpack(args, 1, args.n)))
   local dt = real.clock() - t0
+  t.cpu = (t.cpu or 0) + dt
   local big = real.collect("count") - kb0 > 8192 -- > 8 MiB: keep nothing, collect
   if big then
     t.big = (t.big or 0) + 1
@@ -662,7 +671,7 @@ local function replay_corpus()
     local ok, e = chunk ~= nil, err
     if chunk then
       sandbox_on()
-      ok, e = pcall(chunk, flapdyn)
+      ok, e = pcall(chunk, flapdyn, real)
       sandbox_off()
     end
     if not ok then
@@ -721,6 +730,34 @@ local function seed_objects()
     {"StateSpace:feedback", function() return sys(), flapdyn.matrix(3, 6, 0.01) end},
     {"StateSpace:feedback", function() return sys(), {k1 = 0.1, k4 = 0.2} end},
     {"StateSpace:modes", function() return sys(), {threshold = 0.3} end},
+    {"StateSpace:sweep", function() return sys(), {gains = {k2 = {-1, 0, 5}}} end},
+    {"StateSpace:sweep", function() return sys(), {gains = {k1 = {-1, 0, 3}, k4 = {values = {0, 1}}}} end},
+    {"StateSpace:transitions", function() return sys(), {gain = "k4", from = -1, to = 0, n = 20} end},
+    {"StateSpace:place", function() return sys(), {-1, -2, -3, -4, -5, -6} end},
+    {"StateSpace:lqr", function() return sys(), {} end},
+    {"StateSpace:lsim", function() return sys(), function(t) return {0, 0, 0} end, {0, 0.1, 0.2} end},
+    {"StateSpace:initial", function() return sys(), {1, 0, 0, 0, 0, 0}, 0.5 end},
+    {"StateSpace:step", function() return sys() end},
+    {"StateSpace:delay_roots", function() return sys(), flapdyn.matrix(3, 6, -0.01), 0.01 end},
+    {"StateSpace:delay_margin", function() return sys(), flapdyn.matrix(3, 6, -0.01) end},
+    {"flapdyn.ode", function() return function(t, x) return {-x[1]} end, {1}, 0.5, {n = 5} end},
+    {"flapdyn.insect", function() return "paper" end},
+    {"flapdyn.insect", function() return "drosophila" end},
+    {"Insect:with", function() return flapdyn.insect "paper", {mass = 1.1e-6} end},
+    {"Insect:linearize", function() return flapdyn.insect "paper" end},
+    {"Insect:trim", function() return flapdyn.insect "paper" end},
+    {"Insect:loads", function() return flapdyn.insect "paper" end},
+    {"flapdyn.simulate", function() return {body = flapdyn.insect "paper", omega0 = {1, 0, 0}, t = 0.05, n = 6} end},
+    {"flapdyn.simulate_batch", function() return {body = flapdyn.insect "paper", x0 = flapdyn.matrix(3, 6, 0.1), t = 0.02} end},
+    {"flapdyn.monte_carlo", function() return {body = flapdyn.insect "paper", runs = 3, t = 0.02} end},
+    {"flapdyn.attitude_model", function() return "paper" end},
+    {"flapdyn.hover_model", function() return "paper" end},
+    {"flapdyn.stroke_factors", function() return {Phi = 2.27, Psi_a = 1.05} end},
+    {"flapdyn.lyap", function() return {{-1, 0}, {0, -2}}, {{1, 0}, {0, 1}} end},
+    {"flapdyn.expm", function() return {{0, 1}, {-1, 0}} end},
+    {"flapdyn.json_encode", function() return {a = {1, 2, 3}, b = "x"} end},
+    {"flapdyn.json_decode", function() return '{"a": [1, 2, {"b": null}], "c": "\\u00e9"}' end},
+    {"flapdyn.params", function() return {"fuzz", n = {3, "count"}}, {"n=4", "--csv"} end},
   }
   local extra = rawget(_G, "FUZZ_GOOD") -- a corpus file may add more
   if type(extra) == "table" then for _, g in ipairs(extra) do good[#good + 1] = g end end
@@ -755,10 +792,13 @@ local function seed_objects()
           lists = {{n = 1, t.class.samples[1]}, {n = 2, t.class.samples[1], {}}}
         end
         for _, a in ipairs(lists) do
+          if (t.cpu or 0) > TARGET_CPU / 3 then break end -- an expensive target: enough seeds
           local function go()
+            local c0 = real.clock()
             real.sethook(budget_hook, "", ITERATION_BUDGET)
             local res = table.pack(pcall(t.fn, table.unpack(a, 1, a.n)))
             real.sethook()
+            t.cpu = (t.cpu or 0) + real.clock() - c0
             return res
           end
           if LOG then stderr:write("[seed] " .. describe_call(t, a) .. "\n") end
@@ -788,6 +828,11 @@ local mem_peak = 0
 sandbox_on()
 for i = 1, ITER do
   local t = targets[rint(#targets)]
+  for _ = 1, 20 do
+    if (t.cpu or 0) <= TARGET_CPU then break end
+    t.throttled = true
+    t = targets[rint(#targets)]
+  end
   real.sethook(budget_hook, "", ITERATION_BUDGET)
   local ok, e = pcall(call_target, t, false)
   real.sethook()
@@ -824,7 +869,7 @@ local raw, never, slow = {}, {}, {}
 for _, t in ipairs(targets) do
   if t.raw > 0 then raw[#raw + 1] = t end
   if t.calls > 0 and t.ok == 0 then never[#never + 1] = t.name end
-  if t.slow > 0 or t.budget > 0 then slow[#slow + 1] = t end
+  if t.slow > 0 or t.budget > 0 or t.throttled then slow[#slow + 1] = t end
 end
 if #raw > 0 and not VERBOSE then
   say(("fuzz: note: %d targets raised raw Lua errors on some bad input (FUZZ_VERBOSE=1 lists them)\n")
@@ -839,11 +884,18 @@ end
 if #slow > 0 then
   say("fuzz: note: slow calls (> 1 s CPU) or instruction budget hits:\n")
   for _, t in ipairs(slow) do
-    say(("  %-28s slow %d, budget %d, max %.2f s: %s\n"):format(t.name, t.slow, t.budget, t.maxt,
-      t.slow_example or t.budget_example or ""))
+    say(("  %-28s slow %d, budget %d, max %.2f s%s: %s\n"):format(t.name, t.slow, t.budget, t.maxt,
+      t.throttled and (", throttled after %d calls"):format(t.calls) or "",
+      (t.slow_example or t.budget_example or ""):sub(1, 160)))
   end
 end
 if VERBOSE then
+  local bycpu = {}
+  for _, t in ipairs(targets) do bycpu[#bycpu + 1] = t end
+  table.sort(bycpu, function(a, b) return (a.cpu or 0) > (b.cpu or 0) end)
+  say("fuzz: most CPU:")
+  for i = 1, math.min(12, #bycpu) do say((" %s %.1fs/%d"):format(bycpu[i].name, bycpu[i].cpu or 0, bycpu[i].calls)) end
+  say("\n")
   say("fuzz: never returned normally: " .. table.concat(never, ", ") .. "\n")
   for _, t in ipairs(targets) do
     say(("  %-28s calls %6d ok %6d err %6d max %.3f s\n"):format(t.name, t.calls, t.ok, t.errs, t.maxt))
