@@ -30,9 +30,15 @@
 
 /* ------------------------------------------------------------ small eig */
 
+#if defined(__GNUC__)
+#define FD_ALWAYS_INLINE __attribute__((always_inline))
+#else
+#define FD_ALWAYS_INLINE
+#endif
+
 #define A_(i, j) a[(i) * n + (j)]
 
-static void balance(size_t n, double *a) {
+static inline FD_ALWAYS_INLINE void balance(size_t n, double *a) {
   const double radix = 2.0, sqrdx = 4.0;
   int last = 0;
   for (int sweep = 0; !last && sweep < 100; sweep++) {
@@ -67,7 +73,7 @@ static void balance(size_t n, double *a) {
 }
 
 /* Householder reduction to upper Hessenberg form (similarity). */
-static void hessenberg(size_t n, double *a) {
+static inline FD_ALWAYS_INLINE void hessenberg(size_t n, double *a) {
   double v[FLAPDYN_SMALL_EIG_MAXN];
   for (size_t k = 0; k + 2 < n; k++) {
     double scale = 0;
@@ -103,7 +109,7 @@ static void hessenberg(size_t n, double *a) {
 static double sign_(double a, double b) { return b >= 0 ? fabs(a) : -fabs(a); }
 
 /* Eigenvalues of an upper Hessenberg matrix (EISPACK hqr). */
-static int hqr(int n, double *a, double *wr, double *wi) {
+static inline FD_ALWAYS_INLINE int hqr(int n, double *a, double *wr, double *wi) {
 #define H(i, j) a[(i) * n + (j)]
   int nn, m, l, k, j, its, i, mmin;
   double z = 0, y, x, w, v, u, t, s, r = 0, q = 0, p = 0, anorm = 0;
@@ -244,6 +250,14 @@ static void eig2(double a, double b, double c, double d, double *wr, double *wi)
   }
 }
 
+/* The same, specialised by the compiler for n = 4 (the roll/yaw block of
+   Eq. 9): constant strides and bounds. */
+static int small_eig4(double *a, double *wr, double *wi) {
+  balance(4, a);
+  hessenberg(4, a);
+  return hqr(4, a, wr, wi);
+}
+
 int flapdyn_small_eig(size_t n, double *a, double *wr, double *wi) {
   if (n == 0 || n > FLAPDYN_SMALL_EIG_MAXN) return FLAPDYN_EINVAL;
   for (size_t i = 0; i < n * n; i++)
@@ -257,6 +271,7 @@ int flapdyn_small_eig(size_t n, double *a, double *wr, double *wi) {
     eig2(a[0], a[1], a[2], a[3], wr, wi);
     return FLAPDYN_OK;
   }
+  if (n == 4) return small_eig4(a, wr, wi);
   balance(n, a);
   hessenberg(n, a);
   return hqr((int)n, a, wr, wi);
