@@ -1045,6 +1045,107 @@ See flapdyn(1).]]
     if not ok then error(s, 2) end
     return s
   end
+  -- ------------------------------------------------------------ reading
+
+  -- cells of one CSV record: {text, quoted}
+  local function csv_cells(rec)
+    local cells, pos, n = {}, 1, #rec
+    while true do
+      if rec:sub(pos, pos) == '"' then
+        local buf, i = {}, pos + 1
+        while true do
+          local q = rec:find('"', i, true)
+          if not q then return nil, "unterminated quote" end
+          buf[#buf + 1] = rec:sub(i, q - 1)
+          if rec:sub(q + 1, q + 1) == '"' then buf[#buf + 1] = '"'; i = q + 2
+          else pos = q + 1; break end
+        end
+        cells[#cells + 1] = {table.concat(buf), true}
+        local c = rec:sub(pos, pos)
+        if c == "" then break end
+        if c ~= "," then return nil, "text after a closing quote" end
+        pos = pos + 1
+      else
+        local c = rec:find(",", pos, true)
+        cells[#cells + 1] = {rec:sub(pos, (c or n + 1) - 1), false}
+        if not c then break end
+        pos = c + 1
+      end
+    end
+    return cells
+  end
+
+  local function csv_value(cell)
+    local t, quoted = cell[1], cell[2]
+    if quoted then return t end
+    if t == "" then return nil end
+    if t == "true" then return true elseif t == "false" then return false end
+    if t == "nan" then return 0 / 0 elseif t == "inf" then return math.huge
+    elseif t == "-inf" then return -math.huge end
+    local x = tonumber(t)
+    if x ~= nil and t:match("^[-+]?[%d.]") then return x end
+    return t
+  end
+
+  function flapdyn.read_result(path)
+    if type(path) ~= "string" then
+      error(("flapdyn.read_result: path is %s, expected a file name"):format(showv(path)), 2)
+    end
+    local f, ferr = io.open(path, "rb")
+    if not f then error(("flapdyn.read_result: cannot open '%s': %s"):format(path, tostring(ferr)), 2) end
+    local text = f:read("a")
+    f:close()
+    if text == nil then error(("flapdyn.read_result: cannot read '%s' (a directory?)"):format(path), 2) end
+    if text:match("^%s*{") then
+      local ok, d = pcall(decode, text)
+      if not ok then error(("flapdyn.read_result: %s: %s"):format(path, tostring(d)), 2) end
+      if type(d) ~= "table" or type(d.columns) ~= "table" or type(d.rows) ~= "table" then
+        error(("flapdyn.read_result: %s is not a flapdyn result (no columns/rows)"):format(path), 2)
+      end
+      return d
+    end
+    local recs = csv_records(text)
+    local r = {columns = setmetatable({}, ARRAY), units = setmetatable({}, ARRAY),
+      rows = setmetatable({}, ARRAY)}
+    local k, unitline = 1, nil
+    while recs[k] and recs[k]:sub(1, 1) == "#" do
+      local rec = recs[k]
+      local si_, sn, run = rec:match("^# shard (%d+)/(%d+) run (%x+)$")
+      if not si_ then si_, sn = rec:match("^# shard (%d+)/(%d+)$") end
+      if si_ then
+        r.shard = {i = math.tointeger(tonumber(si_)), n = math.tointeger(tonumber(sn)), run = run}
+      end
+      if rec:match("^# units: ") then unitline = rec:sub(10) end
+      k = k + 1
+    end
+    if not recs[k] then error(("flapdyn.read_result: %s has no CSV header line"):format(path), 2) end
+    local hdr, herr = csv_cells(recs[k])
+    if not hdr then error(("flapdyn.read_result: %s: header: %s"):format(path, herr), 2) end
+    local colset = {}
+    for j, c in ipairs(hdr) do r.columns[j] = c[1]; r.units[j] = ""; colset[c[1]] = j end
+    if unitline then  -- "a=1/s b=N m s": a new entry starts at a column name and '='
+      local cur
+      for tok in unitline:gmatch("%S+") do
+        local name, u = tok:match("^([^=]+)=(.*)$")
+        if name and colset[name] then cur = colset[name]; r.units[cur] = u
+        elseif cur then r.units[cur] = r.units[cur] .. " " .. tok end
+      end
+    end
+    local ncol = #r.columns
+    for i = k + 1, #recs do
+      local cells, cerr = csv_cells(recs[i])
+      if not cells then error(("flapdyn.read_result: %s: record %d: %s"):format(path, i, cerr), 2) end
+      if #cells ~= ncol then
+        error(("flapdyn.read_result: %s: record %d has %d fields, expected %d"):format(path, i, #cells, ncol), 2)
+      end
+      local row = setmetatable({}, ARRAY)
+      for j = 1, ncol do row[j] = csv_value(cells[j]) end
+      array_len[row] = ncol
+      r.rows[#r.rows + 1] = row
+    end
+    return r
+  end
+
   function flapdyn.json_decode(s)
     local ok, v = pcall(decode, s)
     if not ok then error(v, 2) end
@@ -1338,6 +1439,12 @@ flapdyn.item_seed(p_or_seed, k) -> integer
   A random seed for item k, from p.seed (or an integer) and k only (so the
   same in every sharding): splitmix64, 53 bits, never 0.  Use as
   math.randomseed(flapdyn.item_seed(p, k)).]==])
+  doc(flapdyn.read_result, "flapdyn.read_result", [==[
+flapdyn.read_result(path) -> {name =, columns =, units =, rows =, shard =, ...}
+  Read back a result written by flapdyn.emit or flapdyn merge (CSV or JSON):
+  columns and units as lists, rows as lists of values (CSV: numbers, true/
+  false, nan/inf, empty = nil, anything else -- or quoted -- a string).
+  For sums and histograms over a merged Monte Carlo.]==])
   doc(flapdyn.json_encode, "flapdyn.json_encode", [==[
 flapdyn.json_encode(v [, indent]) -> string
   JSON text of v (tables with keys 1..n are arrays, others objects with

@@ -408,3 +408,37 @@ test("p changed by hand or faked is a clear error", function()
   local fake = setmetatable({seed = 1}, flapdyn.Params)
   T.err("p was not made by flapdyn.params", flapdyn.emit, fake, {name = "a", columns = {"x"}, rows = {}})
 end)
+
+test("read_result: what emit writes reads back exactly (CSV and JSON)", function()
+  local d = tmpdir()
+  local rows = {{1, 0.1, "a,b", true, -1 / 0}, {2, 1 / 3, 'q"t\nnew', false, 1 / 0},
+    {3, -0.0, "c", nil, 5e-324}, {4, 2 ^ 60, " padded ", true, 0 / 0}}
+  local res = {name = "rt", columns = {"k", "x", "s", "b", "y"},
+    units = {x = "N m s", y = "1/s"}, rows = rows}
+  for _, fmt in ipairs {"--csv", "--json"} do
+    local p = parse {fmt, "-o", d, "-q", "--shard", "1/1"}
+    flapdyn.emit(p, res)
+    local r = flapdyn.read_result(d .. "/rt.shard-1-of-1." .. fmt:sub(3))
+    T.eq(r.columns[3], "s"); T.eq(r.units[2], "N m s"); T.eq(r.units[5], "1/s"); T.eq(r.units[1], "")
+    T.eq(r.shard.i, 1); T.eq(r.shard.n, 1)
+    T.eq(#r.rows, 4)
+    for i = 1, 4 do
+      for j = 1, 4 do
+        if fmt == "--csv" or j ~= 5 then T.eq(r.rows[i][j], rows[i][j], ("%s [%d][%d]"):format(fmt, i, j)) end
+      end
+    end
+    T.eq(math.type(r.rows[1][1]), "integer"); T.eq(math.type(r.rows[4][2]), "float")
+    T.eq(1 / r.rows[3][2], -1 / 0, "-0.0 keeps its sign")
+    if fmt == "--csv" then
+      T.eq(r.rows[1][5], -1 / 0); T.eq(r.rows[2][5], 1 / 0); T.eq(r.rows[3][5], 5e-324)
+      T.ok(r.rows[4][5] ~= r.rows[4][5], "nan")
+    else
+      T.eq(r.rows[1][5], nil, "JSON writes inf as null")
+    end
+  end
+  T.err("cannot open", flapdyn.read_result, d .. "/nope.csv")
+  T.err("path is 3", flapdyn.read_result, 3)
+  local f = assert(io.open(d .. "/bad.csv", "wb")); f:write("a,b\n1,2,3\n"); f:close()
+  T.err("record 2 has 3 fields, expected 2", flapdyn.read_result, d .. "/bad.csv")
+  os.execute("rm -rf " .. d)
+end)
