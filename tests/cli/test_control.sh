@@ -37,4 +37,21 @@ if command -v octave-cli >/dev/null 2>&1; then
   for pair in "-14.046 167.172" "-77.557 343.694" "-3.725 179.442"; do check_out "octave eig $pair" "$pair"; done
   if grep -q "states = {'p', 'q', 'r', 'phi', 'theta', 'psi'};" "$TMP/att.m"; then ok; else bad "export octave: state names"; fi
 fi
+# Ctrl-C stops a threaded engine batch (sys:lqr_batch of 1e5 Riccati
+# equations, several seconds of work) with "interrupted!" and status 130
+"$FD" -e 'local sys = flapdyn.insect("paper"):attitude_model()
+  local Q, R = flapdyn.matrix(100000, 6, 1), flapdyn.matrix(100000, 3, 1)
+  io.stderr:write("computing\n"); sys:lqr_batch{Q = Q, R = R}; print("finished")' >"$OUT" 2>"$ERR" </dev/null &
+pid=$!
+i=0; while [ $i -lt 200 ] && ! grep -q computing "$ERR" 2>/dev/null; do sleep 0.1; i=$((i + 1)); done
+sleep 0.3
+kill -INT $pid
+i=0; while kill -0 $pid 2>/dev/null && [ $i -lt 200 ]; do sleep 0.1; i=$((i + 1)); done
+if kill -0 $pid 2>/dev/null; then kill -9 $pid; bad "lqr_batch: SIGINT did not stop it within 20 s"
+else
+  wait $pid; ST=$?
+  check_status "lqr_batch interrupted" 130
+  check_err "lqr_batch says interrupted" "interrupted!"
+  check_no_out "lqr_batch stopped before finishing" "finished"
+fi
 finish test_control
