@@ -233,15 +233,25 @@ static size_t breakpoints(double Psi_a, const flapdyn_aero *a, double *bp, size_
   return nb;
 }
 
+static int factors(double Phi, double Psi_a, const flapdyn_aero *aero, flapdyn_factors *G,
+                   flapdyn_err *err);
+
 int flapdyn_stroke_factors(double Phi, double Psi_a, const flapdyn_aero *aero,
                            flapdyn_factors *G, flapdyn_err *err) {
+  gsl_set_error_handler_off(); /* GSL's default handler aborts; we return codes */
+  return factors(Phi, Psi_a, aero, G, err);
+}
+
+/* The work of flapdyn_stroke_factors; the GSL handler is already off (batch
+   threads call this, so that no thread writes GSL's global handler). */
+static int factors(double Phi, double Psi_a, const flapdyn_aero *aero, flapdyn_factors *G,
+                   flapdyn_err *err) {
   if (!(isfinite(Phi) && Phi > 0 && Phi < 2 * M_PI))
     return flapdyn_fail(err, FLAPDYN_EINVAL, "stroke factors: Phi is %g rad, expected (0, 2 pi)", Phi);
   if (!(isfinite(Psi_a) && Psi_a >= 0 && Psi_a <= M_PI / 2))
     return flapdyn_fail(err, FLAPDYN_EINVAL, "stroke factors: Psi_a is %g rad, expected [0, pi/2]",
                         Psi_a);
   if (aero == NULL || G == NULL) return flapdyn_fail(err, FLAPDYN_EINVAL, "stroke factors: NULL");
-  gsl_set_error_handler_off(); /* GSL's default handler aborts; we return codes */
   enum { LIMIT = 4 * FLAPDYN_AERO_MAXPTS + 200 };
   double bp[3 * FLAPDYN_AERO_MAXPTS + 4];
   size_t nb = breakpoints(Psi_a, aero, bp, sizeof bp / sizeof *bp);
@@ -353,7 +363,7 @@ static void *batch_chunk(void *vp) {
     int st = r3follows ? flapdyn_beta_chord(s.r1, s.r2, NULL, NULL, &s.r3, &ch->err) : FLAPDYN_OK;
     if (st == FLAPDYN_OK) st = flapdyn_insect_check(&s, &ch->err);
     if (st == FLAPDYN_OK && (s.Phi != gPhi || s.Psi_a != gPsi)) {
-      st = flapdyn_stroke_factors(s.Phi, s.Psi_a, &s.aero, &G, &ch->err);
+      st = factors(s.Phi, s.Psi_a, &s.aero, &G, &ch->err);
       gPhi = s.Phi;
       gPsi = s.Psi_a;
     }
