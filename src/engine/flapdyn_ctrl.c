@@ -521,7 +521,8 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
     for (size_t k = 0; k < j; k++) rep += sr[k] == sr[j] && si[k] == si[j];
     for (size_t i = 0; i < n; i++) {
       zc s = 0;
-      for (size_t k = 0; k < m; k++) s += S[(j * n + i) * m + k] * (k == rep % m ? 1.0 : 0.1 / (double)(k + 1));
+      for (size_t k = 0; k < m; k++) /* distinct combinations for distinct poles */
+        s += S[(j * n + i) * m + k] * (k == rep % m ? 1.0 : 0.5 * cos(1.7 * (double)(j + 1) * (double)(k + 1)));
       X[i * n + j] = s;
     }
     if (si[j] < 0)
