@@ -21,11 +21,22 @@
 static int fmt_double(char *buf, size_t n, double x) {
   if (isnan(x)) return snprintf(buf, n, "nan");
   if (isinf(x)) return snprintf(buf, n, x > 0 ? "inf" : "-inf");
-  int len = 0;
-  for (int prec = 15; prec <= 17; prec++) {
-    len = snprintf(buf, n, "%.*g", prec, x);
-    if (strtod(buf, NULL) == x) break;
+  /* the first of 15, 16, 17 digits that round-trips.  16 is tried first:
+     if 15 digits round-trip so do 16, and if 16 fail so do 15 -- except at
+     a power of two, whose rounding interval is narrower below, so there 15
+     is tried as well.  Two conversions for almost every number. */
+  char b15[40];
+  int len = snprintf(buf, n, "%.16g", x);
+  int ok16 = strtod(buf, NULL) == x, e;
+  if (ok16 || frexp(x, &e) == 0.5 || frexp(x, &e) == -0.5) {
+    int l15 = snprintf(b15, sizeof b15, "%.15g", x);
+    if (strtod(b15, NULL) == x && l15 < (int)n) {
+      memcpy(buf, b15, (size_t)l15 + 1);
+      len = l15;
+      ok16 = 1;
+    }
   }
+  if (!ok16) len = snprintf(buf, n, "%.17g", x);
   if (strpbrk(buf, ".eE") == NULL && len + 2 < (int)n) {
     buf[len++] = '.';
     buf[len++] = '0';

@@ -339,6 +339,13 @@ test("C and Lua implementations agree (fmtnum, sha256)", function()
   for _, x in ipairs {0.0, -0.0, 1 / 0, -1 / 0, 0 / 0, 3, -7, math.mininteger, 1e300 * 10} do
     T.eq(batch.fmtnum(x), batch.fmtnum_lua(x))
   end
+  -- powers of two (an asymmetric rounding interval) and their neighbours
+  for k = -1074, 1023 do
+    for _, x in ipairs {2.0 ^ k, -(2.0 ^ k), 2.0 ^ k * (1 + 2 ^ -52), 2.0 ^ k * (1 - 2 ^ -53)} do
+      T.eq(batch.fmtnum(x), batch.fmtnum_lua(x), "2^" .. k)
+    end
+  end
+  T.eq(batch.fmtnum(2.0 ^ -645), "6.84940421565126e-195")   -- 15 digits, not 17
   for n = 0, 200, 7 do
     local s = {}
     for i = 1, n do s[i] = string.char(math.random(0, 255)) end
