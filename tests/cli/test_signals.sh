@@ -25,6 +25,15 @@ function long_job()
   end
   while true do end
 end
+-- long_sweep(): eigenvalue sweeps of the paper's attitude model over a
+-- 500 x 500 gain grid (C, all cores), one after another; the interrupt lands
+-- inside a sweep almost always.  Falls back to long_job.
+function long_sweep()
+  local ok, sys = pcall(function() return flapdyn.insect("paper"):attitude_model() end)
+  if not (ok and sys.sweep) then return long_job() end
+  io.stderr:write("sweeping\n")
+  while true do sys:sweep {gains = {k1 = {-1, 0, 500}, k4 = {-1, 0, 500}}} end
+end
 function short_job()
   if core._rot3 then
     local X = core._rot3(model, {1, 0, 0, 0, 0, 0}, {0, 0.01, 0.02}, {})
@@ -102,6 +111,23 @@ if wait_for "$ERR" computing; then
 else
   bad "-e never started computing"; sed 's/^/  | /' "$ERR" >&2; kill -9 $pid 2>/dev/null
 fi
+
+# a gain sweep (threaded C) under -e
+"$FD" -e 'dofile(os.getenv("LONG_LUA")); io.stderr:write("computing\n"); long_sweep(); print("finished")' \
+  >"$OUT" 2>"$ERR" </dev/null &
+pid=$!
+if wait_for "$ERR" computing; then
+  sleep 1
+  kill -INT $pid
+  stop_within $pid
+  if [ "$ST" = hang ]; then bad "-e sweep: SIGINT did not stop the sweep"
+  else
+    check_status "-e sweep interrupted" 130
+    check_err "-e sweep says interrupted" "interrupted!"
+  fi
+else
+  bad "-e sweep never started"; sed 's/^/  | /' "$ERR" >&2; kill -9 $pid 2>/dev/null
+fi
 unset LONG_LUA
 
 # ---------------------------------------------------------------- 2. REPL
@@ -138,6 +164,10 @@ send "long_job()\r"
 after 700
 send "\003"
 check "a second long job is interrupted too" "interrupted!.*> $"
+send "long_sweep()\r"
+after 1000
+send "\003"
+check "a long sweep is interrupted" "interrupted!.*> $"
 send "print('still alive')\r"
 check "REPL alive after two interrupts" "still alive\r\n> $"
 send "os.exit(0)\r"
