@@ -186,10 +186,16 @@ return function(flapdyn)
     return {mass = m, s_cg = sbar, I_long = Il, I_lat = Ilat, I_vert = Iv, parts = parts}
   end
 
-  local function copy(t, deep)
+  -- copy a table (deep: nested tables too; cycles are kept as cycles)
+  local function copy(t, deep, seen)
     if type(t) ~= "table" then return t end
+    seen = seen or {}
+    if seen[t] then return seen[t] end
     local c = {}
-    for k, v in pairs(t) do c[k] = deep and type(v) == "table" and copy(v, true) or v end
+    seen[t] = c
+    for k, v in pairs(t) do
+      if deep and type(v) == "table" then c[k] = copy(v, true, seen) else c[k] = v end
+    end
     return c
   end
 
