@@ -27,6 +27,10 @@ function flapdyn.doc(fn, name, text)
   by_name[name] = e
   return fn
 end
+flapdyn.doc(flapdyn.doc, "flapdyn.doc", [[
+flapdyn.doc(fn, name, text) -> fn
+  Register documentation so that help(fn) and help(name) print `text`.
+  name is "flapdyn.x" for a function, "Type:method" for a method.]])
 
 -- Method tables of C types, so Lua modules can add methods.
 flapdyn.Matrix = core._methods.Matrix

@@ -10,8 +10,16 @@ local parts = {
   {"gain_study.lua", "Sec. V.B: gains at which the modes turn oscillatory"},
   {"fig3.lua", "Fig. 3: passive body rotation"},
 }
+-- all.lua has no parameters of its own: --help lists the common options,
+-- --quick and -q are passed on to every part.
+local p = flapdyn.params {}
 local extra = {}
-for i = 1, #arg do extra[#extra + 1] = arg[i] end
+if p.quick then extra[#extra + 1] = "--quick" end
+if p.quiet then extra[#extra + 1] = "-q" end
+if p.csv or p.json or p.out or p.shard then
+  io.stderr:write("flapdyn: all.lua prints the tables as text; run each script for --csv, --json, -o\n")
+  os.exit(2)
+end
 for _, part in ipairs(parts) do
   local path = here .. "/" .. part[1]
   local f = io.open(path)

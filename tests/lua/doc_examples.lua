@@ -50,7 +50,11 @@ local function run_lua(code, where)
   end}, {__index = io})
   local chunk, err = load(code, "=" .. where, "t", env)
   if not chunk then return false, err end
+  -- library code (help, pretty-printers) writes through the real io.write
+  local real_write = io.write
+  io.write = env.io.write
   local ok, e = xpcall(chunk, debug.traceback)
+  io.write = real_write
   if not ok then return false, where .. ": " .. tostring(e) end
   local text = table.concat(out, "\n")
   local pos = 1
