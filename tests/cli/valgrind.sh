@@ -55,10 +55,21 @@ sys:modes():csv()
 help(flapdyn.eig)
 help()
 flapdyn.repl.complete("flapdyn.ei")
-if flapdyn.insect then ok, bug = pcall(flapdyn.insect, "paper"); print(ok and bug or "insect: " .. tostring(bug)) end
-if flapdyn.insect then pcall(function() local b = flapdyn.insect("paper"); print(b:hover_model()); print(b:attitude_model():modes()) end) end
-if flapdyn.simulate then print(pcall(flapdyn.simulate, sys, {t_end = 0.05})) end
-if flapdyn.simulate then print(pcall(flapdyn.simulate, sys, {t_end = 0.05, input = function() error("callback fails") end})) end
+ins = flapdyn.insect and flapdyn.insect("paper")
+ins
+att = ins and ins:attitude_model()
+att and att:modes()
+att and att.feedback and att:feedback{k2 = -1e-4, k4 = -1e-4, k6 = -1e-4}:modes()
+att and att.sweep and att:sweep{gains = {k4 = {-1, 0, 50}}}
+att and att.lqr and att:lqr{}
+hov = ins and ins.hover_model and ins:hover_model()
+hov and hov:eig()
+flapdyn.simulate and flapdyn.simulate{body = ins, omega0 = {1, 0, 0}, t = 0.05, n = 11}:final()
+flapdyn.simulate and pcall(flapdyn.simulate, {body = ins, omega0 = {1, 0, 0}, t = 0.05, law = function() error("law fails") end})
+flapdyn.ode and flapdyn.ode(function(t, x) return {-x[1]} end, {1}, 1, {n = 5}):final()
+flapdyn.ode and pcall(flapdyn.ode, function(t, x) return {x[1] ^ 2} end, {1}, 2)
+flapdyn.monte_carlo and flapdyn.monte_carlo{body = ins, runs = 8, t = 0.02}
+flapdyn.json_encode and flapdyn.json_decode(flapdyn.json_encode{a = {1, 2}, b = "x"})
 t = {} for i = 1, 2000 do t[i] = flapdyn.complex(i, -i) end
 collectgarbage()
 print("session done")
