@@ -7,8 +7,20 @@ return function(flapdyn, t)
     k1 = {0, "roll-rate gain k1", unit = "rad/(rad/s)"},
     k3 = {0, "pitch-rate gain k3", unit = "rad/(rad/s)"},
     k5 = {0, "yaw-rate gain k5", unit = "rad/(rad/s)"},
+    model = {"typed", "'typed' (Eq. 1 and Tables 3-4 as printed, typed into attitude_typed.lua) or an insect preset (paper, drosophila) through ins:attitude_model()"},
   }
-  local sys = t.build(flapdyn):feedback {k1 = p.k1, k2 = p.k, k3 = p.k3, k4 = p.k, k5 = p.k5, k6 = p.k}
+  local open_loop
+  if p.model == "typed" then
+    open_loop = t.build(flapdyn)
+  else
+    local ok, ins = pcall(flapdyn.insect, p.model)
+    if not ok then
+      io.stderr:write("flapdyn: model=", p.model, ": ", tostring(ins), "\n")
+      os.exit(2)
+    end
+    open_loop = ins:attitude_model()
+  end
+  local sys = open_loop:feedback {k1 = p.k1, k2 = p.k, k3 = p.k3, k4 = p.k, k5 = p.k5, k6 = p.k}
   local modes = sys:modes()
   local columns, units = {"mode", "re", "im"}, {"", "1/s", "1/s"}
   for _, s in ipairs(modes.states) do
