@@ -302,6 +302,30 @@ if core._lsim then
   end)
 end
 
+if flapdyn.insect and flapdyn.StateSpace.sweep then
+  test("public sweeps: a grid too large is refused before allocation", function()
+    local sys = flapdyn.insect("paper"):attitude_model()
+    T.err("too many points", sys.sweep, sys, {gains = {k1 = {-1, 0, 10000}, k4 = {-1, 0, 10000}}})
+    T.err("too many points", sys.sweep, sys, {gains = {k1 = {-1, 0, 1000}, k2 = {-1, 0, 1000}, k4 = {-1, 0, 1000}}})
+  end)
+end
+if flapdyn.ode then
+  test("public trajectories: absurd output point counts are refused, naming n", function()
+    T.err("n is 1099511627776", flapdyn.ode, function(t, x) return {-x[1]} end, {1}, 1, {n = 1 << 40})
+    T.err("n is", flapdyn.ode, function(t, x) return {-x[1]} end, {1}, 1, {n = 0})
+  end)
+end
+if flapdyn.simulate and flapdyn.insect then
+  test("public simulate/monte_carlo: absurd sizes are refused, naming the field", function()
+    local ins = flapdyn.insect("paper")
+    T.err("n is 1099511627776", flapdyn.simulate, {body = ins, omega0 = {1, 0, 0}, t = 1, n = 1 << 40})
+    if flapdyn.monte_carlo then
+      T.err("runs is 1099511627776", flapdyn.monte_carlo, {body = ins, runs = 1 << 40, t = 0.01})
+      T.err("runs is -1", flapdyn.monte_carlo, {body = ins, runs = -1, t = 0.01})
+    end
+  end)
+end
+
 test("faults: list of fault tests that could not run (for the report)", function()
   if #skipped > 0 then io.stderr:write("test_faults: skipped: " .. table.concat(skipped, "; ") .. "\n") end
 end)
