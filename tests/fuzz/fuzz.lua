@@ -758,7 +758,30 @@ local function seed_objects()
     {"flapdyn.json_encode", function() return {a = {1, 2, 3}, b = "x"} end},
     {"flapdyn.json_decode", function() return '{"a": [1, 2, {"b": null}], "c": "\\u00e9"}' end},
     {"flapdyn.params", function() return {"fuzz", n = {3, "count"}}, {"n=4", "--csv"} end},
+    {"flapdyn.insect", function() -- a full description table (the validator)
+      local d = flapdyn.insect("paper")._desc
+      local t = {}
+      for k, v in pairs(d) do t[k] = v end
+      return t
+    end},
   }
+  -- structured inputs for the script-parameter parser: a rich spec and
+  -- argument vectors built from its option vocabulary
+  local pspec = function()
+    return {"fuzz script", n = {3, "count", min = 1, max = 100}, x = {1.5, "a length", unit = "m"},
+      mode = {"a", "mode", choices = {"a", "b"}}, list = {{1, 2, 3}, "values"}, flag = {false, "a flag"},
+      name = {"x", "a name", type = "string"}}
+  end
+  local ARGV = {"--csv", "--json", "-o", "out_dir", "--quick", "--shard", "1/2", "3/2", "0/0", "-1/2",
+    "--seed", "7", "-7", "1e999", "-q", "n=5", "n=0", "n=1e9", "n=abc", "x=2.5", "x=nan", "x=inf",
+    "mode=b", "mode=c", "list=1,2,3", "list=1:10:5", "list=1:10:0", "list=", "flag=true", "flag=maybe",
+    "name=", "=", "==", "n", "--", "-", "--nope", "unknown=1"}
+  for _ = 1, 12 do
+    local argv = {}
+    for i = 1, rint(6) - 1 do argv[i] = pick(ARGV) end
+    good[#good + 1] = {"flapdyn.params", function() return pspec(), argv end}
+    good[#good + 1] = {"flapdyn.parse_params", function() return pspec(), argv, "fuzz" end}
+  end
   local extra = rawget(_G, "FUZZ_GOOD") -- a corpus file may add more
   if type(extra) == "table" then for _, g in ipairs(extra) do good[#good + 1] = g end end
   for _, g in ipairs(good) do
