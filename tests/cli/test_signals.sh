@@ -34,6 +34,13 @@ function long_sweep()
   io.stderr:write("sweeping\n")
   while true do sys:sweep {gains = {k1 = {-1, 0, 500}, k4 = {-1, 0, 500}}} end
 end
+-- long_law(): a 3-DOF simulation whose feedback law is a Lua function
+-- (engine -> trampoline -> Lua on every step); Ctrl-C lands inside the law.
+function long_law()
+  if not (flapdyn.simulate and flapdyn.insect) then return long_job() end
+  return flapdyn.simulate {body = flapdyn.insect("paper"), omega0 = {1, 0, 0}, t = 1e6, hmax = 1e-4,
+    law = function(t, x) return {0, 0, 0} end}
+end
 function short_job()
   if core._rot3 then
     local X = core._rot3(model, {1, 0, 0, 0, 0, 0}, {0, 0.01, 0.02}, {})
@@ -164,6 +171,10 @@ send "long_job()\r"
 after 700
 send "\003"
 check "a second long job is interrupted too" "interrupted!.*> $"
+send "long_law()\r"
+after 1000
+send "\003"
+check "a simulation with a Lua feedback law is interrupted" "interrupted!.*> $"
 send "long_sweep()\r"
 after 1000
 send "\003"
