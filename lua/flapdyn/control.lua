@@ -634,14 +634,18 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     local data = os.tmpname()
     local f = assert(io.open(data, "w"))
     local re, im = res.re, res.im
-    for j = 1, res.npoints do
-      local p = res:point(j)
-      local rr, ii = re:row(j), im:row(j)
-      local c = p[res.names[1]]
-      if res.log and res.log[1] then c = math.log(math.abs(c), 10) end
-      for k = 1, res.n do f:write(num(rr[k]), " ", num(ii[k]), " ", num(c), "\n") end
-    end
+    -- pcall: an error (broken result, Ctrl-C) must not leave the data file behind
+    local wok, werr = pcall(function()
+      for j = 1, res.npoints do
+        local p = res:point(j)
+        local rr, ii = re:row(j), im:row(j)
+        local c = p[res.names[1]]
+        if res.log and res.log[1] then c = math.log(math.abs(c), 10) end
+        for k = 1, res.n do f:write(num(rr[k]), " ", num(ii[k]), " ", num(c), "\n") end
+      end
+    end)
     f:close()
+    if not wok then os.remove(data); error(werr, 0) end
     local out = file and (file .. ".tmp") or os.tmpname()
     local script = os.tmpname()
     local s = assert(io.open(script, "w"))

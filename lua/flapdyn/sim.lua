@@ -310,6 +310,9 @@ return function(flapdyn)
     local out = {}
     local tmpout = file and fmt("%s.tmp-%04x%04x", file, math.random(0, 0xffff), math.random(0, 0xffff))
       or os.tmpname()
+    -- os.tmpname() creates the file; gnuplot creates it again, so remove it
+    -- now: an argument error below must not leave an empty /tmp/lua_* behind
+    if not file then os.remove(tmpout) end
     if term == "svg" then out[#out + 1] = fmt("set terminal svg size %d,%d dynamic enhanced font 'Helvetica,12'", w, h)
     elseif term == "png" then out[#out + 1] = fmt("set terminal pngcairo size %d,%d enhanced", w, h)
     else out[#out + 1] = fmt("set terminal dumb size %d,%d", w, h) end
