@@ -888,6 +888,22 @@ say(("fuzz: %d calls (seed %d) over %d targets in %d classes, %.1f s CPU: %d ret
   .. " peak Lua heap %.0f MiB\n"):format(stats.calls, SEED, #targets, #class_list, elapsed, stats.ok,
   stats.errs, stats.budget, stats.nonstring, ncorpus, corpus_failed, mem_peak / 1024))
 
+-- temporaries left in the scratch directory (cwd) mean a writer lost track of
+-- its file on an error: "nothing half-written"
+do
+  local p = real.popen("ls -A 2>/dev/null")
+  local n, example = 0, nil
+  if p then
+    for f in p:lines() do
+      if f:find("%.tmp") then n = n + 1; example = example or f end
+    end
+    p:close()
+  end
+  if n > 0 then
+    say(("fuzz: note: %d temporary files left in the scratch directory, e.g. %q\n"):format(n, example))
+  end
+end
+
 local raw, never, slow = {}, {}, {}
 for _, t in ipairs(targets) do
   if t.raw > 0 then raw[#raw + 1] = t end
