@@ -657,6 +657,12 @@ local function run_startup(w)
     if c.err then both(("- %s failed: `%s`"):format(c.name, (c.err:gsub("\n", " | ")))) end
   end
   both("- timing: " .. method)
+  do -- how much of the start-up is compiling the embedded Lua library
+    local o = capture(FD .. " -e " .. q("package.cpath = os.getenv('BENCH_TOOLS') .. '/?.so;' .. package.cpath") ..
+      " " .. B("w4_parse.lua"))
+    local line = o:match("compile [^\n]*")
+    if line then both("- start-up share (bench/w4_parse.lua, in flapdyn): " .. line) end
+  end
   both("- fraction of peak: not meaningful (one 6x6 eigen-analysis, ~2 kflop, is ~20 ns of a process start)")
   both("- commands:")
   for _, c in ipairs(list) do both(("  - %s: `%s`"):format(c.name, c.cmd)) end
