@@ -765,6 +765,50 @@ local function seed_objects()
       return t
     end},
   }
+  -- the raw C entry points (flapdyn.core._*): most of the C argument
+  -- handling is here, so mutation starts from calls that work
+  local c = "flapdyn.core."
+  local E3 = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}
+  local D3 = {{-1, 0, 0}, {0, -1, 0}, {0, 0, -1}}
+  local pack = function() return flapdyn.insect("paper")._pack end
+  local B6 = function() return flapdyn.matrix {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}} end
+  local rot = function() return {I = E3, D = D3, G = E3, K = flapdyn.matrix(3, 6, -0.01)} end
+  local more = {
+    {c .. "_rot3", function() return rot(), {1, 0, 0, 0, 0, 0}, {0, 0.05, 0.1}, {} end},
+    {c .. "_rot3", function() local m = rot(); m.law = function(t, x) return {0, 0, 0} end; m.delay = 0.01
+      return m, {1, 0, 0, 0.1, 0, 0}, {0, 0.05}, {method = "rk4", h = 0.01} end},
+    {c .. "_rot3_batch", function() return rot(), flapdyn.matrix(4, 6, 0.1), 0, 0.05, {}, 2, 0.02 end},
+    {c .. "_ode", function() return function(t, x) return {-x[1], x[1]} end, {1, 0}, {0, 0.5, 1}, {} end},
+    {c .. "_lsim", function() return A6, flapdyn.matrix(6, 3, 0.1), {1, 0, 0, 0, 0, 0}, {0, 0.1, 0.2},
+      flapdyn.matrix(3, 3, 0.5), true end},
+    {c .. "_care", function() return A6, B6(), flapdyn.eye(6), flapdyn.eye(3), 2 end},
+    {c .. "_care_batch", function() return A6, B6(), flapdyn.matrix(2, 6, 1),
+      flapdyn.matrix(2, 3, 1), 2, 2 end},
+    {c .. "_sweep", function() return A6, {flapdyn.matrix(6, 6, 0.01)}, {{0, 1, 2}}, 2, false end},
+    {c .. "_transitions", function() return {{0, 1}, {-1, -1}}, {{0, 0}, {0, -1}}, {0, 1, 2, 3, 4}, 1e-12 end},
+    {c .. "_pbh", function() return A6, flapdyn.matrix(6, 3, 0.1), 1e-9 end},
+    {c .. "_place", function() return A6, B6(), {-1, -2, -3, -4, -5, -6}, 20 end},
+    {c .. "_delay_roots", function() return {{0, 1}, {-1, 0}}, {{0, 0}, {0, -0.5}}, 0.1, 10, 4 end},
+    {c .. "_delay_margin", function() return {{0, 1}, {-1, -1}}, {{0, 0}, {-0.5, 0}}, 2, 10 end},
+    {c .. "_monodromy", function() return function(t) return {0, 1, -1 - 0.1 * math.cos(t), 0} end, 2,
+      2 * math.pi, {} end},
+    {c .. "_uniform", function() return 7, 5, -1, 1 end},
+    {c .. "_horizon", function() return A6 end},
+    {c .. "_insect_derivs", function() return pack() end},
+    {c .. "_stroke_factors", function() return 2.27, 1.05, pack() end},
+    {c .. "_aero_eval", function() return 0.5, pack() end},
+    {c .. "_bem_loads", function() return pack(), {0, 0, 0, 0, 0, 0}, {0, 0, 0}, 0.001 end},
+    {c .. "_bem_trim", function() return pack(), "n" end},
+    {c .. "_beta_chord", function() return 0.5, 0.55 end},
+  }
+  for _, g in ipairs(more) do
+    local t = target_by_name[g[1]]
+    if t then
+      local okb, a = pcall(function() return table.pack(g[2]()) end)
+      if okb and pcall(t.fn, table.unpack(a, 1, a.n)) then t.good[#t.good + 1] = a
+      elseif VERBOSE then stderr:write("fuzz: good seed for " .. g[1] .. " failed\n") end
+    end
+  end
   -- structured inputs for the script-parameter parser: a rich spec and
   -- argument vectors built from its option vocabulary
   local pspec = function()
