@@ -229,6 +229,21 @@ if care then
     T.err("positive definite", care, M {{1}}, M {{1}}, M {{1}}, M {{0}})
     T.err("positive definite", care, M {{1}}, M {{1}}, M {{1}}, M {{-1}})
   end)
+  test("control entry points read optional arguments after table conversions", function()
+    -- tables converted to matrices are pushed on the stack; an optional
+    -- argument read afterwards must not see them (it did: "number expected,
+    -- got flapdyn.Matrix")
+    if core._sweep then
+      local re = core._sweep({{0, 1}, {-4, -0.4}}, {{{0, 0}, {0, 0}}}, {{0}})
+      T.near(re[1][1], -0.2, 1e-12) -- -0.2 +- i sqrt(3.96)
+    end
+    if core._place then
+      local K = core._place({{0, 1}, {0, 0}}, {{0}, {1}}, {-1, -2})
+      -- closed form: A + B K = [[0, 1], [k1, k2]] has poles -1, -2 => k1 = -2, k2 = -3
+      T.near(K[1][1], -2, 1e-9)
+      T.near(K[1][2], -3, 1e-9)
+    end
+  end)
   test("CARE accepts tables of rows as well as matrices", function()
     local ok, P = pcall(care, {{1}}, {{1}}, {{1}}, {{1}})
     T.ok(ok, "care with tables failed: " .. tostring(P))
