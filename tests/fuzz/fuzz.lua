@@ -23,7 +23,9 @@
 --
 -- Environment: FUZZ_LOG=1 prints every call to stderr before making it (the
 -- last line before a crash is the culprit); FUZZ_VERBOSE=1 prints per-target
--- statistics and the raw-Lua-error findings in full.
+-- statistics and the raw-Lua-error findings in full; FUZZ_ONLY=PATTERN (a Lua
+-- pattern) calls only the targets whose names match, e.g. FUZZ_ONLY=Insect
+-- to focus on one module (seeding and callbacks still see everything).
 local ITER = tonumber(arg and arg[1]) or 10000
 local SEED = tonumber(arg and arg[2]) or 12345
 local script_dir = (arg and arg[0] or ""):match("^(.*)/[^/]*$") or "."
@@ -890,15 +892,22 @@ local ok_seed, seed_err = pcall(seed_objects)
 sandbox_off()
 if not ok_seed then stderr:write("fuzz: seeding failed: " .. tostring(seed_err) .. "\n") end
 if #targets == 0 then stderr:write("fuzz: no targets found\n"); os.exit(1) end
+local ONLY = os.getenv("FUZZ_ONLY")
+local pickable = targets
+if ONLY and ONLY ~= "" then
+  pickable = {}
+  for _, t in ipairs(targets) do if t.name:find(ONLY) then pickable[#pickable + 1] = t end end
+  if #pickable == 0 then stderr:write("fuzz: no target matches FUZZ_ONLY=" .. ONLY .. "\n"); os.exit(1) end
+end
 
 local mem_peak = 0
 sandbox_on()
 for i = 1, ITER do
-  local t = targets[rint(#targets)]
+  local t = pickable[rint(#pickable)]
   for _ = 1, 20 do
     if (t.cpu or 0) <= TARGET_CPU then break end
     t.throttled = true
-    t = targets[rint(#targets)]
+    t = pickable[rint(#pickable)]
   end
   real.sethook(budget_hook, "", ITERATION_BUDGET)
   local ok, e = pcall(call_target, t, false)
