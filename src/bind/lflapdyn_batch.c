@@ -49,13 +49,20 @@ static int fmt_double(char *buf, size_t n, double x) {
 static int fmt_number(lua_State *L, int idx, char *buf, size_t n, const char *nonfinite) {
   if (lua_isinteger(L, idx)) return snprintf(buf, n, LUA_INTEGER_FMT, (LUAI_UACINT)lua_tointeger(L, idx));
   double x = (double)lua_tonumber(L, idx);
-  if (nonfinite != NULL && !isfinite(x)) return snprintf(buf, n, "%s", nonfinite);
+  if (nonfinite != NULL && !isfinite(x)) {
+    int k = snprintf(buf, n, "%s", nonfinite); /* may truncate: never report more than buf holds */
+    return k < (int)n ? k : (int)n - 1;
+  }
   return fmt_double(buf, n, x);
 }
 
 static int l_fmtnum(lua_State *L) {
   luaL_checktype(L, 1, LUA_TNUMBER);
   const char *nonfinite = luaL_optstring(L, 2, NULL);
+  if (nonfinite != NULL && !lua_isinteger(L, 1) && !isfinite(lua_tonumber(L, 1))) {
+    lua_pushvalue(L, 2); /* the replacement text, whatever its length */
+    return 1;
+  }
   char buf[64];
   int len = fmt_number(L, 1, buf, sizeof buf, nonfinite);
   lua_pushlstring(L, buf, (size_t)len);
