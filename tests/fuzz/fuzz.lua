@@ -531,7 +531,9 @@ local function mutate(args)
       local t = {}
       for k, x in next, v do t[k] = x end
       local ks = sorted_keys(t)
-      if #ks > 0 and chance(0.7) then
+      if chance(0.15) and #vocabulary > 0 then -- an extra, possibly unknown, option
+        t[pick(vocabulary)] = gen(2)
+      elseif #ks > 0 and chance(0.7) then
         t[pick(ks)] = gen(2)
       elseif #t > 0 then
         t[rint(#t)] = gen(2)
