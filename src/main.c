@@ -41,6 +41,8 @@
 struct flapdyn_embedded {
   const char *name, *path, *src;
   size_t len;
+  const char *bc; /* the same module precompiled at build time */
+  size_t bclen;
 };
 extern const struct flapdyn_embedded flapdyn_embedded[];
 
@@ -320,7 +322,13 @@ static int search_embedded(lua_State *L) {
   for (const struct flapdyn_embedded *e = flapdyn_embedded; e->name != NULL; e++) {
     if (strcmp(e->name, name) == 0) {
       lua_pushfstring(L, "@%s", e->path);
-      if (luaL_loadbuffer(L, e->src, e->len, lua_tostring(L, -1)) != LUA_OK)
+      /* bytecode first (faster start-up); the source if this Lua refuses it */
+      if (luaL_loadbufferx(L, e->bc, e->bclen, lua_tostring(L, -1), "b") == LUA_OK) {
+        lua_pushstring(L, e->path);
+        return 2;
+      }
+      lua_pop(L, 1);
+      if (luaL_loadbufferx(L, e->src, e->len, lua_tostring(L, -1), "t") != LUA_OK)
         return luaL_error(L, "error loading embedded module '%s':\n\t%s", name,
                           lua_tostring(L, -1));
       lua_pushstring(L, e->path);
