@@ -43,8 +43,18 @@ flapdyn.eig(M [, values_only]) -> values, vectors
 
   --- Units: SI and radians inside; conversions only at the edges.
   local pi = math.pi
-  function flapdyn.rad(deg) return deg * pi / 180 end
-  function flapdyn.deg(rad) return rad * 180 / pi end
+  function flapdyn.rad(deg)
+    if type(deg) ~= "number" then
+      error(("rad: argument is a %s, expected a number of degrees"):format(type(deg)), 2)
+    end
+    return deg * pi / 180
+  end
+  function flapdyn.deg(rad)
+    if type(rad) ~= "number" then
+      error(("deg: argument is a %s, expected a number of radians"):format(type(rad)), 2)
+    end
+    return rad * 180 / pi
+  end
   doc(flapdyn.rad, "flapdyn.rad", "flapdyn.rad(x)\n  x degrees in radians (flapdyn.rad(180) == math.pi).")
   doc(flapdyn.deg, "flapdyn.deg", "flapdyn.deg(x)\n  x radians in degrees (flapdyn.deg(math.pi) == 180).")
 

@@ -822,7 +822,14 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     if sys._B == nil then error("place: the system has no inputs (B is missing)", 2) end
     if type(poles) ~= "table" then error(("place: poles is a %s, expected a table of %d numbers or complex numbers"):format(type(poles), sys.n), 2) end
     opts = opts or {}
-    local K, achieved, cond = core._place(sys._A, sys._B, poles, opts.maxiter or 50)
+    if type(opts) ~= "table" then
+      error(("place: options are a %s, expected a table {maxiter = n}"):format(type(opts)), 2)
+    end
+    local maxiter = opts.maxiter or 50
+    if math.type(maxiter) ~= "integer" or maxiter < 1 or maxiter > 10000 then
+      error(("place: maxiter is %s, expected an integer in 1..10000"):format(tostring(maxiter)), 2)
+    end
+    local K, achieved, cond = core._place(sys._A, sys._B, poles, maxiter)
     return K, {poles = achieved, cond = cond}
   end
 

@@ -22,6 +22,13 @@ flapdyn._docs, flapdyn._docs_by_name = docs, by_name
 
 --- flapdyn.doc(fn_or_nil, name, text): register documentation.
 function flapdyn.doc(fn, name, text)
+  if type(name) ~= "string" or name == "" then
+    error(("flapdyn.doc: name is %s, expected a non-empty string"):format(
+      type(name) == "string" and "''" or ("a " .. type(name))), 2)
+  end
+  if type(text) ~= "string" then
+    error(("flapdyn.doc: text is a %s, expected a string"):format(type(text)), 2)
+  end
   local e = {name = name, text = text}
   if fn ~= nil then docs[fn] = e end
   by_name[name] = e

@@ -154,8 +154,17 @@ return function(flapdyn)
   local ln2 = math.log(2)
 
   --- flapdyn.modes(A_or_sys [, opts]) -> Modes
+  local MODE_OPTS = {threshold = true, states = true}
   function flapdyn.modes(A, opts)
     opts = opts or {}
+    if type(opts) ~= "table" then
+      error(("modes: options are a %s, expected a table {threshold =, states =}"):format(type(opts)), 2)
+    end
+    for k in pairs(opts) do
+      if not MODE_OPTS[k] then
+        error(("modes: unknown option '%s', expected threshold or states"):format(tostring(k)), 2)
+      end
+    end
     local states, A_m = nil, A
     if getmetatable(A) == StateSpace then states, A_m = A.states, A._A end
     states = states or opts.states

@@ -182,3 +182,17 @@ test("feedback is A + B K", function()
   local v = cl:eig(true)   -- s^2 + 3 s + 2: -2, -1
   T.near(v[1].re, -2, 1e-14); T.near(v[2].re, -1, 1e-14)
 end)
+
+test("option and argument checks of modes, rad/deg, doc", function()
+  T.err("modes: options are a number", flapdyn.modes, f.eye(2), 4)
+  T.err("modes: unknown option 'bogus'", flapdyn.modes, f.eye(2), {bogus = 1})
+  T.err("threshold is 2, expected a number in [0, 1]", flapdyn.modes, f.eye(2), {threshold = 2})
+  T.err("rad: argument is a string", f.rad, "x")
+  T.err("deg: argument is a nil", f.deg)
+  T.near(f.rad(180), math.pi, 1e-15); T.near(f.deg(math.pi / 2), 90, 1e-13)
+  T.err("flapdyn.doc: name is a number", f.doc, print, 3, "x")
+  T.err("flapdyn.doc: text is a nil", f.doc, print, "x")
+  local s = f.ss {A = {{0, 1}, {0, 0}}, B = {{0}, {1}}}
+  T.err("place: options are a string", s.place, s, {-1, -2}, "x")
+  T.err("place: maxiter is 0", s.place, s, {-1, -2}, {maxiter = 0})
+end)
