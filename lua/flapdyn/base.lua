@@ -58,6 +58,39 @@ flapdyn.eig(M [, values_only]) -> values, vectors
   doc(flapdyn.rad, "flapdyn.rad", "flapdyn.rad(x)\n  x degrees in radians (flapdyn.rad(180) == math.pi).")
   doc(flapdyn.deg, "flapdyn.deg", "flapdyn.deg(x)\n  x radians in degrees (flapdyn.deg(math.pi) == 180).")
 
+  --- flapdyn._write_atomic(path, text) -> true | nil, message
+  --- Write text to a temporary file beside path, then rename it onto path,
+  --- so a reader (or a run killed half-way) never sees half a file.  Any error
+  --- raised meanwhile (Ctrl-C's "interrupted!" included) removes the
+  --- temporary before it propagates.  Shared by every writer of the library.
+  function flapdyn._write_atomic(path, text)
+    if type(path) ~= "string" or path == "" or path:find("\0", 1, true) then
+      return nil, ("file name is %s, expected a non-empty string without NUL bytes"):format(
+        type(path) == "string" and ("%q"):format(path) or ("a " .. type(path)))
+    end
+    if type(text) ~= "string" then return nil, "text to write is a " .. type(text) end
+    local tmp = ("%s.tmp-%s"):format(path, (tostring({}):match("0x(%x+)") or tostring(os.time())))
+    local f, err
+    local ok, perr = pcall(function()
+      f, err = io.open(tmp, "wb")
+      if not f then return end
+      local wok, werr = f:write(text)
+      local cok, cerr = f:close()
+      f = nil
+      if not wok or not cok then err = werr or cerr; os.remove(tmp); return end
+      local rok, rerr = os.rename(tmp, path)
+      if not rok then err = rerr; os.remove(tmp); return end
+      err = false
+    end)
+    if not ok then
+      if f then pcall(f.close, f) end
+      os.remove(tmp)
+      error(perr, 0)
+    end
+    if err then return nil, err end
+    return true
+  end
+
   --- flapdyn.check(cond, fmt, ...): raise a formatted error at the caller's caller.
   function flapdyn._argerror(fname, argname, value, expected, level)
     local v = type(value) == "string" and ("'" .. value .. "'") or tostring(value)

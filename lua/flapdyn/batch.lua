@@ -909,17 +909,7 @@ See flapdyn(1).]]
   end
 
   -- Write text to path atomically (temporary name in the same directory, then rename).
-  local function write_atomic(path, text)
-    local tmp = ("%s.tmp.%s"):format(path, tostring({}):match("0x(%x+)") or tostring(os.time()))
-    local f, err = io.open(tmp, "wb")
-    if not f then return nil, err end
-    local ok, werr = f:write(text)
-    local cok, cerr = f:close()
-    if not ok or not cok then os.remove(tmp); return nil, werr or cerr end
-    local rok, rerr = os.rename(tmp, path)
-    if not rok then os.remove(tmp); return nil, rerr end
-    return true
-  end
+  local write_atomic = flapdyn._write_atomic
   M.write_atomic = write_atomic
 
   local function ensure_dir(dir)

@@ -293,18 +293,9 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     if type(path) ~= "string" or path == "" then
       error(("%s: file is %s, expected a file name"):format(fname, tostring(path)), 3)
     end
-    local tmp = path .. ".tmp" .. tostring(os.time()) .. tostring(math.random(1e6))
-    local f, e = io.open(tmp, "w")
-    if not f then error(("%s: cannot write '%s': %s"):format(fname, path, e), 3) end
-    -- pcall: a raised error (bad text, Ctrl-C) must not leave the temporary behind
-    local pok, ok, e2 = pcall(f.write, f, text)
-    if not pok then ok, e2 = nil, ok end
-    local cok, ce = f:close()
-    if not (ok and cok) then os.remove(tmp); error(("%s: writing '%s': %s"):format(fname, path, tostring(e2 or ce)), 3) end
-    local r, e3 = os.rename(tmp, path)
-    if not r then os.remove(tmp); error(("%s: cannot write '%s': %s"):format(fname, path, e3), 3) end
+    local ok, err = flapdyn._write_atomic(path, text)
+    if not ok then error(("%s: cannot write '%s': %s"):format(fname, path, tostring(err)), 3) end
   end
-  flapdyn._atomic_write = flapdyn._atomic_write or atomic_write
 
   local function num(x) return ("%.17g"):format(x) end
 

@@ -196,3 +196,27 @@ test("option and argument checks of modes, rad/deg, doc", function()
   T.err("place: options are a string", s.place, s, {-1, -2}, "x")
   T.err("place: maxiter is 0", s.place, s, {-1, -2}, {maxiter = 0})
 end)
+
+test("atomic writes: content, NUL names, no temporary left on an error", function()
+  local dir = os.tmpname(); os.remove(dir); os.execute("mkdir -p " .. dir)
+  local path = dir .. "/out.csv"
+  T.ok(f._write_atomic(path, "a,b\n1,2\n"))
+  local fh = io.open(path); T.eq(fh:read("a"), "a,b\n1,2\n"); fh:close()
+  local ok, err = f._write_atomic(dir .. "/x\0y", "z")
+  T.eq(ok, nil); T.ok(err:find("without NUL bytes", 1, true))
+  -- an error raised while writing (as Ctrl-C's "interrupted!" would be)
+  local real_open = io.open
+  io.open = function(name, mode)
+    local h = real_open(name, mode)
+    return setmetatable({}, {__index = {
+      write = function() error("interrupted!") end,
+      close = function() return h:close() end}})
+  end
+  local pok, perr = pcall(f._write_atomic, dir .. "/half.csv", "data")
+  io.open = real_open
+  T.eq(pok, false); T.ok(tostring(perr):find("interrupted!", 1, true))
+  local p = io.popen("ls -A " .. dir)
+  local listing = p:read("a"); p:close()
+  T.eq(listing, "out.csv\n")   -- neither half.csv nor a temporary
+  os.execute("rm -rf " .. dir)
+end)
