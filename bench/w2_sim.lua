@@ -2,7 +2,8 @@
 -- (the equations, inputs, tolerances and checksum are written out in
 -- bench/w2_sim.py).  Model: inertia I (Eq. 1, Ixz entries negative),
 -- D = diag(Lp, Mq, Nr), control torques G, gains K (Eq. 9) with
--- k2 = k4 = k6 = -1e-4; Dormand-Prince 8 (rk8pd), rtol 1e-9, atol 1e-12.
+-- k2 = k4 = k6 = -1e-4; Dormand-Prince 8 (method lockstep: DOP853 over
+-- groups of runs; or rk8pd per run), rtol 1e-9, atol 1e-12.
 -- usage: flapdyn w2_sim.lua X0.csv S1[,S2...] [threads]
 -- Prints sub<S> = the checksum of the first S runs, and nfev = the mean
 -- right-hand-side evaluations per run (13 per accepted step of rk8pd).
@@ -26,6 +27,10 @@ local X0 = flapdyn.matrix(rows)
 local N = #rows
 
 local run, api
+-- lockstep: groups of runs sharing one DOP853 step (12 evaluations per
+-- step); FLAPDYN_W2_METHOD=rk8pd measures the per-run GSL path
+local method = os.getenv("FLAPDYN_W2_METHOD") or "lockstep"
+local per_step = method == "lockstep" and 12 or 13
 if flapdyn.simulate_batch then
   -- the user's call: the paper insect (Eq. 1, Tables 3-4) as the body
   local body = B.paper
@@ -36,7 +41,7 @@ if flapdyn.simulate_batch then
   api = "simulate_batch"
   run = function(x0, b)
     return flapdyn.simulate_batch {body = b or body, x0 = x0, t = 1, K = {k2 = k, k4 = k, k6 = k},
-      form = "euler", method = "rk8pd", rtol = 1e-9, atol = 1e-12, threads = threads}
+      form = "euler", method = method, rtol = 1e-9, atol = 1e-12, threads = threads}
   end
   -- an Insect body may be refused (its derivatives() carries the stroke
   -- factors in a field G, which simulate_batch reads as the control-torque
@@ -67,7 +72,7 @@ for i = 1, N do
   per[i] = s
   sum = sum + s
 end
-local extra = {api = api, model = "paper", threads = threads == 0 and "all" or threads}
+local extra = {api = api, method = method, model = "paper", threads = threads == 0 and "all" or threads}
 for _, s in ipairs(subs) do
   local acc = 0
   for i = 1, math.min(s, N) do acc = acc + per[i] end
@@ -77,6 +82,6 @@ local steps = res.steps
 if steps then
   local tot = 0
   for i = 1, N do local s = steps[i]; tot = tot + (type(s) == "number" and s or s[1]) end
-  extra.nfev = ("%.1f"):format(13 * tot / N)
+  extra.nfev = ("%.1f"):format(per_step * tot / N)
 end
 B.result(N, t, sum, extra)

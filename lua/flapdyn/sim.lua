@@ -846,7 +846,17 @@ return function(flapdyn)
     local frac = spec.settle_frac or 0.02
     if not isnum(frac) or frac <= 0 or frac >= 1 then argerr(fname, "settle_frac", frac, "a fraction in (0, 1)") end
     local t0 = spec.t0 or 0
-    local Xf, pk, se, ns = call(fname, core._rot3_batch, m, M0, t0, t0 + T, ode_opts(spec), th, frac)
+    local Xf, pk, se, ns
+    if spec.method == "lockstep" then -- groups of runs sharing one DOP853 step (flapdyn_lockstep.h)
+      if m.form ~= "euler" then argerr(fname, "form", m.form, "'euler' with method = 'lockstep'") end
+      if m.cmin or (m.delay or 0) > 0 or m.torque or (spec.h or 0) > 0 or (spec.hmax or 0) > 0 or spec.max_steps then
+        uerror(fname .. ": method = 'lockstep' takes a gain matrix K (and c0) only: no saturation, delay, torque, h, hmax or max_steps")
+      end
+      Xf, pk, se, ns = call(fname, core._rot3_lockstep, m, M0, t0, t0 + T,
+        {atol = spec.atol, rtol = spec.rtol}, th, frac)
+    else
+      Xf, pk, se, ns = call(fname, core._rot3_batch, m, M0, t0, t0 + T, ode_opts(spec), th, frac)
+    end
     local res = setmetatable({x0 = M0, final = Xf, peak = pk, settle = se:col(1), steps = ns:col(1),
       t = T, form = m.form, settle_frac = frac}, Batch)
     local N = #res.settle

@@ -17,6 +17,7 @@
 #include "flapdyn_delay.h"
 #include "flapdyn_expm.h"
 #include "flapdyn_floquet.h"
+#include "flapdyn_lockstep.h"
 #include "flapdyn_ode.h"
 #include "flapdyn_rot.h"
 #include "flapdyn_wingbeat.h"
@@ -474,6 +475,42 @@ static int l_rot3_batch(lua_State *L) {
   return 4;
 }
 
+/* _rot3_lockstep(model, X0 (N x 6), t0, t1, opts, threads, settle_frac)
+   -> as _rot3_batch, by the lockstep DOP853 groups (flapdyn_lockstep.h);
+   opts: rtol, atol only (no method) */
+static int l_rot3_lockstep(lua_State *L) {
+  lua_settop(L, 7); /* fixed arity: converted tables are pushed above */
+  flapdyn_rot3 m;
+  law_ctx lc;
+  lfd_matrix *X0 = lfd_tomatrix(L, 2, 0);
+  if (X0->cols != 6)
+    return luaL_error(L, "initial states are %I x %I, expected N x 6 (p, q, r, phi, theta, psi)",
+                      (lua_Integer)X0->rows, (lua_Integer)X0->cols);
+  double t0 = luaL_checknumber(L, 3), t1 = luaL_checknumber(L, 4);
+  flapdyn_ode_opts o;
+  check_opts(L, 5, &o);
+  lua_Integer nth = luaL_optinteger(L, 6, 0);
+  luaL_argcheck(L, nth >= 0 && nth <= 256, 6, "thread count out of range 0..256");
+  double frac = luaL_optnumber(L, 7, 0.02);
+  check_rot3(L, 1, &m, &lc);
+  if (m.law) return luaL_error(L, "a batch runs in C threads and cannot call a feedback "
+                                  "function; give a gain matrix K");
+  size_t N = X0->rows;
+  lfd_matrix *Xf = lfd_newmatrix(L, N, 6);
+  lfd_matrix *pk = lfd_newmatrix(L, N, 3);
+  lfd_matrix *se = lfd_newmatrix(L, N, 1);
+  lfd_matrix *ns = lfd_newmatrix(L, N, 1);
+  flapdyn_err err;
+  flapdyn_progress prog;
+  lfd_progress_ctx pc;
+  lfd_progress_init(L, &prog, &pc, "batch");
+  int st = flapdyn_rot3_lockstep(&m, N, X0->d, t0, t1, o.rtol, o.atol, (int)nth, frac, Xf->d,
+                                 pk->d, se->d, ns->d, &prog, &err);
+  lfd_progress_done(&prog);
+  if (st) return lfd_error(L, st, &err);
+  return 4;
+}
+
 /* _uniform(seed, n, lo, hi) -> Matrix n x 1 */
 static int l_uniform(lua_State *L) {
   lua_Integer seed = luaL_checkinteger(L, 1), n = luaL_checkinteger(L, 2);
@@ -736,6 +773,7 @@ static const luaL_Reg sim_funcs[] = {
   {"_ode", l_ode},
   {"_rot3", l_rot3},
   {"_rot3_batch", l_rot3_batch},
+  {"_rot3_lockstep", l_rot3_lockstep},
   {"_uniform", l_uniform},
   {"_delay_roots", l_delay_roots},
   {"_delay_margin", l_delay_margin},
