@@ -554,7 +554,7 @@ int flapdyn_rot3_lockstep(const flapdyn_rot3 *m, size_t nrun, const double *X0, 
   if (st == FLAPDYN_EINTR) st = flapdyn_fail(err, FLAPDYN_EINTR, "interrupted!");
   else if (st == FLAPDYN_ENONFINITE)
     st = flapdyn_fail(err, st, "run %zu: the state became non-finite at t = %.9g s "
-                      "(ZYX Euler angles are singular at theta = +-90 deg)", b->fail_run + 1, b->fail_t);
+                      "(a blow-up, or theta near +-90 deg where ZYX Euler angles are singular)", b->fail_run + 1, b->fail_t);
   else if (st == FLAPDYN_ESTEP)
     st = flapdyn_fail(err, st, "run %zu: step size underflow at t = %.9g s (rtol = %g, atol = %g)",
                       b->fail_run + 1, b->fail_t, rtol, atol);
