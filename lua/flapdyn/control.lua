@@ -479,7 +479,8 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
   Sweep.__name = "flapdyn.Sweep"
   flapdyn.Sweep = Sweep
 
-  local sweep_known = set {"gains", "params", "K", "layout", "order", "threads", "general"}
+  local sweep_known = set {"gains", "params", "K", "layout", "order", "threads", "general",
+    "stop_on_error"}
 
   function StateSpace.sweep(sys, spec)
     local fname = "sweep"
@@ -546,9 +547,25 @@ ins:hover_model([{l1 =, Lv_sign = "frame"|"paper"}]) -> StateSpace
     if math.type(threads) ~= "integer" or threads < 0 or threads > 256 then
       error(("sweep: threads is %s, expected 0 (all cores) or an integer 1..256"):format(tostring(threads)), 2)
     end
-    local re, im, ab, info = core._sweep(A0, D, V, threads, spec.general)
-    return setmetatable({names = names, values = V, npoints = info.npoints, re = re, im = im,
-      abscissa = ab, info = info, states = sys.states, n = sys.n, system = sys, log = LG}, Sweep)
+    if spec.stop_on_error ~= nil and type(spec.stop_on_error) ~= "boolean" then
+      error(("sweep: stop_on_error is %s, expected a boolean"):format(tostring(spec.stop_on_error)), 2)
+    end
+    local re, im, ab, info = core._sweep(A0, D, V, threads, spec.general, spec.stop_on_error)
+    local res = setmetatable({names = names, values = V, npoints = info.npoints, re = re, im = im,
+      abscissa = ab, info = info, states = sys.states, n = sys.n, system = sys, log = LG,
+      failed = info.failed}, Sweep)
+    -- failed points are a soft failure: recorded with their parameters, NaN
+    -- rows in the result, one warning (stop_on_error = true raises instead)
+    if #res.failed > 0 then
+      for _, f in ipairs(res.failed) do f.params = res:point(f.index) end
+      if not flapdyn.quiet then
+        local first, parts = res.failed[1], {}
+        for _, k in ipairs(names) do parts[#parts + 1] = ("%s=%.6g"):format(k, first.params[k]) end
+        io.stderr:write(("flapdyn: sweep: %d of %d points failed (first: point %d, %s: %s); their eigenvalues are NaN, see result.failed\n")
+          :format(#res.failed, res.npoints, first.index, table.concat(parts, " "), first.error))
+      end
+    end
+    return res
   end
 
   --- res:point(j) -> {name = value, ...} of point j (1-based).

@@ -29,15 +29,17 @@ static void pushcvec(lua_State *L, const double *wr, const double *wi, size_t n)
   }
 }
 
-/* _sweep(A0, {D1..Dk}, {values1..valuesk}, threads, general)
-   -> re (npts x n Matrix), im, abscissa (npts x 1), info */
+/* _sweep(A0, {D1..Dk}, {values1..valuesk}, threads, general, stop_on_error)
+   -> re (npts x n Matrix), im, abscissa (npts x 1), info (info.failed lists
+   the points whose eigenvalues failed: NaN rows, unless stop_on_error) */
 static int l_sweep(lua_State *L) {
-  lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
+  lua_settop(L, 6); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A0 = square(L, 1, "A");
   luaL_checktype(L, 2, LUA_TTABLE);
   luaL_checktype(L, 3, LUA_TTABLE);
   lua_Integer threads = luaL_optinteger(L, 4, 0);
   int general = lua_toboolean(L, 5);
+  int stop_on_error = lua_toboolean(L, 6);
   lua_Integer k = luaL_len(L, 2);
   if (k < 1 || k > FLAPDYN_SWEEP_MAXDIR || luaL_len(L, 3) != k)
     return luaL_error(L, "sweep: %I directions, expected 1..%d with as many value lists", k,
@@ -73,6 +75,9 @@ static int l_sweep(lua_State *L) {
   lfd_matrix *re = lfd_newmatrix(L, npts, s.n);
   lfd_matrix *im = lfd_newmatrix(L, npts, s.n);
   lfd_matrix *ab = lfd_newmatrix(L, npts, 1);
+  int *pst = lua_newuserdatauv(L, npts * sizeof(int), 0); /* per-point status */
+  s.point_status = pst;
+  s.stop_on_error = stop_on_error;
   flapdyn_progress prog;
   lfd_progress_ctx pctx;
   lfd_progress_init(L, &prog, &pctx, "sweep");
@@ -81,7 +86,20 @@ static int l_sweep(lua_State *L) {
   int st = flapdyn_sweep(&s, re->d, im->d, ab->d, &info, &prog, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
-  lua_createtable(L, 0, 5);
+  lua_createtable(L, 0, 6);
+  /* failed points: {{index = j (1-based), error = "..."}, ...} (soft failures) */
+  lua_createtable(L, info.failed < 1000000 ? (int)info.failed : 0, 0);
+  for (size_t j = 0, m = 0; j < npts && m < info.failed; j++)
+    if (pst[j] != FLAPDYN_OK) {
+      lua_createtable(L, 0, 2);
+      lua_pushinteger(L, (lua_Integer)j + 1);
+      lua_setfield(L, -2, "index");
+      lua_pushstring(L, pst[j] == FLAPDYN_ENONFINITE ? "the closed-loop matrix is not finite"
+                                                     : "eigenvalues failed to converge");
+      lua_setfield(L, -2, "error");
+      lua_rawseti(L, -2, (lua_Integer)++m);
+    }
+  lua_setfield(L, -2, "failed");
   lua_pushinteger(L, (lua_Integer)info.npoints);
   lua_setfield(L, -2, "npoints");
   lua_pushinteger(L, (lua_Integer)info.nblocks);
@@ -92,6 +110,7 @@ static int l_sweep(lua_State *L) {
   lua_setfield(L, -2, "threads");
   lua_pushinteger(L, info.fallbacks);
   lua_setfield(L, -2, "fallbacks");
+  lua_remove(L, -2); /* the status buffer, below info */
   return 4;
 }
 

@@ -48,6 +48,9 @@ typedef struct flapdyn_sweep_spec {
   const double *val[FLAPDYN_SWEEP_MAXDIR];  /* grid values of each p_i */
   int threads;                              /* 0: all online cores; else 1..256 */
   int general;                              /* 1: force the dgeev path (for checks) */
+  int stop_on_error;                        /* 1: a failing point fails the sweep */
+  int *point_status;                        /* npoints, may be NULL: per-point status
+                                               (FLAPDYN_OK, or the code of a failed point) */
 } flapdyn_sweep_spec;
 
 /* Block structure found by flapdyn_sweep_blocks: the states split into
@@ -60,6 +63,7 @@ typedef struct flapdyn_sweep_info {
   size_t largest_block;
   int threads_used;
   int fallbacks;           /* points that fell back to dgeev */
+  size_t failed;           /* points whose eigenvalues failed (NaN rows) */
 } flapdyn_sweep_info;
 
 /* Eigenvalues of A(p) for every grid point.  Point index
@@ -67,8 +71,11 @@ typedef struct flapdyn_sweep_info {
    slowest).  Outputs: wr, wi (npoints * n, row j holds the sorted
    eigenvalues of point j), abscissa (npoints: max real part).  info may be
    NULL.  Polls flapdyn_interrupted() (FLAPDYN_EINTR), reports progress from
-   the calling thread.  Errors: EINVAL/EDIM/EDOM on bad specs, ENOMEM,
-   ENONFINITE if a point has a non-finite matrix, ENOCONV. */
+   the calling thread.  Errors: EINVAL/EDIM/EDOM on bad specs, ENOMEM.
+   A point whose matrix is not finite (ENONFINITE) or whose QR iteration does
+   not converge (ENOCONV) gets NaN eigenvalues and abscissa, its code in
+   point_status, and is counted in info->failed; the sweep goes on (a soft
+   failure) unless stop_on_error, when that code is returned. */
 int flapdyn_sweep(const flapdyn_sweep_spec *spec, double *wr, double *wi,
                   double *abscissa, flapdyn_sweep_info *info,
                   const flapdyn_progress *progress, flapdyn_err *err);

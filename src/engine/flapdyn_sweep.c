@@ -477,6 +477,7 @@ typedef struct shared {
   atomic_int status;
   atomic_size_t badpoint;
   atomic_int fallbacks;
+  atomic_size_t nfailed;
 } shared;
 
 static void point_params(const flapdyn_sweep_spec *s, size_t j, double *p) {
@@ -506,11 +507,18 @@ static void run_chunks(shared *sh, work *w, int is_main, const flapdyn_progress 
       point_params(sh->spec, j, p);
       double *wr = sh->wr + j * n, *wi = sh->wi + j * n;
       int st = point_eig(sh->pl, w, p, wr, wi);
-      if (st) {
+      if (sh->spec->point_status) sh->spec->point_status[j] = st;
+      if (st && sh->spec->stop_on_error) {
         int expect = FLAPDYN_OK;
         if (atomic_compare_exchange_strong(&sh->status, &expect, st))
           atomic_store(&sh->badpoint, j);
         return;
+      }
+      if (st) { /* record and go on: NaN row, counted */
+        for (size_t i = 0; i < n; i++) wr[i] = wi[i] = NAN;
+        sh->absc[j] = NAN;
+        atomic_fetch_add(&sh->nfailed, 1);
+        continue;
       }
       double m = wr[n - 1];
       sh->absc[j] = m;
@@ -581,6 +589,7 @@ int flapdyn_sweep(const flapdyn_sweep_spec *s, double *wr, double *wi, double *a
   atomic_init(&sh.status, FLAPDYN_OK);
   atomic_init(&sh.badpoint, 0);
   atomic_init(&sh.fallbacks, 0);
+  atomic_init(&sh.nfailed, 0);
 
   worker_arg *wa = calloc((size_t)nth, sizeof *wa);
   pthread_t *tid = calloc((size_t)nth, sizeof *tid);
@@ -622,6 +631,7 @@ int flapdyn_sweep(const flapdyn_sweep_spec *s, double *wr, double *wi, double *a
     info->largest_block = pl.largest;
     info->threads_used = 1 + nstarted;
     info->fallbacks = fb;
+    info->failed = atomic_load(&sh.nfailed);
   }
   plan_free(&pl);
   if (!ok) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for sweep workspaces");

@@ -279,10 +279,14 @@ if core.expm then
   end)
 end
 if core._sweep then
-  test("a sweep point whose matrix overflows is named", function()
+  test("a sweep point whose matrix overflows is named (stop_on_error) or recorded", function()
     local msg = T.err("not finite", core._sweep, M {{0, 1}, {-1, 0}}, {M {{1e308, 0}, {0, 0}}},
-      {{1, 1e308}})
+      {{1, 1e308}}, 1, false, true)
     T.ok(msg:find("point", 1, true), msg)
+    local re, im, ab, info = core._sweep(M {{0, 1}, {-1, 0}}, {M {{1e308, 0}, {0, 0}}}, {{1, 1e308}}, 1)
+    T.eq(#info.failed, 1); T.eq(info.failed[1].index, 2)
+    T.ok(info.failed[1].error:find("not finite", 1, true))
+    T.ok(ab[2][1] ~= ab[2][1])
   end)
 end
 

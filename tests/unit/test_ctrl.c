@@ -172,8 +172,20 @@ static void test_sweep_errors(void **state) {
   assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_EINVAL);
   sp.threads = 1;
   D[0] = 1e308;
-  v[1] = 1e308; /* A + p D overflows */
+  v[1] = 1e308; /* A + p D overflows at point 2 */
+  sp.stop_on_error = 1;
   assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, NULL, NULL, &err), FLAPDYN_ENONFINITE);
+  /* by default a failed point is recorded (NaN row, status) and the sweep goes on */
+  sp.stop_on_error = 0;
+  int pst[2] = {-1, -1};
+  sp.point_status = pst;
+  flapdyn_sweep_info info;
+  assert_int_equal(flapdyn_sweep(&sp, wr, wi, ab, &info, NULL, &err), FLAPDYN_OK);
+  assert_int_equal(info.failed, 1);
+  assert_int_equal(pst[0], FLAPDYN_OK);
+  assert_int_equal(pst[1], FLAPDYN_ENONFINITE);
+  assert_true(isnan(ab[1]) && isfinite(ab[0]));
+  sp.point_status = NULL;
   flapdyn_interrupt();
   D[0] = 1;
   v[1] = 1;

@@ -193,6 +193,7 @@ static void sweep_general_noconv(void **state) {
   s.val[0] = vals;
   s.threads = 1;
   s.general = 1; /* dgeev path */
+  s.stop_on_error = 1;
   flapdyn_err err;
   flapdyn_err_clear(&err);
   force_info = 1;
@@ -200,6 +201,15 @@ static void sweep_general_noconv(void **state) {
   force_info = 0;
   assert_int_equal(st, FLAPDYN_ENOCONV);
   assert_true(err.msg[0] != '\0');
+  /* default: the failing points are recorded and get NaN, the sweep succeeds */
+  s.stop_on_error = 0;
+  flapdyn_sweep_info info;
+  force_info = 1;
+  st = flapdyn_sweep(&s, wr, wi, ab, &info, NULL, &err);
+  force_info = 0;
+  assert_int_equal(st, FLAPDYN_OK);
+  assert_true(info.failed >= 1);
+  assert_true(isnan(ab[0]));
 }
 
 /* ------------------------------------------------------------ interrupts */
