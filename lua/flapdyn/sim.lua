@@ -1193,7 +1193,11 @@ flapdyn.simulate_batch{body =, x0 = Matrix N x 6, t = 1, K = ..., rtol =, thread
   N runs of flapdyn.simulate's model in C over all cores (no Lua per step).
   Result: final (N x 6 Matrix), peak (N x 3: max |phi|, |theta|, |psi|), settle
   (times after which |omega| < settle_frac |omega0|, inf if never), steps,
-  summary (median/mean/p95/max); res:csv([path]).]=])
+  summary (median/mean/p95/max); res:csv([path]).
+  method = "lockstep" (form euler, gain matrix K only): groups of 8 runs
+  share one adaptive DOP853 step sized by the group's largest error norm
+  (each run at least as accurate as alone), SIMD right-hand side; steps is
+  the group's count.]=])
   doc(flapdyn.monte_carlo, "flapdyn.monte_carlo", [=[
 flapdyn.monte_carlo{body =, runs = 1000, seed = 1, rate_max = 20, angle_max = 0, t = 1, ...} -> BatchResult
   simulate_batch over random initial states: each rate uniform in
