@@ -161,20 +161,36 @@ static inline __attribute__((always_inline)) void ls_rhs(const ls_model *restric
     if (!(fabs(y[3 * LG + l]) < 1e5) || !(fabs(y[4 * LG + l]) < 1e5)) ls_fix_large(y, f, l);
 }
 
-/* out = y + h sum_j<s a[j] k_j (restrict parameters, local accumulator:
-   the loops over the 6 x LG doubles vectorise) */
+/* One component of the group as a GCC vector of LG doubles (the stage
+   sums keep their accumulators in registers; without AVX the compiler
+   splits the vectors). */
+typedef double ls_vec __attribute__((vector_size(LG * sizeof(double)), may_alias));
+#define V(p, i) (((const ls_vec *)(p))[i])
+
+/* out = y + h sum_j<s a[j] k_j */
 static inline __attribute__((always_inline)) void ls_combine(const double *restrict y,
                                                              const double (*restrict k)[NV],
                                                              const double *restrict a, int s,
                                                              double h, double *restrict out) {
-  double acc[NV];
-  for (int n = 0; n < NV; n++) acc[n] = a[0] * k[0][n];
+  ls_vec c0 = a[0] * V(k[0], 0), c1 = a[0] * V(k[0], 1), c2 = a[0] * V(k[0], 2),
+         c3 = a[0] * V(k[0], 3), c4 = a[0] * V(k[0], 4), c5 = a[0] * V(k[0], 5);
   for (int j = 1; j < s; j++) {
     double c = a[j];
     if (c == 0) continue;
-    for (int n = 0; n < NV; n++) acc[n] += c * k[j][n];
+    c0 += c * V(k[j], 0);
+    c1 += c * V(k[j], 1);
+    c2 += c * V(k[j], 2);
+    c3 += c * V(k[j], 3);
+    c4 += c * V(k[j], 4);
+    c5 += c * V(k[j], 5);
   }
-  for (int n = 0; n < NV; n++) out[n] = y[n] + h * acc[n];
+  ls_vec *o = (ls_vec *)out;
+  o[0] = V(y, 0) + h * c0;
+  o[1] = V(y, 1) + h * c1;
+  o[2] = V(y, 2) + h * c2;
+  o[3] = V(y, 3) + h * c3;
+  o[4] = V(y, 4) + h * c4;
+  o[5] = V(y, 5) + h * c5;
 }
 
 /* Hairer's error norm of each lane: el = h S5 / sqrt(6 (S5 + 0.01 S3)),
@@ -186,13 +202,14 @@ static inline __attribute__((always_inline)) void ls_errnorm(const double *restr
                                                              double h, double rtol, double atol,
                                                              double *restrict el) {
   double e5[NV], e3[NV], s5[LG], s3[LG];
-  for (int n = 0; n < NV; n++) e5[n] = e3[n] = 0;
-  for (int j = 0; j < 12; j++) {
-    double c5 = E5_[j], c3 = E3_(j);
-    for (int n = 0; n < NV; n++) {
-      e5[n] += c5 * k[j][n];
-      e3[n] += c3 * k[j][n];
+  for (int i = 0; i < 6; i++) {
+    ls_vec a5 = E5_[0] * V(k[0], i), a3 = E3_(0) * V(k[0], i);
+    for (int j = 1; j < 12; j++) {
+      if (E5_[j] != 0) a5 += E5_[j] * V(k[j], i);
+      a3 += E3_(j) * V(k[j], i);
     }
+    ((ls_vec *)e5)[i] = a5;
+    ((ls_vec *)e3)[i] = a3;
   }
   for (int n = 0; n < NV; n++) {
     double ay = y[n] < 0 ? -y[n] : y[n], ayn = yn[n] < 0 ? -yn[n] : yn[n];
