@@ -2,6 +2,10 @@
    closed loop (groups of runs sharing one adaptive step). */
 #include "flapdyn_lockstep.h"
 
+/* fused multiply-adds in the stage sums and polynomials (ISO C mode turns
+   contraction off) */
+#pragma GCC optimize("fp-contract=fast")
+
 #include <float.h>
 #include <math.h>
 #include <pthread.h>
