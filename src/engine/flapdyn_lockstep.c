@@ -16,7 +16,7 @@
 
 #define LG FLAPDYN_LOCKSTEP_G
 #define NV (6 * LG) /* doubles in one stage (6 components x LG lanes) */
-#define MAX_STEPS 100000000UL
+#define MAX_STEPS 2000000UL /* per group (a few seconds at most) */
 
 /* Dormand-Prince 8(5,3), the coefficients of Hairer's dop853.f: stage
    matrix A (row 12 = the 8th-order weights B), error weights E5
@@ -315,7 +315,7 @@ static ls_result ls_group(const ls_model *md, ls_work *w, double t0, double t1, 
       res.t = t;
       return res;
     }
-    if (nstep >= MAX_STEPS || !(h >= 16 * DBL_EPSILON * fmax(fabs(t), span))) {
+    if (nstep >= MAX_STEPS || !(h > 0) || t + 0.0625 * h == t) { /* h below 16 ulp of t */
       res.status = FLAPDYN_ESTEP;
       res.t = t;
       return res; /* res.lane: the lane of the largest error so far */
@@ -342,7 +342,7 @@ static ls_result ls_group(const ls_model *md, ls_work *w, double t0, double t1, 
       }
     }
     if (bad >= 0) { /* a non-finite stage: shrink, and give up when the step underflows */
-      if (!(0.2 * h >= 16 * DBL_EPSILON * fmax(fabs(t), span))) {
+      if (!(0.2 * h > 0) || t + 0.0125 * h == t) {
         res.status = FLAPDYN_ENONFINITE;
         res.lane = bad;
         res.t = t;
@@ -577,8 +577,8 @@ int flapdyn_rot3_lockstep(const flapdyn_rot3 *m, size_t nrun, const double *X0, 
     st = flapdyn_fail(err, st, "run %zu: the state became non-finite at t = %.9g s "
                       "(a blow-up, or theta near +-90 deg where ZYX Euler angles are singular)", b->fail_run + 1, b->fail_t);
   else if (st == FLAPDYN_ESTEP)
-    st = flapdyn_fail(err, st, "run %zu: step size underflow at t = %.9g s (rtol = %g, atol = %g)",
-                      b->fail_run + 1, b->fail_t, rtol, atol);
+    st = flapdyn_fail(err, st, "run %zu: step size underflow or more than %lu steps at t = %.9g s "
+                      "(rtol = %g, atol = %g)", b->fail_run + 1, MAX_STEPS, b->fail_t, rtol, atol);
   else if (st == FLAPDYN_ENOMEM)
     st = flapdyn_fail(err, st, "no memory for a lockstep group");
   pthread_mutex_destroy(&b->mu);
