@@ -35,7 +35,8 @@ int flapdyn_lockstep_supported(const flapdyn_rot3 *m, flapdyn_err *err);
    (any may be NULL): Xf (nrun x 6), peak (nrun x 3) largest |angle| over the
    accepted steps, settle (nrun), steps (nrun) accepted steps of the run's
    group.  Errors name the run (1-based) and the time: a non-finite state
-   (FLAPDYN_ENONFINITE), a step-size underflow (FLAPDYN_ESTEP),
+   (FLAPDYN_ENONFINITE), a step-size underflow or more than 2e6 steps in
+   a group (FLAPDYN_ESTEP),
    FLAPDYN_EINTR when flapdyn_interrupted(). */
 int flapdyn_rot3_lockstep(const flapdyn_rot3 *m, size_t nrun, const double *X0, double t0,
                           double t1, double rtol, double atol, int nthreads,
