@@ -772,7 +772,7 @@ return function(flapdyn)
     impulse = 1, t = 1, n = 1, form = 1, K = 1, law = 1, c0 = 1, saturation = 1, delay = 1,
     history = 1, torque = 1, t_on = 1, t_off = 1, method = 1, rtol = 1, atol = 1, h = 1, hmax = 1,
     max_steps = 1, t0 = 1}
-  local BATCH_KEYS, MC_KEYS = {threads = 1, settle_frac = 1}, {threads = 1, settle_frac = 1,
+  local BATCH_KEYS, MC_KEYS = {threads = 1, settle_frac = 1, stop_on_error = 1}, {threads = 1, settle_frac = 1, stop_on_error = 1,
     seed = 1, rate_max = 1, angle_max = 1, runs = 1}
   for k in pairs(SIM_KEYS) do BATCH_KEYS[k], MC_KEYS[k] = 1, 1 end
   BATCH_KEYS.n, MC_KEYS.n, MC_KEYS.x0 = nil, nil, nil
@@ -846,7 +846,10 @@ return function(flapdyn)
     local frac = spec.settle_frac or 0.02
     if not isnum(frac) or frac <= 0 or frac >= 1 then argerr(fname, "settle_frac", frac, "a fraction in (0, 1)") end
     local t0 = spec.t0 or 0
-    local Xf, pk, se, ns
+    if spec.stop_on_error ~= nil and type(spec.stop_on_error) ~= "boolean" then
+      argerr(fname, "stop_on_error", spec.stop_on_error, "a boolean")
+    end
+    local Xf, pk, se, ns, failed
     if spec.method == "lockstep" then -- groups of runs sharing one DOP853 step (flapdyn_lockstep.h)
       if m.form ~= "euler" then argerr(fname, "form", m.form, "'euler' with method = 'lockstep'") end
       if m.cmin or (m.delay or 0) > 0 or m.torque or (spec.h or 0) > 0 or (spec.hmax or 0) > 0 or spec.max_steps then
@@ -855,10 +858,21 @@ return function(flapdyn)
       Xf, pk, se, ns = call(fname, core._rot3_lockstep, m, M0, t0, t0 + T,
         {atol = spec.atol, rtol = spec.rtol}, th, frac)
     else
-      Xf, pk, se, ns = call(fname, core._rot3_batch, m, M0, t0, t0 + T, ode_opts(spec), th, frac)
+      Xf, pk, se, ns, failed = call(fname, core._rot3_batch, m, M0, t0, t0 + T, ode_opts(spec),
+        th, frac, not spec.stop_on_error)
     end
     local res = setmetatable({x0 = M0, final = Xf, peak = pk, settle = se:col(1), steps = ns:col(1),
-      t = T, form = m.form, settle_frac = frac}, Batch)
+      t = T, form = m.form, settle_frac = frac, failed = failed or {}}, Batch)
+    -- failed runs are a soft failure: recorded (index, x0, time, error), NaN
+    -- rows, one warning; stop_on_error = true raises at the first instead
+    if #res.failed > 0 then
+      for _, f in ipairs(res.failed) do f.x0 = M0:row(f.index) end
+      if not flapdyn.quiet then
+        local f1 = res.failed[1]
+        io.stderr:write(fmt("flapdyn: %s: %d of %d runs failed (first: run %d, %s); their rows are NaN, see result.failed\n",
+          fname, #res.failed, #res.settle, f1.index, f1.error))
+      end
+    end
     local N = #res.settle
     local pmax = {}
     for i = 1, N do
@@ -890,6 +904,10 @@ return function(flapdyn)
         r.settle_frac, st.median, st.mean, st.p95, st.max)
     end
     if s.unsettled > 0 then lines[#lines + 1] = fmt("not settled by t = %g s: %d runs", r.t, s.unsettled) end
+    local failed = rawget(r, "failed")
+    if type(failed) == "table" and #failed > 0 then
+      lines[#lines + 1] = fmt("failed: %d runs (NaN rows; see .failed)", #failed)
+    end
     local pa = s.peak_angle
     if pa.count > 0 then
       lines[#lines + 1] = fmt("peak |angle|: median %.4g deg, 95%% %.4g deg, max %.4g deg",

@@ -443,7 +443,8 @@ static int l_rot3(lua_State *L) {
 /* _rot3_batch(model, X0 (N x 6), t0, t1, opts, threads, settle_frac)
    -> Xf (N x 6), peak (N x 3), settle (N x 1), steps (N x 1) */
 static int l_rot3_batch(lua_State *L) {
-  lua_settop(L, 7); /* fixed arity: converted tables are pushed above */
+  lua_settop(L, 8); /* fixed arity: converted tables are pushed above */
+  int keep_going = lua_toboolean(L, 8);
   flapdyn_rot3 m;
   law_ctx lc;
   lfd_matrix *X0 = lfd_tomatrix(L, 2, 0);
@@ -468,11 +469,32 @@ static int l_rot3_batch(lua_State *L) {
   flapdyn_progress prog;
   lfd_progress_ctx pc;
   lfd_progress_init(L, &prog, &pc, "batch");
-  int st = flapdyn_rot3_batch(&m, N, X0->d, t0, t1, &o, (int)nth, frac, Xf->d, pk->d, se->d,
-                              ns->d, &prog, &err);
+  int *rst = lua_newuserdatauv(L, N * sizeof(int), 0); /* per-run status */
+  double *tf = lfd_newbuf(L, N);                        /* failure times */
+  flapdyn_batch_fail fail = {keep_going, rst, tf, 0};
+  int st = flapdyn_rot3_batch_ex(&m, N, X0->d, t0, t1, &o, (int)nth, frac, Xf->d, pk->d,
+                                 se->d, ns->d, &prog, &fail, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
-  return 4;
+  /* failed runs (keep_going): {{index =, t =, error =}, ...} */
+  lua_createtable(L, fail.nfailed < 1000000 ? (int)fail.nfailed : 0, 0);
+  for (size_t i = 0, k = 0; keep_going && i < N && k < fail.nfailed; i++)
+    if (rst[i] != FLAPDYN_OK) {
+      lua_createtable(L, 0, 3);
+      lua_pushinteger(L, (lua_Integer)i + 1);
+      lua_setfield(L, -2, "index");
+      lua_pushnumber(L, tf[i]);
+      lua_setfield(L, -2, "t");
+      lua_pushfstring(L, "%s at t = %f s",
+                      rst[i] == FLAPDYN_ENONFINITE ? "the state became non-finite or too large"
+                                                   : flapdyn_strerror(rst[i]),
+                      tf[i]);
+      lua_setfield(L, -2, "error");
+      lua_rawseti(L, -2, (lua_Integer)++k);
+    }
+  lua_remove(L, -2); /* tf */
+  lua_remove(L, -2); /* rst */
+  return 5;
 }
 
 /* _rot3_lockstep(model, X0 (N x 6), t0, t1, opts, threads, settle_frac)

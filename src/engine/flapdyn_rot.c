@@ -500,6 +500,8 @@ typedef struct batch {
   int status;
   size_t fail_run;
   flapdyn_err err;
+  flapdyn_batch_fail *fail; /* NULL or keep_going == 0: stop at the first failure */
+  atomic_size_t nfailed;
 } batch;
 
 typedef struct worker_arg {
@@ -537,6 +539,19 @@ static void *batch_worker(void *arg) {
     int st = run_start(&r, x0, b->t0, y0);
     if (st == FLAPDYN_OK) st = flapdyn_ode_run(w, rot_rhs, &r, y0, 2, tt, Y, &s, NULL, &e);
     if (st && r.status != FLAPDYN_OK && st != FLAPDYN_EINTR) st = law_failed(&r, s.t, &e);
+    if (st && st != FLAPDYN_EINTR && st != FLAPDYN_ENOMEM && b->fail && b->fail->keep_going) {
+      /* record the failed run, NaN rows, and go on */
+      if (b->fail->status) b->fail->status[i] = st;
+      if (b->fail->t_fail) b->fail->t_fail[i] = s.t;
+      for (int k = 0; b->Xf && k < 6; k++) b->Xf[6 * i + k] = NAN;
+      for (int k = 0; b->peak && k < 3; k++) b->peak[3 * i + k] = NAN;
+      if (b->settle) b->settle[i] = NAN;
+      if (b->steps) b->steps[i] = NAN;
+      atomic_fetch_add(&b->nfailed, 1);
+      size_t nd = atomic_fetch_add(&b->done, 1) + 1;
+      if (prog != NULL && prog->fn != NULL) prog->fn(prog->ctx, nd, b->nrun);
+      continue;
+    }
     if (st) {
       pthread_mutex_lock(&b->mu);
       if (b->status == FLAPDYN_OK || (b->status == FLAPDYN_EINTR && st != FLAPDYN_EINTR)) {
@@ -548,6 +563,8 @@ static void *batch_worker(void *arg) {
       atomic_store(&b->stop, 1);
       break;
     }
+    if (b->fail && b->fail->status) b->fail->status[i] = FLAPDYN_OK;
+    if (b->fail && b->fail->t_fail) b->fail->t_fail[i] = NAN;
     if (b->Xf) y_to_x(&r, Y + r.n, b->Xf + 6 * i);
     if (b->peak)
       for (int k = 0; k < 3; k++) b->peak[3 * i + k] = r.peak[k];
@@ -565,6 +582,15 @@ int flapdyn_rot3_batch(const flapdyn_rot3 *m, size_t nrun, const double *X0, dou
                        double t1, const flapdyn_ode_opts *opts, int nthreads,
                        double settle_frac, double *Xf, double *peak, double *settle,
                        double *steps, flapdyn_progress *progress, flapdyn_err *err) {
+  return flapdyn_rot3_batch_ex(m, nrun, X0, t0, t1, opts, nthreads, settle_frac, Xf, peak,
+                               settle, steps, progress, NULL, err);
+}
+
+int flapdyn_rot3_batch_ex(const flapdyn_rot3 *m, size_t nrun, const double *X0, double t0,
+                          double t1, const flapdyn_ode_opts *opts, int nthreads,
+                          double settle_frac, double *Xf, double *peak, double *settle,
+                          double *steps, flapdyn_progress *progress, flapdyn_batch_fail *fail,
+                          flapdyn_err *err) {
   flapdyn_err e0;
   if (err == NULL) err = &e0;
   flapdyn_err_clear(err);
@@ -601,6 +627,9 @@ int flapdyn_rot3_batch(const flapdyn_rot3 *m, size_t nrun, const double *X0, dou
   atomic_init(&b->next, 0);
   atomic_init(&b->done, 0);
   atomic_init(&b->stop, 0);
+  atomic_init(&b->nfailed, 0);
+  b->fail = fail;
+  if (fail) fail->nfailed = 0;
   pthread_mutex_init(&b->mu, NULL);
   long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
   if (nthreads <= 0) nthreads = ncpu > 0 ? (int)ncpu : 1;
@@ -626,6 +655,7 @@ int flapdyn_rot3_batch(const flapdyn_rot3 *m, size_t nrun, const double *X0, dou
     msg[sizeof msg - 1] = '\0';
     flapdyn_fail(err, st, "run %zu: %s", b->fail_run + 1, msg);
   }
+  if (fail) fail->nfailed = atomic_load(&b->nfailed);
   pthread_mutex_destroy(&b->mu);
   free(b);
   return st;

@@ -79,6 +79,27 @@ int flapdyn_rot3_batch(const flapdyn_rot3 *m, size_t nrun, const double *X0, dou
                        double settle_frac, double *Xf, double *peak, double *settle,
                        double *steps, flapdyn_progress *progress, flapdyn_err *err);
 
+/* Failure policy of a batch.  With keep_going, a run that fails (blow-up,
+   step-size failure) is recorded -- status[i] its code (FLAPDYN_OK for the
+   runs that succeeded), t_fail[i] the time it failed (NaN otherwise), its
+   rows of Xf, peak, settle and steps NaN -- nfailed counts them, and the
+   other runs go on; an interrupt still stops the batch.  status and t_fail
+   may be NULL. */
+typedef struct flapdyn_batch_fail {
+  int keep_going;
+  int *status;      /* nrun */
+  double *t_fail;   /* nrun */
+  size_t nfailed;   /* out */
+} flapdyn_batch_fail;
+
+/* flapdyn_rot3_batch with a failure policy (fail may be NULL: stop at the
+   first failing run, as flapdyn_rot3_batch). */
+int flapdyn_rot3_batch_ex(const flapdyn_rot3 *m, size_t nrun, const double *X0, double t0,
+                          double t1, const flapdyn_ode_opts *opts, int nthreads,
+                          double settle_frac, double *Xf, double *peak, double *settle,
+                          double *steps, flapdyn_progress *progress, flapdyn_batch_fail *fail,
+                          flapdyn_err *err);
+
 /* Quaternion <-> ZYX Euler angles. */
 void flapdyn_euler_to_quat(const double e[3], double q[4]);
 void flapdyn_quat_to_euler(const double q[4], double e[3]);
