@@ -34,7 +34,17 @@ ALL_CFLAGS = -std=c11 $(WARN) -fPIC $(CFLAGS) -MMD -MP
 
 # Recursive (=) on purpose: evaluated after `make deps` has installed them.
 LAPACK_CFLAGS = $(shell $(PKG_CONFIG) --cflags lapacke gsl)
-LAPACK_LIBS   = $(shell $(PKG_CONFIG) --libs lapacke gsl) -llapack -lpthread -lm
+LAPACK_LIBS   = $(shell $(PKG_CONFIG) --libs lapacke gsl) -llapack -lpthread -lm $(REFLAPACK_RUNPATH)
+# Prefer Debian's reference BLAS/LAPACK (packages libblas3, liblapack3) over
+# whatever the liblapack.so.3 alternative points to: flapdyn's matrices are
+# small (6x6 to 12x12, 2048 at most), where the reference code is as fast and
+# OpenBLAS costs ~12 ms of start-up for its thread pool, whose spinning threads
+# then steal a core from flapdyn's own sweep threads.  A RUNPATH, so
+# LD_LIBRARY_PATH still overrides it.  Empty where the directories are absent.
+MULTIARCH_LIB = /usr/lib/$(shell $(CC) -print-multiarch 2>/dev/null)
+REFLAPACK_FLAGS = -Wl,--no-as-needed -llapack -lblas -Wl,--as-needed -Wl,--enable-new-dtags \
+  -Wl,-rpath,$(MULTIARCH_LIB)/lapack:$(MULTIARCH_LIB)/blas
+REFLAPACK_RUNPATH = $(if $(wildcard $(MULTIARCH_LIB)/lapack/liblapack.so.3),$(REFLAPACK_FLAGS))
 LUA_CFLAGS    = $(shell $(PKG_CONFIG) --cflags $(LUA_PC))
 LUA_LIBS      = $(shell $(PKG_CONFIG) --libs $(LUA_PC))
 RL_LIBS       = $(shell $(PKG_CONFIG) --libs readline)
