@@ -10,6 +10,7 @@
  * (re-entry guard).
  */
 #include "lflapdyn_aux.h"
+#include "lflapdyn_insect.h"
 
 #include <math.h>
 #include <string.h>
@@ -639,42 +640,6 @@ static int l_monodromy(lua_State *L) {
 
 /* ------------------------------------------------------------ 6 DOF, wingbeat */
 
-/* The insect "pack" of lua/flapdyn/insect.lua (ins._pack) -> a blade-element
-   model in a userdata left on the stack.  (Same fields as the insect
-   binding's reader.) */
-static flapdyn_bem *pack_bem(lua_State *L, int idx) {
-  idx = lua_absindex(L, idx);
-  luaL_checktype(L, idx, LUA_TTABLE);
-  flapdyn_insect *s = lua_newuserdatauv(L, sizeof *s, 0);
-  int su = lua_gettop(L);
-  memset(s, 0, sizeof *s);
-  static const char *const f[] = {"rho", "g", "mass", "Ixx", "Iyy", "Izz", "Ixz", "l1", "R",
-                                  "cbar", "r1", "r2", "r3", "rcp", "Phi", "n", "Psi_a"};
-  double *dst[] = {&s->rho, &s->g, &s->mass, &s->Ixx, &s->Iyy, &s->Izz, &s->Ixz, &s->l1, &s->R,
-                   &s->cbar, &s->r1, &s->r2, &s->r3, &s->rcp, &s->Phi, &s->n, &s->Psi_a};
-  for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) *dst[i] = lfd_checkfield(L, idx, f[i]);
-  flapdyn_aero_dls99(&s->aero);
-  if (lua_getfield(L, idx, "aero") == LUA_TTABLE) {
-    int a = lua_absindex(L, -1);
-    size_t n1, n2, n3;
-    lua_getfield(L, a, "alpha");
-    double *al = lfd_tovector(L, -1, &n1);
-    lua_getfield(L, a, "CL");
-    double *cl = lfd_tovector(L, -1, &n2);
-    lua_getfield(L, a, "CD");
-    double *cd = lfd_tovector(L, -1, &n3);
-    if (n1 != n2 || n1 != n3) luaL_error(L, "aero table: alpha, CL, CD differ in length");
-    flapdyn_err err;
-    int st = flapdyn_aero_table(&s->aero, n1, al, cl, cd, &err);
-    if (st) lfd_error(L, st, &err);
-  }
-  lua_settop(L, su);
-  flapdyn_bem *b = lua_newuserdatauv(L, sizeof *b, 0);
-  flapdyn_err err;
-  int st = flapdyn_bem_init(b, s, &err);
-  if (st) lfd_error(L, st, &err);
-  return b;
-}
 
 static const char *const loads_names[] = {"derivatives", "wingbeat", "bem_average", NULL};
 
@@ -709,7 +674,7 @@ static void check_rot6(lua_State *L, int idx, flapdyn_rot6 *m) {
   if (kind > 0) {
     if (lua_getfield(L, idx, "pack") != LUA_TTABLE)
       luaL_error(L, "blade-element loads need the insect (model field 'pack')");
-    flapdyn_bem *b = pack_bem(L, -1); /* stays on the stack */
+    flapdyn_bem *b = lfd_newbem(L, -1); /* the insect's reader (hinge offset xh included); stays on the stack */
     m->loads = kind == 1 ? flapdyn_wingbeat_loads : flapdyn_wingbeat_avg_loads;
     m->loads_ctx = b;
   }
