@@ -441,43 +441,61 @@ static int l_rot3(lua_State *L) {
   return 3;
 }
 
-/* _rot3_batch(model, X0 (N x 6), t0, t1, opts, threads, settle_frac)
-   -> Xf (N x 6), peak (N x 3), settle (N x 1), steps (N x 1) */
+/* Arguments shared by the batch entries: (model, X0 (N x 6), t0, t1, opts,
+   threads, settle_frac); pushes the four outputs Xf (N x 6), peak (N x 3),
+   settle (N x 1), steps (N x 1). */
+typedef struct batch_args {
+  flapdyn_rot3 m;
+  law_ctx lc;
+  lfd_matrix *X0, *Xf, *pk, *se, *ns;
+  double t0, t1, frac;
+  flapdyn_ode_opts o;
+  int nth;
+} batch_args;
+
+static void check_batch_args(lua_State *L, batch_args *a) {
+  a->X0 = lfd_tomatrix(L, 2, 0);
+  if (a->X0->cols != 6)
+    luaL_error(L, "initial states are %I x %I, expected N x 6 (p, q, r, phi, theta, psi)",
+               (lua_Integer)a->X0->rows, (lua_Integer)a->X0->cols);
+  a->t0 = luaL_checknumber(L, 3);
+  a->t1 = luaL_checknumber(L, 4);
+  check_opts(L, 5, &a->o);
+  lua_Integer nth = luaL_optinteger(L, 6, 0);
+  luaL_argcheck(L, nth >= 0 && nth <= 256, 6, "thread count out of range 0..256");
+  a->nth = (int)nth;
+  a->frac = luaL_optnumber(L, 7, 0.02);
+  check_rot3(L, 1, &a->m, &a->lc);
+  if (a->m.law)
+    luaL_error(L, "a batch runs in C threads and cannot call a feedback function; give a gain "
+                  "matrix K");
+  size_t N = a->X0->rows;
+  a->Xf = lfd_newmatrix(L, N, 6);
+  a->pk = lfd_newmatrix(L, N, 3);
+  a->se = lfd_newmatrix(L, N, 1);
+  a->ns = lfd_newmatrix(L, N, 1);
+}
+
+/* _rot3_batch(model, X0 (N x 6), t0, t1, opts, threads, settle_frac, keep_going)
+   -> Xf (N x 6), peak (N x 3), settle (N x 1), steps (N x 1), failed
+   (keep_going: the failed runs {{index =, t =, error =}, ...}, their rows NaN) */
 static int l_rot3_batch(lua_State *L) {
   lua_settop(L, 8); /* fixed arity: converted tables are pushed above */
   int keep_going = lua_toboolean(L, 8);
-  flapdyn_rot3 m;
-  law_ctx lc;
-  lfd_matrix *X0 = lfd_tomatrix(L, 2, 0);
-  if (X0->cols != 6)
-    return luaL_error(L, "initial states are %I x %I, expected N x 6 (p, q, r, phi, theta, psi)",
-                      (lua_Integer)X0->rows, (lua_Integer)X0->cols);
-  double t0 = luaL_checknumber(L, 3), t1 = luaL_checknumber(L, 4);
-  flapdyn_ode_opts o;
-  check_opts(L, 5, &o);
-  lua_Integer nth = luaL_optinteger(L, 6, 0);
-  luaL_argcheck(L, nth >= 0 && nth <= 256, 6, "thread count out of range 0..256");
-  double frac = luaL_optnumber(L, 7, 0.02);
-  check_rot3(L, 1, &m, &lc);
-  if (m.law) return luaL_error(L, "a batch runs in C threads and cannot call a feedback "
-                                  "function; give a gain matrix K");
-  size_t N = X0->rows;
-  lfd_matrix *Xf = lfd_newmatrix(L, N, 6);
-  lfd_matrix *pk = lfd_newmatrix(L, N, 3);
-  lfd_matrix *se = lfd_newmatrix(L, N, 1);
-  lfd_matrix *ns = lfd_newmatrix(L, N, 1);
+  batch_args a;
+  check_batch_args(L, &a);
+  size_t N = a.X0->rows;
+  int *rst = lua_newuserdatauv(L, N * sizeof(int), 0); /* per-run status */
+  double *tf = lfd_newbuf(L, N);                        /* failure times */
+  flapdyn_batch_fail fail = {keep_going, rst, tf, 0};
   flapdyn_err err;
   flapdyn_progress prog;
   lfd_progress_ctx pc;
   lfd_progress_init(L, &prog, &pc, "batch");
-  int *rst = lua_newuserdatauv(L, N * sizeof(int), 0); /* per-run status */
-  double *tf = lfd_newbuf(L, N);                        /* failure times */
-  flapdyn_batch_fail fail = {keep_going, rst, tf, 0};
-  int st = flapdyn_rot3_batch_ex(&m, N, X0->d, t0, t1, &o, (int)nth, frac, Xf->d, pk->d,
-                                 se->d, ns->d, &prog, &fail, &err);
+  int st = flapdyn_rot3_batch_ex(&a.m, N, a.X0->d, a.t0, a.t1, &a.o, a.nth, a.frac, a.Xf->d,
+                                 a.pk->d, a.se->d, a.ns->d, &prog, &fail, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
-  /* failed runs (keep_going): {{index =, t =, error =}, ...} */
   lua_createtable(L, fail.nfailed < 1000000 ? (int)fail.nfailed : 0, 0);
   for (size_t i = 0, k = 0; keep_going && i < N && k < fail.nfailed; i++)
     if (rst[i] != FLAPDYN_OK) {
@@ -499,36 +517,18 @@ static int l_rot3_batch(lua_State *L) {
 }
 
 /* _rot3_lockstep(model, X0 (N x 6), t0, t1, opts, threads, settle_frac)
-   -> as _rot3_batch, by the lockstep DOP853 groups (flapdyn_lockstep.h);
-   opts: rtol, atol only (no method) */
+   -> as _rot3_batch (without failed), by the lockstep DOP853 groups
+   (flapdyn_lockstep.h); opts: rtol, atol only (no method) */
 static int l_rot3_lockstep(lua_State *L) {
   lua_settop(L, 7); /* fixed arity: converted tables are pushed above */
-  flapdyn_rot3 m;
-  law_ctx lc;
-  lfd_matrix *X0 = lfd_tomatrix(L, 2, 0);
-  if (X0->cols != 6)
-    return luaL_error(L, "initial states are %I x %I, expected N x 6 (p, q, r, phi, theta, psi)",
-                      (lua_Integer)X0->rows, (lua_Integer)X0->cols);
-  double t0 = luaL_checknumber(L, 3), t1 = luaL_checknumber(L, 4);
-  flapdyn_ode_opts o;
-  check_opts(L, 5, &o);
-  lua_Integer nth = luaL_optinteger(L, 6, 0);
-  luaL_argcheck(L, nth >= 0 && nth <= 256, 6, "thread count out of range 0..256");
-  double frac = luaL_optnumber(L, 7, 0.02);
-  check_rot3(L, 1, &m, &lc);
-  if (m.law) return luaL_error(L, "a batch runs in C threads and cannot call a feedback "
-                                  "function; give a gain matrix K");
-  size_t N = X0->rows;
-  lfd_matrix *Xf = lfd_newmatrix(L, N, 6);
-  lfd_matrix *pk = lfd_newmatrix(L, N, 3);
-  lfd_matrix *se = lfd_newmatrix(L, N, 1);
-  lfd_matrix *ns = lfd_newmatrix(L, N, 1);
+  batch_args a;
+  check_batch_args(L, &a);
   flapdyn_err err;
   flapdyn_progress prog;
   lfd_progress_ctx pc;
   lfd_progress_init(L, &prog, &pc, "batch");
-  int st = flapdyn_rot3_lockstep(&m, N, X0->d, t0, t1, o.rtol, o.atol, (int)nth, frac, Xf->d,
-                                 pk->d, se->d, ns->d, &prog, &err);
+  int st = flapdyn_rot3_lockstep(&a.m, a.X0->rows, a.X0->d, a.t0, a.t1, a.o.rtol, a.o.atol, a.nth,
+                                 a.frac, a.Xf->d, a.pk->d, a.se->d, a.ns->d, &prog, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
   return 4;
