@@ -64,7 +64,7 @@ MANPAGES   := man/flapdyn.1 $(BUILD)/man/flapdyn-lua.7 man/flapdyn-species.5
 
 # Debian packages needed to build and test (bench peers: see bench-deps).
 DEB_PKGS = gcc make pkg-config lua5.4 liblua5.4-dev libreadline-dev \
-           liblapack-dev liblapacke-dev libgsl-dev gnuplot-nox libcmocka-dev \
+           libblas-dev liblapack-dev liblapacke-dev libgsl-dev gnuplot-nox libcmocka-dev \
            groff-base expect valgrind parallel
 BENCH_PKGS = python3 python3-numpy python3-scipy python3-threadpoolctl octave octave-control hyperfine
 
