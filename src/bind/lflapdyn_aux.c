@@ -5,15 +5,20 @@
 #include <stdarg.h>
 #include <string.h>
 
-lfd_matrix *lfd_newmatrix(lua_State *L, size_t rows, size_t cols) {
+lfd_matrix *lfd_newmatrix_uninit(lua_State *L, size_t rows, size_t cols) {
   if (rows == 0 || cols == 0 || rows > LFD_MAXELEMS / cols)
     luaL_error(L, "matrix size %I x %I is out of range (1..%I elements)",
                (lua_Integer)rows, (lua_Integer)cols, (lua_Integer)LFD_MAXELEMS);
   lfd_matrix *m = lua_newuserdatauv(L, sizeof *m + sizeof(double) * rows * cols, 0);
   m->rows = rows;
   m->cols = cols;
-  memset(m->d, 0, sizeof(double) * rows * cols);
   luaL_setmetatable(L, LFD_MATRIX_MT);
+  return m;
+}
+
+lfd_matrix *lfd_newmatrix(lua_State *L, size_t rows, size_t cols) {
+  lfd_matrix *m = lfd_newmatrix_uninit(L, rows, cols);
+  memset(m->d, 0, sizeof(double) * rows * cols);
   return m;
 }
 

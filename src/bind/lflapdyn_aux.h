@@ -35,6 +35,9 @@ typedef struct lfd_matrix {
 
 /* Push a new rows x cols matrix (zero-filled); returns it. Raises on too large. */
 lfd_matrix *lfd_newmatrix(lua_State *L, size_t rows, size_t cols);
+/* As lfd_newmatrix, but the elements are left unset: only for outputs that
+   the engine writes in full (its threads then first-touch the pages). */
+lfd_matrix *lfd_newmatrix_uninit(lua_State *L, size_t rows, size_t cols);
 /* The Matrix userdata at idx, or NULL. */
 lfd_matrix *lfd_testmatrix(lua_State *L, int idx);
 /* Matrix at idx, or raise "bad argument #idx (Matrix expected, got ...)". */

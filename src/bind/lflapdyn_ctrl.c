@@ -72,9 +72,10 @@ static int l_sweep(lua_State *L) {
   if (npts > LFD_MAXELEMS / s.n)
     return luaL_error(L, "sweep: %I points x %I eigenvalues is too large", (lua_Integer)npts,
                       (lua_Integer)s.n);
-  lfd_matrix *re = lfd_newmatrix(L, npts, s.n);
-  lfd_matrix *im = lfd_newmatrix(L, npts, s.n);
-  lfd_matrix *ab = lfd_newmatrix(L, npts, 1);
+  /* written in full by the sweep's threads, which so first-touch them */
+  lfd_matrix *re = lfd_newmatrix_uninit(L, npts, s.n);
+  lfd_matrix *im = lfd_newmatrix_uninit(L, npts, s.n);
+  lfd_matrix *ab = lfd_newmatrix_uninit(L, npts, 1);
   int *pst = lua_newuserdatauv(L, npts * sizeof(int), 0); /* per-point status */
   s.point_status = pst;
   s.stop_on_error = stop_on_error;
