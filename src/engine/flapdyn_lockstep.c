@@ -409,22 +409,6 @@ int flapdyn_lockstep_supported(const flapdyn_rot3 *m, flapdyn_err *err) {
   return 1;
 }
 
-static int ls_inv3(const double *a, double *b) { /* as inv3 in flapdyn_rot.c */
-  double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8],
-         c02 = a[3] * a[7] - a[4] * a[6];
-  double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-  if (!(fabs(det) > 0) || !isfinite(det)) return 1;
-  b[0] = c00 / det;
-  b[1] = (a[2] * a[7] - a[1] * a[8]) / det;
-  b[2] = (a[1] * a[5] - a[2] * a[4]) / det;
-  b[3] = c01 / det;
-  b[4] = (a[0] * a[8] - a[2] * a[6]) / det;
-  b[5] = (a[2] * a[3] - a[0] * a[5]) / det;
-  b[6] = c02 / det;
-  b[7] = (a[1] * a[6] - a[0] * a[7]) / det;
-  b[8] = (a[0] * a[4] - a[1] * a[3]) / det;
-  return 0;
-}
 
 typedef struct ls_batch {
   ls_model md;
@@ -531,7 +515,7 @@ int flapdyn_rot3_lockstep(const flapdyn_rot3 *m, size_t nrun, const double *X0, 
   if (b == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a batch");
   memcpy(b->md.I, m->I, sizeof b->md.I);
   memcpy(b->md.D, m->D, sizeof b->md.D);
-  ls_inv3(m->I, b->md.Iinv); /* positive definite: checked */
+  flapdyn_inv3(m->I, b->md.Iinv); /* positive definite: checked */
   for (int i = 0; i < 3; i++) { /* as run_init in flapdyn_rot.c */
     b->md.Gc0[i] = 0;
     for (int k = 0; k < 3; k++) b->md.Gc0[i] += m->G[3 * i + k] * m->c0[k];

@@ -26,7 +26,7 @@ void flapdyn_rot3_init(flapdyn_rot3 *m) {
   m->t_off = 0;
 }
 
-static int inv3(const double *a, double *b) {
+int flapdyn_inv3(const double *a, double *b) {
   double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8],
          c02 = a[3] * a[7] - a[4] * a[6];
   double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
@@ -74,7 +74,7 @@ int flapdyn_rot3_check(const flapdyn_rot3 *m, flapdyn_err *err) {
   double d3 = m->I[0] * (m->I[4] * m->I[8] - m->I[5] * m->I[7]) -
               m->I[1] * (m->I[3] * m->I[8] - m->I[5] * m->I[6]) +
               m->I[2] * (m->I[3] * m->I[7] - m->I[4] * m->I[6]);
-  if (!(d1 > 0 && d2 > 0 && d3 > 0) || inv3(m->I, inv))
+  if (!(d1 > 0 && d2 > 0 && d3 > 0) || flapdyn_inv3(m->I, inv))
     return flapdyn_fail(err, FLAPDYN_EINVAL,
                         "inertia I (Ixx = %g, Iyy = %g, Izz = %g) is not positive definite, "
                         "expected a physical inertia tensor in kg m^2",
@@ -335,7 +335,7 @@ static int run_init(rot_run *r, const flapdyn_rot3 *m, flapdyn_err *err) {
   r->m = m;
   int st = flapdyn_rot3_check(m, err);
   if (st) return st;
-  inv3(m->I, r->Iinv);
+  flapdyn_inv3(m->I, r->Iinv);
   r->n = m->form == FLAPDYN_ROT_QUATERNION ? 7 : 6;
   r->control = m->has_K || m->law != NULL || m->c0[0] != 0 || m->c0[1] != 0 || m->c0[2] != 0;
   int sat = 0;
@@ -707,7 +707,7 @@ int flapdyn_rot6_prepare(flapdyn_rot6_run *r, const flapdyn_rot6 *m, flapdyn_err
   r->m = m;
   int st = flapdyn_rot6_check(m, err);
   if (st) return st;
-  inv3(m->I, r->Iinv);
+  flapdyn_inv3(m->I, r->Iinv);
   return FLAPDYN_OK;
 }
 

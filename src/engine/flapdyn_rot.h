@@ -100,6 +100,10 @@ int flapdyn_rot3_batch_ex(const flapdyn_rot3 *m, size_t nrun, const double *X0, 
                           double *steps, flapdyn_progress *progress, flapdyn_batch_fail *fail,
                           flapdyn_err *err);
 
+/* Inverse of a row-major 3x3 matrix a into b; returns 1 (b unset) if a is
+   singular or not finite, else 0. */
+int flapdyn_inv3(const double *a, double *b);
+
 /* Quaternion <-> ZYX Euler angles. */
 void flapdyn_euler_to_quat(const double e[3], double q[4]);
 void flapdyn_quat_to_euler(const double q[4], double e[3]);
