@@ -549,6 +549,14 @@ static int l_uniform(lua_State *L) {
 
 /* ------------------------------------------------------------ delay */
 
+/* A0, A1 of dx/dt = A0 x(t) + A1 x(t - tau): square, one size. */
+static void check_delay_pair(lua_State *L, const lfd_matrix *A0, const lfd_matrix *A1) {
+  if (A0->rows != A0->cols || A1->rows != A0->rows || A1->cols != A0->cols)
+    luaL_error(L, "A0 is %I x %I and A1 %I x %I, expected square matrices of one size",
+               (lua_Integer)A0->rows, (lua_Integer)A0->cols, (lua_Integer)A1->rows,
+               (lua_Integer)A1->cols);
+}
+
 /* _delay_roots(A0, A1, tau, N, k) -> values (table of complex, rightmost first) */
 static int l_delay_roots(lua_State *L) {
   lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
@@ -557,10 +565,7 @@ static int l_delay_roots(lua_State *L) {
   double tau = luaL_checknumber(L, 3);
   lua_Integer N = luaL_optinteger(L, 4, 0);
   lua_Integer k = luaL_optinteger(L, 5, 10);
-  if (A0->rows != A0->cols || A1->rows != A0->rows || A1->cols != A0->cols)
-    return luaL_error(L, "A0 is %I x %I and A1 %I x %I, expected square matrices of one size",
-                      (lua_Integer)A0->rows, (lua_Integer)A0->cols, (lua_Integer)A1->rows,
-                      (lua_Integer)A1->cols);
+  check_delay_pair(L, A0, A1);
   luaL_argcheck(L, N >= 0 && N <= 200, 4, "collocation degree out of range 0..200");
   luaL_argcheck(L, k >= 1 && k <= 100000, 5, "root count out of range");
   size_t n = A0->rows, M = n * ((size_t)(N ? N : FLAPDYN_DELAY_DEFAULT_N) + 1);
@@ -585,10 +590,7 @@ static int l_delay_margin(lua_State *L) {
   lfd_matrix *A1 = lfd_tomatrix(L, 2, 0);
   double tmax = luaL_checknumber(L, 3);
   lua_Integer N = luaL_optinteger(L, 4, 0);
-  if (A0->rows != A0->cols || A1->rows != A0->rows || A1->cols != A0->cols)
-    return luaL_error(L, "A0 is %I x %I and A1 %I x %I, expected square matrices of one size",
-                      (lua_Integer)A0->rows, (lua_Integer)A0->cols, (lua_Integer)A1->rows,
-                      (lua_Integer)A1->cols);
+  check_delay_pair(L, A0, A1);
   luaL_argcheck(L, N >= 0 && N <= 200, 4, "collocation degree out of range 0..200");
   double tc, om;
   flapdyn_err err;

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "flapdyn_eig.h"
+#include "flapdyn_ode.h"
 
 static void matmul(size_t n, const double *a, const double *b, double *c) {
   memset(c, 0, sizeof(double) * n * n);
@@ -109,16 +110,7 @@ int flapdyn_lsim(size_t n, size_t m, const double *A, const double *B, const dou
   if (!st && m) st = flapdyn_check_finite("u", nt, m, U, err);
   if (!st && x0) st = flapdyn_check_finite("x0", 1, n, x0, err);
   if (st) return st;
-  for (size_t k = 0; k < nt; k++) {
-    if (!isfinite(t[k]))
-      return flapdyn_fail(err, FLAPDYN_EDOM, "times[%zu] is %g, expected a finite time", k + 1,
-                          t[k]);
-    if (k > 0 && !(t[k] > t[k - 1]))
-      return flapdyn_fail(err, FLAPDYN_EINVAL,
-                          "times[%zu] = %.17g is not after times[%zu] = %.17g, expected "
-                          "strictly increasing times",
-                          k + 1, t[k], k, t[k - 1]);
-  }
+  if ((st = flapdyn_check_increasing(nt, t, err))) return st;
   size_t N = n + 2 * m; /* augmented order */
   double *M = malloc(sizeof(double) * N * N * 2);
   double *xn = malloc(sizeof(double) * n);

@@ -53,6 +53,10 @@ int flapdyn_check_times(size_t nt, const double *t, flapdyn_err *err) {
   if (nt < 2)
     return flapdyn_fail(err, FLAPDYN_EINVAL,
                         "times has %zu entries, expected at least 2 (start and end)", nt);
+  return flapdyn_check_increasing(nt, t, err);
+}
+
+int flapdyn_check_increasing(size_t nt, const double *t, flapdyn_err *err) {
   for (size_t k = 0; k < nt; k++) {
     if (!isfinite(t[k]))
       return flapdyn_fail(err, FLAPDYN_EDOM, "times[%zu] is %g, expected a finite time", k + 1,

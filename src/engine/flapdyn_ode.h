@@ -81,5 +81,8 @@ int flapdyn_ode_solve(size_t n, flapdyn_ode_fn f, void *ctx, const double *y0, s
 int flapdyn_ode_check_opts(const flapdyn_ode_opts *o, flapdyn_err *err);
 /* Validate an output time grid: nt >= 2, finite, strictly increasing. */
 int flapdyn_check_times(size_t nt, const double *t, flapdyn_err *err);
+/* Times t[0..nt-1] finite and strictly increasing (any nt), else EDOM/EINVAL
+   naming the element. */
+int flapdyn_check_increasing(size_t nt, const double *t, flapdyn_err *err);
 
 #endif
