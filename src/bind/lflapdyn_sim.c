@@ -24,7 +24,8 @@
 #include "flapdyn_ode.h"
 #include "flapdyn_par.h"
 #include "flapdyn_rng.h"
-#include "flapdyn_rot.h"
+#include "flapdyn_rot3.h"
+#include "flapdyn_rot6.h"
 #include "flapdyn_wingbeat.h"
 
 #define BUSY_KEY "flapdyn.sim.busy"

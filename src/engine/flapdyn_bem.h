@@ -96,7 +96,7 @@ int flapdyn_bem_jacobian(const flapdyn_bem *b, double J[54], double abserr[54],
                          double F0[6], flapdyn_err *err);
 
 /* Adapters with the signature of a loads callback (flapdyn_loads_fn of
-   flapdyn_rot.h): ctx is a const flapdyn_bem * set up by flapdyn_bem_init.
+   flapdyn_rot6.h): ctx is a const flapdyn_bem * set up by flapdyn_bem_init.
    _force: instantaneous at t; _average: stroke-averaged (t ignored).
    Return FLAPDYN_OK or EDOM for a non-finite input. */
 int flapdyn_bem_loads_force(double t, const double vel[6], const double c[3], double F[3],

@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "flapdyn_par.h"
+#include "flapdyn_rotutil.h"
 
 #define LG FLAPDYN_LOCKSTEP_G
 #define NV (6 * LG) /* doubles in one stage (6 components x LG lanes) */
@@ -122,7 +123,7 @@ static void ls_fix_large(const double *restrict y, double *restrict f, int l) {
 }
 
 /* f = rhs(y) for the LG lanes; the same operations as rot_rhs in
-   flapdyn_rot.c (form euler, the "fast" gain-matrix loop). */
+   flapdyn_rot3.c (form euler, the "fast" gain-matrix loop). */
 static inline __attribute__((always_inline)) void ls_rhs(const ls_model *restrict md,
                                                          const double *restrict y,
                                                          double *restrict f) {
@@ -499,8 +500,8 @@ int flapdyn_rot3_lockstep(const flapdyn_rot3_batch_spec *bs, flapdyn_progress *p
   if (b == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a batch");
   memcpy(b->md.I, m->I, sizeof b->md.I);
   memcpy(b->md.D, m->D, sizeof b->md.D);
-  flapdyn_inv3(m->I, b->md.Iinv); /* positive definite: checked */
-  for (int i = 0; i < 3; i++) { /* as run_init in flapdyn_rot.c */
+  flapdyn_rotutil_inv3(m->I, b->md.Iinv); /* positive definite: checked */
+  for (int i = 0; i < 3; i++) { /* as run_init in flapdyn_rot3.c */
     b->md.Gc0[i] = 0;
     for (int k = 0; k < 3; k++) b->md.Gc0[i] += m->G[3 * i + k] * m->c0[k];
     for (int j = 0; j < 6; j++) {

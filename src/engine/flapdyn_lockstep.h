@@ -7,7 +7,7 @@
  * states are stored structure-of-arrays (component x lane) so that the
  * right-hand side and the stage combinations vectorise.
  *
- * Model: the same equations as flapdyn_rot3 (flapdyn_rot.h), form euler:
+ * Model: the same equations as flapdyn_rot3 (flapdyn_rot3.h), form euler:
  *   I domega/dt = D omega + G (c0 + K x) - omega x (I omega)
  *   phi' = p + (q sin phi + r cos phi) tan theta, theta' = q cos phi - r sin phi,
  *   psi' = (q sin phi + r cos phi) / cos theta
@@ -21,7 +21,7 @@
 #include <stddef.h>
 
 #include "flapdyn_err.h"
-#include "flapdyn_rot.h"
+#include "flapdyn_rot3.h"
 
 #define FLAPDYN_LOCKSTEP_G 8 /* runs per group (lanes) */
 
@@ -29,7 +29,7 @@
    saturation, no torque pulse), else 0 and a reason in err (if non-NULL). */
 int flapdyn_lockstep_supported(const flapdyn_rot3 *m, flapdyn_err *err);
 
-/* The batch of spec (flapdyn_rot.h) with the tolerances spec->opts->rtol,
+/* The batch of spec (flapdyn_rot3.h) with the tolerances spec->opts->rtol,
    atol (per component |err_i| <= atol + rtol max(|y_i|, |ynew_i|); the
    other options are not used; spec->fail must be NULL or not keep_going),
    over the engine's threads (flapdyn_par.h), one group of runs per work

@@ -1,6 +1,6 @@
 /*
  * flapdyn_wingbeat.h -- wingbeat-resolved flight: the 6-DOF body of
- * flapdyn_rot.h driven by the instantaneous quasi-steady blade-element loads
+ * flapdyn_rot6.h driven by the instantaneous quasi-steady blade-element loads
  * of both wings (flapdyn_bem.h), its periodic hover orbit, and the Floquet
  * multipliers of the linearisation along that orbit beside the eigenvalues
  * of the stroke-averaged model.
@@ -17,7 +17,7 @@
 #include "flapdyn_bem.h"
 #include "flapdyn_err.h"
 #include "flapdyn_ode.h"
-#include "flapdyn_rot.h"
+#include "flapdyn_rot6.h"
 
 typedef struct flapdyn_floquet_result {
   double orbit[12];          /* state at t = 0 on the periodic orbit (position, psi = 0) */

@@ -37,7 +37,7 @@
 #include "flapdyn_err.h"
 #include "flapdyn_lapack.h"
 #include "flapdyn_ode.h"
-#include "flapdyn_rot.h"
+#include "flapdyn_rot3.h"
 
 #include <lapacke.h>
 

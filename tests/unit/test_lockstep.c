@@ -15,7 +15,7 @@
 
 #include "flapdyn_lockstep.h"
 #include "flapdyn_ode.h"
-#include "flapdyn_rot.h"
+#include "flapdyn_rot3.h"
 
 /* The batch of the spec struct, from the arguments in their usual order. */
 static int batch(const flapdyn_rot3 *m, size_t nrun, const double *X0, double t0, double t1,

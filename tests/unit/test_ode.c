@@ -1,5 +1,5 @@
 /* test_ode.c -- unit tests of the simulation engine: flapdyn_ode.h,
-   flapdyn_expm.h, flapdyn_rot.h, flapdyn_delay.h, flapdyn_floquet.h.
+   flapdyn_expm.h, flapdyn_rot3.h, flapdyn_rotutil.h, flapdyn_delay.h, flapdyn_floquet.h.
    Reference values: closed forms (harmonic oscillator, rotation matrices,
    first-order lag, pure pitch decay, x' = -k x(t - tau) margin pi/(2k),
    diagonal periodic systems), the spec's Fig. 3 numbers, and second methods
@@ -19,7 +19,8 @@
 #include "flapdyn_floquet.h"
 #include "flapdyn_lsim.h"
 #include "flapdyn_ode.h"
-#include "flapdyn_rot.h"
+#include "flapdyn_rot3.h"
+#include "flapdyn_rotutil.h"
 
 /* The batch of the spec struct, from the arguments in their usual order. */
 static int batch(const flapdyn_rot3 *m, size_t nrun, const double *X0, double t0, double t1,
@@ -175,8 +176,8 @@ static void test_rot3(void **state) {
 static void test_quat(void **state) {
   (void)state;
   double e[3] = {0.3, -1.1, 2.5}, q[4], e2[3];
-  flapdyn_euler_to_quat(e, q);
-  flapdyn_quat_to_euler(q, e2);
+  flapdyn_rotutil_euler_to_quat(e, q);
+  flapdyn_rotutil_quat_to_euler(q, e2);
   for (int i = 0; i < 3; i++) assert_true(fabs(e[i] - e2[i]) < 1e-14);
 }
 

@@ -1,13 +1,13 @@
-/* flapdyn_rot.c -- 3-DOF rotational dynamics (Euler angles, quaternion,
+/* flapdyn_rot3.c -- 3-DOF rotational dynamics (Euler angles, quaternion,
    linear), feedback with delay and saturation, parallel batches. */
-#include "flapdyn_rot.h"
+#include "flapdyn_rot3.h"
 
 #include <math.h>
-#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "flapdyn_par.h"
+#include "flapdyn_rotutil.h"
 
 #define TWO_PI 6.283185307179586476925
 
@@ -24,38 +24,15 @@ void flapdyn_rot3_init(flapdyn_rot3 *m) {
   m->t_off = 0;
 }
 
-int flapdyn_inv3(const double *a, double *b) {
-  double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8],
-         c02 = a[3] * a[7] - a[4] * a[6];
-  double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-  if (!(fabs(det) > 0) || !isfinite(det)) return 1;
-  b[0] = c00 / det;
-  b[1] = (a[2] * a[7] - a[1] * a[8]) / det;
-  b[2] = (a[1] * a[5] - a[2] * a[4]) / det;
-  b[3] = c01 / det;
-  b[4] = (a[0] * a[8] - a[2] * a[6]) / det;
-  b[5] = (a[2] * a[3] - a[0] * a[5]) / det;
-  b[6] = c02 / det;
-  b[7] = (a[1] * a[6] - a[0] * a[7]) / det;
-  b[8] = (a[0] * a[4] - a[1] * a[3]) / det;
-  return 0;
-}
-
-static int check_arr(const char *what, const double *x, size_t n, flapdyn_err *err) {
-  for (size_t i = 0; i < n; i++)
-    if (!isfinite(x[i]))
-      return flapdyn_fail(err, FLAPDYN_EDOM, "%s element %zu is %g, expected a finite number",
-                          what, i + 1, x[i]);
-  return FLAPDYN_OK;
-}
-
 int flapdyn_rot3_check(const flapdyn_rot3 *m, flapdyn_err *err) {
   int st;
-  if ((st = check_arr("inertia I", m->I, 9, err)) || (st = check_arr("damping D", m->D, 9, err)) ||
-      (st = check_arr("control torques G", m->G, 9, err)) ||
-      (st = check_arr("bias c0", m->c0, 3, err)) || (st = check_arr("torque", m->torque, 3, err)))
+  if ((st = flapdyn_rotutil_check("inertia I", m->I, 9, err)) ||
+      (st = flapdyn_rotutil_check("damping D", m->D, 9, err)) ||
+      (st = flapdyn_rotutil_check("control torques G", m->G, 9, err)) ||
+      (st = flapdyn_rotutil_check("bias c0", m->c0, 3, err)) ||
+      (st = flapdyn_rotutil_check("torque", m->torque, 3, err)))
     return st;
-  if (m->has_K && (st = check_arr("gain K", m->K, 18, err))) return st;
+  if (m->has_K && (st = flapdyn_rotutil_check("gain K", m->K, 18, err))) return st;
   if (m->form < 0 || m->form >= FLAPDYN_ROT_NFORMS)
     return flapdyn_fail(err, FLAPDYN_EINVAL,
                         "formulation is %d, expected euler, quaternion or linear", m->form);
@@ -72,7 +49,7 @@ int flapdyn_rot3_check(const flapdyn_rot3 *m, flapdyn_err *err) {
   double d3 = m->I[0] * (m->I[4] * m->I[8] - m->I[5] * m->I[7]) -
               m->I[1] * (m->I[3] * m->I[8] - m->I[5] * m->I[6]) +
               m->I[2] * (m->I[3] * m->I[7] - m->I[4] * m->I[6]);
-  if (!(d1 > 0 && d2 > 0 && d3 > 0) || flapdyn_inv3(m->I, inv))
+  if (!(d1 > 0 && d2 > 0 && d3 > 0) || flapdyn_rotutil_inv3(m->I, inv))
     return flapdyn_fail(err, FLAPDYN_EINVAL,
                         "inertia I (Ixx = %g, Iyy = %g, Izz = %g) is not positive definite, "
                         "expected a physical inertia tensor in kg m^2",
@@ -92,25 +69,6 @@ int flapdyn_rot3_check(const flapdyn_rot3 *m, flapdyn_err *err) {
                         m->t_off);
   return FLAPDYN_OK;
 }
-
-void flapdyn_euler_to_quat(const double e[3], double q[4]) {
-  double cp = cos(e[0] / 2), sp = sin(e[0] / 2), ct = cos(e[1] / 2), st = sin(e[1] / 2),
-         cy = cos(e[2] / 2), sy = sin(e[2] / 2);
-  q[0] = cy * ct * cp + sy * st * sp;
-  q[1] = cy * ct * sp - sy * st * cp;
-  q[2] = cy * st * cp + sy * ct * sp;
-  q[3] = sy * ct * cp - cy * st * sp;
-}
-
-void flapdyn_quat_to_euler(const double qi[4], double e[3]) {
-  double nq = sqrt(qi[0] * qi[0] + qi[1] * qi[1] + qi[2] * qi[2] + qi[3] * qi[3]);
-  double q0 = qi[0] / nq, q1 = qi[1] / nq, q2 = qi[2] / nq, q3 = qi[3] / nq;
-  e[0] = atan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2));
-  double s = 2 * (q0 * q2 - q3 * q1);
-  e[1] = asin(s > 1 ? 1 : s < -1 ? -1 : s);
-  e[2] = atan2(2 * (q0 * q3 + q1 * q2), 1 - 2 * (q2 * q2 + q3 * q3));
-}
-
 /* ---------------------------------------------------------------- runtime */
 
 typedef struct rot_run {
@@ -136,7 +94,7 @@ static void y_to_x(const rot_run *r, const double *y, double *x) {
   x[1] = y[1];
   x[2] = y[2];
   if (r->n == 7) {
-    flapdyn_quat_to_euler(y + 3, x + 3);
+    flapdyn_rotutil_quat_to_euler(y + 3, x + 3);
     /* continuous angles: the 2 pi branch nearest the last accepted step */
     x[3] += TWO_PI * round((r->ref[0] - x[3]) / TWO_PI);
     x[5] += TWO_PI * round((r->ref[2] - x[5]) / TWO_PI);
@@ -333,7 +291,7 @@ static int run_init(rot_run *r, const flapdyn_rot3 *m, flapdyn_err *err) {
   r->m = m;
   int st = flapdyn_rot3_check(m, err);
   if (st) return st;
-  flapdyn_inv3(m->I, r->Iinv);
+  flapdyn_rotutil_inv3(m->I, r->Iinv);
   r->n = m->form == FLAPDYN_ROT_QUATERNION ? 7 : 6;
   r->control = m->has_K || m->law != NULL || m->c0[0] != 0 || m->c0[1] != 0 || m->c0[2] != 0;
   int sat = 0;
@@ -371,7 +329,7 @@ static int run_start(rot_run *r, const double *x0, double t0, double *y0) {
   y0[0] = x0[0];
   y0[1] = x0[1];
   y0[2] = x0[2];
-  if (r->n == 7) flapdyn_euler_to_quat(x0 + 3, y0 + 3);
+  if (r->n == 7) flapdyn_rotutil_euler_to_quat(x0 + 3, y0 + 3);
   else memcpy(y0 + 3, x0 + 3, sizeof(double) * 3);
   for (int i = 0; i < 3; i++) r->peak[i] = fabs(x0[3 + i]);
   double wn = sqrt(x0[0] * x0[0] + x0[1] * x0[1] + x0[2] * x0[2]);
@@ -427,7 +385,7 @@ int flapdyn_rot3_simulate(const flapdyn_rot3 *m, const double *x0, size_t nt,
   rot_run r;
   int st = run_init(&r, m, err);
   if (st) return st;
-  if ((st = check_arr("x0", x0, 6, err))) return st;
+  if ((st = flapdyn_rotutil_check("x0", x0, 6, err))) return st;
   if ((st = flapdyn_check_times(nt, t, err))) return st;
   double breaks[6], y0[7];
   size_t nb = make_breaks(m, t[0], t[nt - 1], breaks);
@@ -484,67 +442,7 @@ done:
 
 /* ---------------------------------------------------------------- batch */
 
-/* The batch driver (flapdyn_batch_run, flapdyn_rot.h) on the engine's
-   parallel-for: one item a claim, a workspace per thread, the failure
-   policy (keep_going) applied here once for every batch. */
-typedef struct driver {
-  const flapdyn_batch_job *j;
-  flapdyn_batch_fail *fail; /* NULL or keep_going == 0: stop at the first failure */
-  atomic_size_t nfailed;
-} driver;
-
-static int driver_init(void **local, void *v, flapdyn_err *err) {
-  const flapdyn_batch_job *j = ((driver *)v)->j;
-  *local = NULL;
-  if (j->ws_new == NULL) return FLAPDYN_OK;
-  flapdyn_err_clear(err);
-  *local = j->ws_new(j->ctx, err);
-  if (*local == NULL) return err->code ? err->code : FLAPDYN_ENOMEM;
-  return FLAPDYN_OK;
-}
-
-static void driver_fini(void *local, void *v) {
-  const flapdyn_batch_job *j = ((driver *)v)->j;
-  if (j->ws_free) j->ws_free(local);
-}
-
-static int driver_items(size_t lo, size_t hi, void *local, void *v, flapdyn_err *err) {
-  driver *d = v;
-  const flapdyn_batch_job *j = d->j;
-  flapdyn_batch_fail *fail = d->fail;
-  for (size_t i = lo; i < hi; i++) {
-    double t_fail = NAN;
-    flapdyn_err e;
-    flapdyn_err_clear(&e);
-    int st = j->item(j->ctx, local, i, &t_fail, &e);
-    if (st && st != FLAPDYN_EINTR && st != FLAPDYN_ENOMEM && fail && fail->keep_going) {
-      /* record the failed item, let the job NaN its rows, and go on */
-      if (fail->status) fail->status[i] = st;
-      if (fail->t_fail) fail->t_fail[i] = t_fail;
-      if (j->soft_fail) j->soft_fail(j->ctx, i);
-      atomic_fetch_add(&d->nfailed, 1);
-      continue;
-    }
-    if (st == FLAPDYN_EINTR) return st;
-    if (st) return flapdyn_fail(err, st, "%s %zu: %s", j->what, i + 1, e.msg);
-    if (fail && fail->status) fail->status[i] = FLAPDYN_OK;
-    if (fail && fail->t_fail) fail->t_fail[i] = NAN;
-  }
-  return FLAPDYN_OK;
-}
-
-int flapdyn_batch_run(const flapdyn_batch_job *j, flapdyn_progress *progress,
-                      flapdyn_batch_fail *fail, flapdyn_err *err) {
-  if (j->n == 0) return flapdyn_fail(err, FLAPDYN_EINVAL, "%s count is 0, expected >= 1", j->what);
-  driver d = {j, fail, 0};
-  atomic_init(&d.nfailed, 0);
-  if (fail) fail->nfailed = 0;
-  flapdyn_par_spec ps = {j->n, 1, j->nthreads, driver_init, driver_items, driver_fini, &d,
-                         progress};
-  int st = flapdyn_par_for(&ps, NULL, err);
-  if (fail) fail->nfailed = atomic_load(&d.nfailed);
-  return st;
-}
+/* ---------------------------------------------------------------- batch */
 
 /* the 3-DOF batch on the driver */
 typedef struct batch {
@@ -659,211 +557,4 @@ int flapdyn_rot3_batch(const flapdyn_rot3_batch_spec *bs, flapdyn_progress *prog
   flapdyn_batch_job j = {bs->nrun, bs->threads, &b, batch_ws_new, batch_ws_free, batch_item,
                          batch_soft_fail, "run"};
   return flapdyn_batch_run(&j, progress, bs->fail, err);
-}
-
-/* ---------------------------------------------------------------- 6 DOF */
-
-void flapdyn_rot6_init(flapdyn_rot6 *m) {
-  memset(m, 0, sizeof *m);
-  for (int i = 0; i < 3; i++) {
-    m->cmin[i] = -INFINITY;
-    m->cmax[i] = INFINITY;
-  }
-}
-
-int flapdyn_rot6_check(const flapdyn_rot6 *m, flapdyn_err *err) {
-  int st;
-  if (!(isfinite(m->mass) && m->mass > 0))
-    return flapdyn_fail(err, FLAPDYN_EINVAL, "mass is %g, expected a mass > 0 kg", m->mass);
-  if (!(isfinite(m->g) && m->g >= 0))
-    return flapdyn_fail(err, FLAPDYN_EINVAL, "g is %g, expected >= 0 m/s^2", m->g);
-  if ((st = check_arr("loads F0", m->F0, 6, err)) || (st = check_arr("Dv", m->Dv, 36, err)) ||
-      (st = check_arr("Dc", m->Dc, 18, err)) || (st = check_arr("bias c0", m->c0, 3, err)))
-    return st;
-  if (m->has_K && (st = check_arr("gain K", m->K, 36, err))) return st;
-  flapdyn_rot3 r3;
-  flapdyn_rot3_init(&r3);
-  memcpy(r3.I, m->I, sizeof r3.I);
-  memcpy(r3.cmin, m->cmin, sizeof r3.cmin);
-  memcpy(r3.cmax, m->cmax, sizeof r3.cmax);
-  return flapdyn_rot3_check(&r3, err); /* inertia and saturation */
-}
-
-int flapdyn_rot6_prepare(flapdyn_rot6_run *r, const flapdyn_rot6 *m, flapdyn_err *err) {
-  memset(r, 0, sizeof *r);
-  r->m = m;
-  int st = flapdyn_rot6_check(m, err);
-  if (st) return st;
-  flapdyn_inv3(m->I, r->Iinv);
-  return FLAPDYN_OK;
-}
-
-void flapdyn_rot6_control(const flapdyn_rot6 *m, const double *x, double *c) {
-  for (int i = 0; i < 3; i++) {
-    double s = m->c0[i];
-    if (m->has_K)
-      for (int j = 0; j < 12; j++) s += m->K[12 * i + j] * x[j];
-    if (s < m->cmin[i]) s = m->cmin[i];
-    if (s > m->cmax[i]) s = m->cmax[i];
-    c[i] = s;
-  }
-}
-
-int flapdyn_rot6_rhs(double t, const double *x, double *dx, void *ctx) {
-  flapdyn_rot6_run *r = ctx;
-  const flapdyn_rot6 *m = r->m;
-  const double *v = x + 3, *w = x + 6;
-  double c[3], F[3], M[3];
-  flapdyn_rot6_control(m, x, c);
-  if (m->loads != NULL) {
-    int st = m->loads(t, x + 3, c, F, M, m->loads_ctx);
-    if (st) {
-      r->status = st;
-      return st;
-    }
-  } else {
-    double L6[6];
-    for (int i = 0; i < 6; i++) {
-      double s = m->F0[i];
-      for (int j = 0; j < 6; j++) s += m->Dv[6 * i + j] * x[3 + j];
-      for (int j = 0; j < 3; j++) s += m->Dc[3 * i + j] * c[j];
-      L6[i] = s;
-    }
-    F[0] = L6[0], F[1] = L6[1], F[2] = L6[2];
-    M[0] = L6[3], M[1] = L6[4], M[2] = L6[5];
-  }
-  double sp = sin(x[9]), cp = cos(x[9]), st = sin(x[10]), ct = cos(x[10]), ss = sin(x[11]),
-         cs = cos(x[11]);
-  /* translation: v' = F/m + g_b - w x v */
-  double gb[3] = {m->g * st, -m->g * ct * sp, -m->g * ct * cp};
-  dx[3] = F[0] / m->mass + gb[0] - (w[1] * v[2] - w[2] * v[1]);
-  dx[4] = F[1] / m->mass + gb[1] - (w[2] * v[0] - w[0] * v[2]);
-  dx[5] = F[2] / m->mass + gb[2] - (w[0] * v[1] - w[1] * v[0]);
-  /* rotation */
-  const double *I = m->I;
-  double h0 = I[0] * w[0] + I[1] * w[1] + I[2] * w[2];
-  double h1 = I[3] * w[0] + I[4] * w[1] + I[5] * w[2];
-  double h2 = I[6] * w[0] + I[7] * w[1] + I[8] * w[2];
-  double tq[3] = {M[0] - (w[1] * h2 - w[2] * h1), M[1] - (w[2] * h0 - w[0] * h2),
-                  M[2] - (w[0] * h1 - w[1] * h0)};
-  const double *Ii = r->Iinv;
-  for (int i = 0; i < 3; i++) dx[6 + i] = Ii[3 * i] * tq[0] + Ii[3 * i + 1] * tq[1] + Ii[3 * i + 2] * tq[2];
-  /* ZYX kinematics */
-  double a = (w[1] * sp + w[2] * cp) / ct;
-  dx[9] = w[0] + a * st;
-  dx[10] = w[1] * cp - w[2] * sp;
-  dx[11] = a;
-  /* position: R = Rz(psi) Ry(theta) Rx(phi), body to inertial */
-  double R00 = cs * ct, R01 = cs * st * sp - ss * cp, R02 = cs * st * cp + ss * sp;
-  double R10 = ss * ct, R11 = ss * st * sp + cs * cp, R12 = ss * st * cp - cs * sp;
-  double R20 = -st, R21 = ct * sp, R22 = ct * cp;
-  dx[0] = R00 * v[0] + R01 * v[1] + R02 * v[2];
-  dx[1] = R10 * v[0] + R11 * v[1] + R12 * v[2];
-  dx[2] = R20 * v[0] + R21 * v[1] + R22 * v[2];
-  return FLAPDYN_OK;
-}
-
-int flapdyn_rot6_simulate(const flapdyn_rot6 *m, const double *x0, size_t nt, const double *t,
-                          const flapdyn_ode_opts *opts, double *X, double *C,
-                          flapdyn_ode_stats *stats, flapdyn_progress *progress,
-                          flapdyn_err *err) {
-  flapdyn_err e0;
-  if (err == NULL) err = &e0;
-  flapdyn_err_clear(err);
-  flapdyn_rot6_run r;
-  int st = flapdyn_rot6_prepare(&r, m, err);
-  if (st) return st;
-  if ((st = check_arr("x0", x0, 12, err))) return st;
-  flapdyn_ode_opts o = *opts;
-  o.breaks = NULL;
-  o.nbreaks = 0;
-  o.on_step = NULL;
-  flapdyn_ode_stats s0;
-  if (stats == NULL) stats = &s0;
-  st = flapdyn_ode_solve(12, flapdyn_rot6_rhs, &r, x0, nt, t, X, &o, stats, progress, err);
-  if (st) return st;
-  if (C != NULL)
-    for (size_t k = 0; k < nt; k++) flapdyn_rot6_control(m, X + 12 * k, C + 3 * k);
-  return FLAPDYN_OK;
-}
-
-/* ---------------------------------------------------------------- 6-DOF batch */
-
-typedef struct batch6 {
-  const flapdyn_rot6 *m;
-  const double *X0;
-  double t0, t1;
-  flapdyn_ode_opts o;
-  double *Xf, *steps;
-} batch6;
-
-typedef struct batch6_ws {
-  flapdyn_rot6_run r;
-  flapdyn_ode *w;
-} batch6_ws;
-
-static void *batch6_ws_new(void *ctx, flapdyn_err *e) {
-  batch6 *b = ctx;
-  batch6_ws *ws = calloc(1, sizeof *ws);
-  if (ws == NULL) {
-    flapdyn_fail(e, FLAPDYN_ENOMEM, "no memory for a batch workspace");
-    return NULL;
-  }
-  if (flapdyn_rot6_prepare(&ws->r, b->m, e) || (ws->w = flapdyn_ode_alloc(12, &b->o, e)) == NULL) {
-    free(ws);
-    return NULL;
-  }
-  return ws;
-}
-
-static void batch6_ws_free(void *v) {
-  batch6_ws *ws = v;
-  if (ws == NULL) return;
-  flapdyn_ode_free(ws->w);
-  free(ws);
-}
-
-static int batch6_item(void *ctx, void *vws, size_t i, double *t_fail, flapdyn_err *e) {
-  batch6 *b = ctx;
-  batch6_ws *ws = vws;
-  double Y[24], tt[2] = {b->t0, b->t1};
-  flapdyn_ode_stats s;
-  memset(&s, 0, sizeof s);
-  ws->r.status = FLAPDYN_OK;
-  int st = flapdyn_ode_run(ws->w, flapdyn_rot6_rhs, &ws->r, b->X0 + 12 * i, 2, tt, Y, &s, NULL, e);
-  *t_fail = s.t;
-  if (st) return st;
-  if (b->Xf) memcpy(b->Xf + 12 * i, Y + 12, sizeof(double) * 12);
-  if (b->steps) b->steps[i] = (double)s.steps;
-  return FLAPDYN_OK;
-}
-
-static void batch6_soft_fail(void *ctx, size_t i) {
-  batch6 *b = ctx;
-  for (int k = 0; b->Xf && k < 12; k++) b->Xf[12 * i + k] = NAN;
-  if (b->steps) b->steps[i] = NAN;
-}
-
-int flapdyn_rot6_batch(const flapdyn_rot6 *m, size_t nrun, const double *X0, double t0,
-                       double t1, const flapdyn_ode_opts *opts, int nthreads, double *Xf,
-                       double *steps, flapdyn_progress *progress, flapdyn_batch_fail *fail,
-                       flapdyn_err *err) {
-  flapdyn_err e0;
-  if (err == NULL) err = &e0;
-  flapdyn_err_clear(err);
-  int st = flapdyn_rot6_check(m, err);
-  if (st) return st;
-  if (nrun == 0) return flapdyn_fail(err, FLAPDYN_EINVAL, "run count is 0, expected >= 1");
-  if ((st = check_arr("initial states", X0, 12 * nrun, err))) return st;
-  if (!(isfinite(t0) && isfinite(t1) && t1 > t0))
-    return flapdyn_fail(err, FLAPDYN_EINVAL, "time span is [%g, %g], expected t0 < t1 finite",
-                        t0, t1);
-  if ((st = flapdyn_ode_check_opts(opts, err))) return st;
-  batch6 b = {m, X0, t0, t1, *opts, Xf, steps};
-  b.o.breaks = NULL;
-  b.o.nbreaks = 0;
-  b.o.on_step = NULL;
-  flapdyn_batch_job j = {nrun, nthreads, &b, batch6_ws_new, batch6_ws_free, batch6_item,
-                         batch6_soft_fail, "run"};
-  return flapdyn_batch_run(&j, progress, fail, err);
 }

@@ -1,0 +1,68 @@
+/*
+ * flapdyn_rot6.h -- 6-DOF flight of the rigid body of a hovering insect.
+ *
+ * Stroke-averaged (or wingbeat-resolved) flight of the rigid body, 12 states
+ *   x = (xE, yE, zE, u, v, w, p, q, r, phi, theta, psi)
+ * position of the CG in the inertial frame (x forward, y left, z UP at t0),
+ * body velocity (m/s), body rates, ZYX Euler angles.
+ *   m (v' + w x v) = F + m g_b,  g_b = g (sin theta, -cos theta sin phi, -cos theta cos phi)
+ *   I w' = M - w x (I w),   r_E' = R(phi, theta, psi) v
+ * Loads (F, M) about the CG, body axes: F0 + Dv (u v w p q r) + Dc c (the
+ * derivative model: F0 = (0, 0, m g, 0, 0, 0) is the hover trim), or a
+ * callback (e.g. blade-element loads, instantaneous or stroke-averaged).
+ * Control c = sat(c0 + K x) with K 3 x 12.
+ */
+#ifndef FLAPDYN_ROT6_H
+#define FLAPDYN_ROT6_H
+
+#include <stddef.h>
+
+#include "flapdyn_batch.h"
+#include "flapdyn_err.h"
+#include "flapdyn_ode.h"
+
+typedef int (*flapdyn_loads_fn)(double t, const double vel[6], const double c[3],
+                                double F[3], double M[3], void *ctx);
+
+typedef struct flapdyn_rot6 {
+  double mass, g;
+  double I[9];
+  double F0[6];     /* loads at zero velocity and control */
+  double Dv[36];    /* 6 x 6: d(X Y Z L M N)/d(u v w p q r) */
+  double Dc[18];    /* 6 x 3: d(loads)/d(dPhi dTheta barPhi) */
+  flapdyn_loads_fn loads; /* if non-NULL replaces F0 + Dv v + Dc c */
+  void *loads_ctx;
+  int has_K;
+  double K[36];     /* 3 x 12 */
+  double c0[3], cmin[3], cmax[3];
+} flapdyn_rot6;
+
+void flapdyn_rot6_init(flapdyn_rot6 *m);
+int flapdyn_rot6_check(const flapdyn_rot6 *m, flapdyn_err *err);
+/* Right-hand side (ctx = a prepared flapdyn_rot6_run, see below). */
+typedef struct flapdyn_rot6_run {
+  const flapdyn_rot6 *m;
+  double Iinv[9];
+  int status;
+} flapdyn_rot6_run;
+int flapdyn_rot6_prepare(flapdyn_rot6_run *r, const flapdyn_rot6 *m, flapdyn_err *err);
+int flapdyn_rot6_rhs(double t, const double *x, double *dx, void *run);
+/* Applied control at (t, x). */
+void flapdyn_rot6_control(const flapdyn_rot6 *m, const double *x, double *c);
+/* Simulate: X (nt x 12), C (nt x 3, may be NULL). */
+int flapdyn_rot6_simulate(const flapdyn_rot6 *m, const double *x0, size_t nt, const double *t,
+                          const flapdyn_ode_opts *opts, double *X, double *C,
+                          flapdyn_ode_stats *stats, flapdyn_progress *progress,
+                          flapdyn_err *err);
+
+/* Batch of nrun 6-DOF runs from X0 (nrun x 12) over [t0, t1] on
+   flapdyn_batch_run (m->loads, if any, must be safe to call from several
+   threads: the blade-element ones are).  Outputs (may be NULL): Xf (nrun x
+   12) final states, steps (nrun) accepted steps; fail as for
+   flapdyn_rot3_batch (flapdyn_rot3.h; NaN rows for a failed run with keep_going). */
+int flapdyn_rot6_batch(const flapdyn_rot6 *m, size_t nrun, const double *X0, double t0,
+                       double t1, const flapdyn_ode_opts *opts, int nthreads, double *Xf,
+                       double *steps, flapdyn_progress *progress, flapdyn_batch_fail *fail,
+                       flapdyn_err *err);
+
+#endif
