@@ -224,6 +224,8 @@ lint: man
 	  echo "lint: threads come only from flapdyn_par_for (flapdyn_par.c)"; exit 1; fi
 	@if grep -ln 'gsl_set_error_handler' src/engine/*.c | grep -v '/flapdyn_err\.c$$'; then \
 	  echo "lint: GSL's error handler is set only by flapdyn_gsl_init (flapdyn_err.c)"; exit 1; fi
+	@if grep -nE '\(\*[A-Za-z0-9_]+\)\([^)]*void \*ctx,' src/engine/*.h; then \
+	  echo "lint: a callback takes GSL's order, void *ctx last (HACKING.md)"; exit 1; fi
 	@echo "lint: ok"
 
 # ---------------------------------------------------------------- static analysis

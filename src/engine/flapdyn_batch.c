@@ -16,12 +16,12 @@ typedef struct driver {
   atomic_size_t nfailed;
 } driver;
 
-static int driver_init(void **local, void *v, flapdyn_err *err) {
+static int driver_init(void **local, flapdyn_err *err, void *v) {
   const flapdyn_batch_job *j = ((driver *)v)->j;
   *local = NULL;
   if (j->ws_new == NULL) return FLAPDYN_OK;
   flapdyn_err_clear(err);
-  *local = j->ws_new(j->ctx, err);
+  *local = j->ws_new(err, j->ctx);
   if (*local == NULL) return err->code ? err->code : FLAPDYN_ENOMEM;
   return FLAPDYN_OK;
 }
@@ -31,7 +31,7 @@ static void driver_fini(void *local, void *v) {
   if (j->ws_free) j->ws_free(local);
 }
 
-static int driver_items(size_t lo, size_t hi, void *local, void *v, flapdyn_err *err) {
+static int driver_items(size_t lo, size_t hi, void *local, flapdyn_err *err, void *v) {
   driver *d = v;
   const flapdyn_batch_job *j = d->j;
   flapdyn_batch_fail *fail = d->fail;
@@ -39,12 +39,12 @@ static int driver_items(size_t lo, size_t hi, void *local, void *v, flapdyn_err 
     double t_fail = NAN;
     flapdyn_err e;
     flapdyn_err_clear(&e);
-    int st = j->item(j->ctx, local, i, &t_fail, &e);
+    int st = j->item(i, local, &t_fail, &e, j->ctx);
     if (st && st != FLAPDYN_EINTR && st != FLAPDYN_ENOMEM && fail && fail->keep_going) {
       /* record the failed item, let the job NaN its rows, and go on */
       if (fail->status) fail->status[i] = st;
       if (fail->t_fail) fail->t_fail[i] = t_fail;
-      if (j->soft_fail) j->soft_fail(j->ctx, i);
+      if (j->soft_fail) j->soft_fail(i, j->ctx);
       atomic_fetch_add(&d->nfailed, 1);
       continue;
     }

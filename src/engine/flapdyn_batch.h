@@ -31,17 +31,17 @@ typedef struct flapdyn_batch_fail {
    returns NULL and sets err).  item returns FLAPDYN_OK or a code with a
    message in err and the failure time in *t_fail (NaN if none).  The first
    failure stops the batch ("<what> <i>: message", 1-based), unless
-   fail->keep_going: then soft_fail(ctx, i) blanks the item's outputs and
+   fail->keep_going: then soft_fail(i, ctx) blanks the item's outputs and
    the others go on (fail as for flapdyn_rot3_batch); an interrupt
    (EINTR, polled by the integrator) and ENOMEM always stop it. */
 typedef struct flapdyn_batch_job {
   size_t n;
   int nthreads;
   void *ctx;
-  void *(*ws_new)(void *ctx, flapdyn_err *err);
+  void *(*ws_new)(flapdyn_err *err, void *ctx);
   void (*ws_free)(void *ws);
-  int (*item)(void *ctx, void *ws, size_t i, double *t_fail, flapdyn_err *err);
-  void (*soft_fail)(void *ctx, size_t i);
+  int (*item)(size_t i, void *ws, double *t_fail, flapdyn_err *err, void *ctx);
+  void (*soft_fail)(size_t i, void *ctx);
   const char *what; /* "run", "insect" */
 } flapdyn_batch_job;
 int flapdyn_batch_run(const flapdyn_batch_job *j, flapdyn_progress *progress,

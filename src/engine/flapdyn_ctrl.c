@@ -1192,7 +1192,7 @@ typedef struct care_job {
   double *K, *resid;
 } care_job;
 
-static int care_init(void **local, void *v, flapdyn_err *err) {
+static int care_init(void **local, flapdyn_err *err, void *v) {
   const care_job *j = v;
   size_t n = j->n, m = j->m;
   double *w = malloc(sizeof(double) * (2 * n * n + m * m + 2 * n));
@@ -1206,7 +1206,7 @@ static int care_init(void **local, void *v, flapdyn_err *err) {
 static void care_fini(void *local, void *v) { free(local); }
 
 /* Items [k0, k1) on one thread (flapdyn_par_for's body). */
-static int care_items(size_t k0, size_t k1, void *local, void *v, flapdyn_err *err) {
+static int care_items(size_t k0, size_t k1, void *local, flapdyn_err *err, void *v) {
   const care_job *j = v;
   size_t n = j->n, m = j->m;
   double *Q = local, *P = Q + n * n, *R = P + n * n, *wr = R + m * m, *wi = wr + n;

@@ -337,7 +337,7 @@ typedef struct blocal {
   int have_G;
 } blocal;
 
-static int batch_init(void **local, void *v, flapdyn_err *err) {
+static int batch_init(void **local, flapdyn_err *err, void *v) {
   blocal *l = malloc(sizeof *l);
   if (l == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "derivatives batch: out of memory");
   l->s = *((const bjob *)v)->base;
@@ -350,7 +350,7 @@ static int batch_init(void **local, void *v, flapdyn_err *err) {
 static void batch_fini(void *local, void *v) { free(local); }
 
 /* Items [lo, hi) on one thread (flapdyn_par_for's body). */
-static int batch_items(size_t lo, size_t hi, void *local, void *v, flapdyn_err *err) {
+static int batch_items(size_t lo, size_t hi, void *local, flapdyn_err *err, void *v) {
   const bjob *j = v;
   blocal *l = local;
   flapdyn_insect *s = &l->s;

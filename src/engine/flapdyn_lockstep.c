@@ -417,7 +417,7 @@ typedef struct ls_batch {
   double rtol, atol;
 } ls_batch;
 
-static int ls_init(void **local, void *v, flapdyn_err *err) {
+static int ls_init(void **local, flapdyn_err *err, void *v) {
   ls_work *w = aligned_alloc(64, (sizeof(ls_work) + 63) / 64 * 64);
   if (w == NULL) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a lockstep group");
   *local = w;
@@ -427,7 +427,7 @@ static int ls_init(void **local, void *v, flapdyn_err *err) {
 static void ls_fini(void *local, void *v) { free(local); }
 
 /* Groups [g0, g1) on one thread (flapdyn_par_for's body). */
-static int ls_groups(size_t g0, size_t g1, void *local, void *v, flapdyn_err *err) {
+static int ls_groups(size_t g0, size_t g1, void *local, flapdyn_err *err, void *v) {
   const ls_batch *b = v;
   const flapdyn_rot3_batch_spec *bs = b->s;
   ls_work *w = local;

@@ -54,7 +54,7 @@ static void par_work(par_run *r, int is_main) {
   flapdyn_err e;
   flapdyn_err_clear(&e);
   if (s->init) {
-    int st = s->init(&local, s->ctx, &e);
+    int st = s->init(&local, &e, s->ctx);
     if (st) {
       par_failed(r, st, 0, &e);
       return;
@@ -70,7 +70,7 @@ static void par_work(par_run *r, int is_main) {
     size_t lo = atomic_fetch_add(&r->next, r->grain);
     if (lo >= s->count) break;
     size_t hi = s->count - lo < r->grain ? s->count : lo + r->grain;
-    int st = s->body(lo, hi, local, s->ctx, &e);
+    int st = s->body(lo, hi, local, &e, s->ctx);
     if (st) {
       if (st == FLAPDYN_EINTR) flapdyn_fail(&e, FLAPDYN_EINTR, "interrupted!");
       par_failed(r, st, lo, &e);

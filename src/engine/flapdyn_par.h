@@ -38,9 +38,9 @@ typedef struct flapdyn_par_spec {
   int threads;   /* 0: all online cores; 1..FLAPDYN_PAR_MAXTHREADS */
   /* Per-thread state, may be NULL: init sets *local (or fails with a status
      and message), fini releases it (called for every successful init). */
-  int (*init)(void **local, void *ctx, flapdyn_err *err);
+  int (*init)(void **local, flapdyn_err *err, void *ctx);
   /* Items [lo, hi): FLAPDYN_OK, or a status and message. */
-  int (*body)(size_t lo, size_t hi, void *local, void *ctx, flapdyn_err *err);
+  int (*body)(size_t lo, size_t hi, void *local, flapdyn_err *err, void *ctx);
   void (*fini)(void *local, void *ctx);
   void *ctx;
   const flapdyn_progress *progress; /* may be NULL */

@@ -456,7 +456,7 @@ typedef struct batch_ws {
   flapdyn_ode *w;
 } batch_ws;
 
-static void *batch_ws_new(void *ctx, flapdyn_err *e) {
+static void *batch_ws_new(flapdyn_err *e, void *ctx) {
   batch *b = ctx;
   batch_ws *ws = calloc(1, sizeof *ws);
   if (ws == NULL) {
@@ -485,7 +485,7 @@ static void batch_ws_free(void *v) {
   free(ws);
 }
 
-static int batch_item(void *ctx, void *vws, size_t i, double *t_fail, flapdyn_err *e) {
+static int batch_item(size_t i, void *vws, double *t_fail, flapdyn_err *e, void *ctx) {
   const flapdyn_rot3_batch_spec *bs = ((batch *)ctx)->s;
   batch_ws *ws = vws;
   rot_run *r = &ws->r;
@@ -512,7 +512,7 @@ static int batch_item(void *ctx, void *vws, size_t i, double *t_fail, flapdyn_er
   return FLAPDYN_OK;
 }
 
-static void batch_soft_fail(void *ctx, size_t i) {
+static void batch_soft_fail(size_t i, void *ctx) {
   const flapdyn_rot3_batch_spec *bs = ((batch *)ctx)->s;
   for (int k = 0; bs->Xf && k < 6; k++) bs->Xf[6 * i + k] = NAN;
   for (int k = 0; bs->peak && k < 3; k++) bs->peak[3 * i + k] = NAN;

@@ -150,7 +150,7 @@ typedef struct batch6_ws {
   flapdyn_ode *w;
 } batch6_ws;
 
-static void *batch6_ws_new(void *ctx, flapdyn_err *e) {
+static void *batch6_ws_new(flapdyn_err *e, void *ctx) {
   batch6 *b = ctx;
   batch6_ws *ws = calloc(1, sizeof *ws);
   if (ws == NULL) {
@@ -171,7 +171,7 @@ static void batch6_ws_free(void *v) {
   free(ws);
 }
 
-static int batch6_item(void *ctx, void *vws, size_t i, double *t_fail, flapdyn_err *e) {
+static int batch6_item(size_t i, void *vws, double *t_fail, flapdyn_err *e, void *ctx) {
   batch6 *b = ctx;
   batch6_ws *ws = vws;
   double Y[24], tt[2] = {b->t0, b->t1};
@@ -186,7 +186,7 @@ static int batch6_item(void *ctx, void *vws, size_t i, double *t_fail, flapdyn_e
   return FLAPDYN_OK;
 }
 
-static void batch6_soft_fail(void *ctx, size_t i) {
+static void batch6_soft_fail(size_t i, void *ctx) {
   batch6 *b = ctx;
   for (int k = 0; b->Xf && k < 12; k++) b->Xf[12 * i + k] = NAN;
   if (b->steps) b->steps[i] = NAN;

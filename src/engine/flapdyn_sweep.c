@@ -240,7 +240,7 @@ static int point_failed(const flapdyn_sweep_spec *s, size_t j, int st, flapdyn_e
                       j + 1, p[0], p[1], p[2], flapdyn_strerror(st));
 }
 
-static int sweep_init(void **local, void *v, flapdyn_err *err) {
+static int sweep_init(void **local, flapdyn_err *err, void *v) {
   work *w = malloc(sizeof *w);
   if (w == NULL || work_init(w, ((shared *)v)->pl)) {
     free(w);
@@ -258,7 +258,7 @@ static void sweep_fini(void *local, void *v) {
 }
 
 /* Points [j0, j1) on one thread (flapdyn_par_for's body). */
-static int sweep_chunk(size_t j0, size_t j1, void *local, void *v, flapdyn_err *err) {
+static int sweep_chunk(size_t j0, size_t j1, void *local, flapdyn_err *err, void *v) {
   shared *sh = v;
   work *w = local;
   const size_t n = sh->pl->n;

@@ -113,14 +113,14 @@ typedef struct fbatch {
   flapdyn_floquet_result *res;
 } fbatch;
 
-static int fbatch_item(void *ctx, void *ws, size_t i, double *t_fail, flapdyn_err *e) {
+static int fbatch_item(size_t i, void *ws, double *t_fail, flapdyn_err *e, void *ctx) {
   (void)ws;
   const fbatch *b = ctx;
   *t_fail = NAN;
   return flapdyn_wingbeat_floquet(&b->resolved[i], &b->averaged[i], b->T[i], b->o, &b->res[i], e);
 }
 
-static void fbatch_soft_fail(void *ctx, size_t i) {
+static void fbatch_soft_fail(size_t i, void *ctx) {
   const fbatch *b = ctx;
   flapdyn_floquet_result *r = &b->res[i];
   double *d[] = {r->orbit, r->mu_re, r->mu_im, r->ex_re, r->ex_im, r->ev_re, r->ev_im};

@@ -29,7 +29,7 @@ typedef struct counts {
   size_t total;
 } counts;
 
-static int c_init(void **local, void *v, flapdyn_err *err) {
+static int c_init(void **local, flapdyn_err *err, void *v) {
   counts *c = v;
   atomic_fetch_add(&c->inits, 1);
   *local = malloc(16);
@@ -41,7 +41,7 @@ static void c_fini(void *local, void *v) {
   free(local);
 }
 
-static int c_body(size_t lo, size_t hi, void *local, void *v, flapdyn_err *err) {
+static int c_body(size_t lo, size_t hi, void *local, flapdyn_err *err, void *v) {
   counts *c = v;
   assert_non_null(local);
   if (c->interrupt_at_start) flapdyn_interrupt();
