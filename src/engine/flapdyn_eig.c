@@ -46,6 +46,13 @@ void flapdyn_eig_sort(size_t n, double *wr, double *wi) { eig_order(n, wr, wi, N
 #else
 #define FD_ALWAYS_INLINE
 #endif
+/* full unrolling of the constant-bound loops of the n = 4 path (GCC at -O2
+   unrolls completely only when the code does not grow) */
+#if defined(__GNUC__) && !defined(__clang__)
+#define FD_UNROLL _Pragma("GCC unroll 4")
+#else
+#define FD_UNROLL
+#endif
 
 #define A_(i, j) a[(i) * n + (j)]
 
@@ -54,9 +61,9 @@ static inline FD_ALWAYS_INLINE void balance(size_t n, double *a) {
   int last = 0;
   for (int sweep = 0; !last && sweep < 100; sweep++) {
     last = 1;
-    for (size_t i = 0; i < n; i++) {
+    FD_UNROLL for (size_t i = 0; i < n; i++) {
       double r = 0, c = 0;
-      for (size_t j = 0; j < n; j++)
+      FD_UNROLL for (size_t j = 0; j < n; j++)
         if (j != i) {
           c += fabs(A_(j, i));
           r += fabs(A_(i, j));
@@ -76,8 +83,8 @@ static inline FD_ALWAYS_INLINE void balance(size_t n, double *a) {
         if ((c + r) / f < 0.95 * s) {
           last = 0;
           g = 1 / f;
-          for (size_t j = 0; j < n; j++) A_(i, j) *= g;
-          for (size_t j = 0; j < n; j++) A_(j, i) *= f;
+          FD_UNROLL for (size_t j = 0; j < n; j++) A_(i, j) *= g;
+          FD_UNROLL for (size_t j = 0; j < n; j++) A_(j, i) *= f;
         }
       }
     }
@@ -87,12 +94,12 @@ static inline FD_ALWAYS_INLINE void balance(size_t n, double *a) {
 /* Householder reduction to upper Hessenberg form (similarity). */
 static inline FD_ALWAYS_INLINE void hessenberg(size_t n, double *a) {
   double v[FLAPDYN_SMALL_EIG_MAXN];
-  for (size_t k = 0; k + 2 < n; k++) {
+  FD_UNROLL for (size_t k = 0; k + 2 < n; k++) {
     double scale = 0;
-    for (size_t i = k + 1; i < n; i++) scale += fabs(A_(i, k));
+    FD_UNROLL for (size_t i = k + 1; i < n; i++) scale += fabs(A_(i, k));
     if (scale == 0) continue;
     double h = 0;
-    for (size_t i = k + 1; i < n; i++) {
+    FD_UNROLL for (size_t i = k + 1; i < n; i++) {
       v[i] = A_(i, k) / scale;
       h += v[i] * v[i];
     }
@@ -100,30 +107,105 @@ static inline FD_ALWAYS_INLINE void hessenberg(size_t n, double *a) {
     h -= v[k + 1] * g; /* = v'v / 2 after the update below */
     v[k + 1] -= g;
     /* H = I - v v' / h; apply from the left: rows k+1.., columns k.. */
-    for (size_t j = k; j < n; j++) {
+    FD_UNROLL for (size_t j = k; j < n; j++) {
       double f = 0;
-      for (size_t i = k + 1; i < n; i++) f += v[i] * A_(i, j);
+      FD_UNROLL for (size_t i = k + 1; i < n; i++) f += v[i] * A_(i, j);
       f /= h;
-      for (size_t i = k + 1; i < n; i++) A_(i, j) -= f * v[i];
+      FD_UNROLL for (size_t i = k + 1; i < n; i++) A_(i, j) -= f * v[i];
     }
     /* from the right: all rows, columns k+1.. */
-    for (size_t i = 0; i < n; i++) {
+    FD_UNROLL for (size_t i = 0; i < n; i++) {
       double f = 0;
-      for (size_t j = k + 1; j < n; j++) f += v[j] * A_(i, j);
+      FD_UNROLL for (size_t j = k + 1; j < n; j++) f += v[j] * A_(i, j);
       f /= h;
-      for (size_t j = k + 1; j < n; j++) A_(i, j) -= f * v[j];
+      FD_UNROLL for (size_t j = k + 1; j < n; j++) A_(i, j) -= f * v[j];
     }
     A_(k + 1, k) = scale * g;
-    for (size_t i = k + 2; i < n; i++) A_(i, k) = 0;
+    FD_UNROLL for (size_t i = k + 2; i < n; i++) A_(i, k) = 0;
   }
 }
 
 static double sign_(double a, double b) { return b >= 0 ? fabs(a) : -fabs(a); }
 
-/* Eigenvalues of an upper Hessenberg matrix (EISPACK hqr). */
-static inline FD_ALWAYS_INLINE int hqr(int n, double *a, double *wr, double *wi) {
+/* One double-shift QR sweep of hqr over rows/columns m..nn of the active
+   window l..nn, from the first Householder vector (p, q, r).  Inlined with
+   constant (n, l, m, nn) for n = 4, where every loop unrolls. */
+static inline FD_ALWAYS_INLINE void hqr_sweep(const int n, double *a, const int l, const int m,
+                                              const int nn, double p, double q, double r) {
 #define H(i, j) a[(i) * n + (j)]
-  int nn, m, l, k, j, its, i, mmin;
+  int k, j, i, mmin;
+  double x = 0, y, z, s;
+  FD_UNROLL for (i = m + 2; i <= nn; i++) {
+    H(i, i - 2) = 0.0;
+    if (i != m + 2) H(i, i - 3) = 0.0;
+  }
+  FD_UNROLL for (k = m; k <= nn - 1; k++) {
+    if (k != m) {
+      p = H(k, k - 1);
+      q = H(k + 1, k - 1);
+      r = 0.0;
+      if (k != nn - 1) r = H(k + 2, k - 1);
+      if ((x = fabs(p) + fabs(q) + fabs(r)) != 0.0) {
+        p /= x;
+        q /= x;
+        r /= x;
+      }
+    }
+    if ((s = sign_(sqrt(p * p + q * q + r * r), p)) != 0.0) {
+      if (k == m) {
+        if (l != m) H(k, k - 1) = -H(k, k - 1);
+      } else
+        H(k, k - 1) = -s * x;
+      p += s;
+      x = p / s;
+      y = q / s;
+      z = r / s;
+      q /= p;
+      r /= p;
+      FD_UNROLL for (j = k; j <= nn; j++) {
+        p = H(k, j) + q * H(k + 1, j);
+        if (k != nn - 1) {
+          p += r * H(k + 2, j);
+          H(k + 2, j) -= p * z;
+        }
+        H(k + 1, j) -= p * y;
+        H(k, j) -= p * x;
+      }
+      mmin = nn < k + 3 ? nn : k + 3;
+      FD_UNROLL for (i = l; i <= mmin; i++) {
+        p = x * H(i, k) + y * H(i, k + 1);
+        if (k != nn - 1) {
+          p += z * H(i, k + 2);
+          H(i, k + 2) -= p * r;
+        }
+        H(i, k + 1) -= p * q;
+        H(i, k) -= p;
+      }
+    }
+  }
+#undef H
+}
+
+/* hqr_sweep with the window as constants: the four windows of a 4 x 4 that
+   iterate (l < nn - 1); other orders take the generic loop. */
+static inline FD_ALWAYS_INLINE void hqr_sweep_n(const int n, double *a, int l, int m, int nn,
+                                                double p, double q, double r) {
+  if (n == 4) {
+    switch (l * 16 + m * 4 + nn) {
+    case 0 * 16 + 0 * 4 + 2: hqr_sweep(4, a, 0, 0, 2, p, q, r); return;
+    case 0 * 16 + 0 * 4 + 3: hqr_sweep(4, a, 0, 0, 3, p, q, r); return;
+    case 0 * 16 + 1 * 4 + 3: hqr_sweep(4, a, 0, 1, 3, p, q, r); return;
+    case 1 * 16 + 1 * 4 + 3: hqr_sweep(4, a, 1, 1, 3, p, q, r); return;
+    default: break;
+    }
+  }
+  hqr_sweep(n, a, l, m, nn, p, q, r);
+}
+
+/* Eigenvalues of an upper Hessenberg matrix (EISPACK hqr). */
+static inline FD_ALWAYS_INLINE int hqr(const int n, double *a, double *wr, double *wi) {
+#define H(i, j) a[(i) * n + (j)]
+  int nn, m, l, j, its, i;
   double z = 0, y, x, w, v, u, t, s, r = 0, q = 0, p = 0, anorm = 0;
   for (i = 0; i < n; i++)
     for (j = i > 0 ? i - 1 : 0; j < n; j++) anorm += fabs(H(i, j));
@@ -190,54 +272,7 @@ static inline FD_ALWAYS_INLINE int hqr(int n, double *a, double *wr, double *wi)
             v = fabs(p) * (fabs(H(m - 1, m - 1)) + fabs(z) + fabs(H(m + 1, m + 1)));
             if (u <= DBL_EPSILON * 0.5 * v) break;
           }
-          for (i = m + 2; i <= nn; i++) {
-            H(i, i - 2) = 0.0;
-            if (i != m + 2) H(i, i - 3) = 0.0;
-          }
-          for (k = m; k <= nn - 1; k++) {
-            if (k != m) {
-              p = H(k, k - 1);
-              q = H(k + 1, k - 1);
-              r = 0.0;
-              if (k != nn - 1) r = H(k + 2, k - 1);
-              if ((x = fabs(p) + fabs(q) + fabs(r)) != 0.0) {
-                p /= x;
-                q /= x;
-                r /= x;
-              }
-            }
-            if ((s = sign_(sqrt(p * p + q * q + r * r), p)) != 0.0) {
-              if (k == m) {
-                if (l != m) H(k, k - 1) = -H(k, k - 1);
-              } else
-                H(k, k - 1) = -s * x;
-              p += s;
-              x = p / s;
-              y = q / s;
-              z = r / s;
-              q /= p;
-              r /= p;
-              for (j = k; j <= nn; j++) {
-                p = H(k, j) + q * H(k + 1, j);
-                if (k != nn - 1) {
-                  p += r * H(k + 2, j);
-                  H(k + 2, j) -= p * z;
-                }
-                H(k + 1, j) -= p * y;
-                H(k, j) -= p * x;
-              }
-              mmin = nn < k + 3 ? nn : k + 3;
-              for (i = l; i <= mmin; i++) {
-                p = x * H(i, k) + y * H(i, k + 1);
-                if (k != nn - 1) {
-                  p += z * H(i, k + 2);
-                  H(i, k + 2) -= p * r;
-                }
-                H(i, k + 1) -= p * q;
-                H(i, k) -= p;
-              }
-            }
-          }
+          hqr_sweep_n(n, a, l, m, nn, p, q, r);
         }
       }
     } while (l < nn - 1);
