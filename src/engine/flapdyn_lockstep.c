@@ -15,6 +15,13 @@
 #include "flapdyn_rotutil.h"
 
 #define LG FLAPDYN_LOCKSTEP_G
+/* complete unrolling of the stage loops (constant coefficients fold, the
+   zero ones drop out); GCC at -O2 unrolls only loops that do not grow */
+#if defined(__GNUC__) && !defined(__clang__)
+#define LS_UNROLL _Pragma("GCC unroll 12")
+#else
+#define LS_UNROLL
+#endif
 #define NV (6 * LG) /* doubles in one stage (6 components x LG lanes) */
 #define MAX_STEPS 2000000UL /* per group (a few seconds at most) */
 
@@ -79,36 +86,46 @@ typedef struct ls_work {
   double peak[3][LG], thr[LG], settle[LG], prev_w[LG];
 } ls_work;
 
-/* sin and cos without branches (so that a loop over lanes vectorises):
+/* One component of the group as a GCC vector of LG doubles (the stage
+   sums keep their accumulators in registers; without AVX the compiler
+   splits the vectors). */
+typedef double ls_vec __attribute__((vector_size(LG * sizeof(double)), may_alias));
+#define V(p, i) (((const ls_vec *)(p))[i])
+/* sin and cos of the LG lanes of x without branches:
    x = k pi/2 + r, |r| <= pi/4 (Cody-Waite, 3-part pi/2), fdlibm's kernel
    polynomials (__kernel_sin, __kernel_cos), the quadrant k mod 4 chosen
-   by selects.  Accurate to about 1 ulp for |x| < 1e5; larger angles are
-   redone with libm (ls_fix_large). */
+   by exact products with 0 and +-1.  Accurate to about 1 ulp for
+   |x| < 1e5; larger angles are redone with libm (ls_fix_large). */
 #define LS_MAGIC 6755399441055744.0 /* 1.5 * 2^52: (x + M) - M rounds x to an integer */
 #define LS_PIO2_A (3.141592651605606 / 2)
 #define LS_PIO2_B (1.9841871583270443e-09 / 2)
 #define LS_PIO2_C (1.034036596358821e-18 / 2)
-static inline __attribute__((always_inline)) void ls_sincos(double x, double *s, double *c) {
-  double k = (x * 0.636619772367581343075535053490 + LS_MAGIC) - LS_MAGIC;
-  double r = ((x - k * LS_PIO2_A) - k * LS_PIO2_B) - k * LS_PIO2_C;
-  double q = k - 4 * ((k * 0.25 + LS_MAGIC) - LS_MAGIC); /* -2 .. 2 */
-  q = q < 0 ? q + 4 : q;                                  /* 0 .. 3 */
-  double z = r * r;
-  double ps = -1.66666666666666324348e-01 +
+static inline __attribute__((always_inline)) void ls_sincos(const ls_vec *xp, ls_vec *s,
+                                                            ls_vec *c) {
+  ls_vec x = *xp;
+  ls_vec k = (x * 0.636619772367581343075535053490 + LS_MAGIC) - LS_MAGIC;
+  ls_vec r = ((x - k * LS_PIO2_A) - k * LS_PIO2_B) - k * LS_PIO2_C;
+  /* the quadrant q = k mod 4 in 0..3, its bits hi = q >= 2 and odd = q & 1,
+     as exact floating-point integers (floors by rounding at an offset) */
+  ls_vec q = k - 4 * ((k * 0.25 - 0.375 + LS_MAGIC) - LS_MAGIC);
+  ls_vec hi = (q * 0.5 - 0.25 + LS_MAGIC) - LS_MAGIC, odd = q - 2 * hi;
+  ls_vec z = r * r;
+  ls_vec ps = -1.66666666666666324348e-01 +
               z * (8.33333333332248946124e-03 +
                    z * (-1.98412698298579493134e-04 +
                         z * (2.75573137070700676789e-06 +
                              z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10))));
-  double pc = 4.16666666666666019037e-02 +
+  ls_vec pc = 4.16666666666666019037e-02 +
               z * (-1.38888888888741095749e-03 +
                    z * (2.48015872894767294178e-05 +
                         z * (-2.75573143513906633035e-07 +
                              z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11))));
-  double sr = r + r * z * ps, cr = (1 - 0.5 * z) + z * z * pc;
-  int odd = q == 1 || q == 3;
-  double sv = odd ? cr : sr, cv = odd ? sr : cr;
-  *s = q >= 2 ? -sv : sv;
-  *c = (q == 1 || q == 2) ? -cv : cv;
+  ls_vec sr = r + r * z * ps, cr = (1 - 0.5 * z) + z * z * pc;
+  /* sin: (sr, cr, -sr, -cr) in quadrants 0..3; cos: sin's of quadrant
+     q + 1.  Products with 0 and +-1 are exact selects. */
+  ls_vec even = 1 - odd, hic = hi + odd - 2 * hi * odd; /* hic: quadrant q + 1 >= 2 */
+  *s = (odd * cr + even * sr) * (1 - 2 * hi);
+  *c = (even * cr + odd * sr) * (1 - 2 * hic);
 }
 
 /* One Euler-angle kinematics row for lane l with libm (large angles). */
@@ -122,54 +139,45 @@ static void ls_fix_large(const double *restrict y, double *restrict f, int l) {
   f[5 * LG + l] = a;
 }
 
-/* f = rhs(y) for the LG lanes; the same operations as rot_rhs in
-   flapdyn_rot3.c (form euler, the "fast" gain-matrix loop). */
+/* f = rhs(y) for the LG lanes, as GCC vectors (one instruction stream for
+   all lanes); the same operations as rot_rhs in flapdyn_rot3.c (form euler,
+   the "fast" gain-matrix loop). */
 static inline __attribute__((always_inline)) void ls_rhs(const ls_model *restrict md,
                                                          const double *restrict y,
                                                          double *restrict f) {
-  double D[9], I[9], Ii[9], GK[18], Gc0[3];
-  memcpy(D, md->D, sizeof D);
-  memcpy(I, md->I, sizeof I);
-  memcpy(Ii, md->Iinv, sizeof Ii);
-  memcpy(GK, md->GK, sizeof GK);
-  memcpy(Gc0, md->Gc0, sizeof Gc0);
-  for (int l = 0; l < LG; l++) {
-    double w0 = y[l], w1 = y[LG + l], w2 = y[2 * LG + l];
-    double x3 = y[3 * LG + l], x4 = y[4 * LG + l], x5 = y[5 * LG + l];
-    double t0 = D[0] * w0 + D[1] * w1 + D[2] * w2;
-    double t1 = D[3] * w0 + D[4] * w1 + D[5] * w2;
-    double t2 = D[6] * w0 + D[7] * w1 + D[8] * w2;
-    t0 += Gc0[0] + GK[0] * w0 + GK[1] * w1 + GK[2] * w2 + GK[3] * x3 + GK[4] * x4 + GK[5] * x5;
-    t1 += Gc0[1] + GK[6] * w0 + GK[7] * w1 + GK[8] * w2 + GK[9] * x3 + GK[10] * x4 + GK[11] * x5;
-    t2 += Gc0[2] + GK[12] * w0 + GK[13] * w1 + GK[14] * w2 + GK[15] * x3 + GK[16] * x4 +
-          GK[17] * x5;
-    double h0 = I[0] * w0 + I[1] * w1 + I[2] * w2;
-    double h1 = I[3] * w0 + I[4] * w1 + I[5] * w2;
-    double h2 = I[6] * w0 + I[7] * w1 + I[8] * w2;
-    t0 -= w1 * h2 - w2 * h1;
-    t1 -= w2 * h0 - w0 * h2;
-    t2 -= w0 * h1 - w1 * h0;
-    f[l] = Ii[0] * t0 + Ii[1] * t1 + Ii[2] * t2;
-    f[LG + l] = Ii[3] * t0 + Ii[4] * t1 + Ii[5] * t2;
-    f[2 * LG + l] = Ii[6] * t0 + Ii[7] * t1 + Ii[8] * t2;
-    double sp, cp, st, ct;
-    ls_sincos(x3, &sp, &cp);
-    ls_sincos(x4, &st, &ct);
-    double ict = 1 / ct;
-    double a = (w1 * sp + w2 * cp) * ict;
-    f[3 * LG + l] = w0 + a * st;
-    f[4 * LG + l] = w1 * cp - w2 * sp;
-    f[5 * LG + l] = a;
-  }
-  for (int l = 0; l < LG; l++)
-    if (!(fabs(y[3 * LG + l]) < 1e5) || !(fabs(y[4 * LG + l]) < 1e5)) ls_fix_large(y, f, l);
+  const double *D = md->D, *I = md->I, *Ii = md->Iinv, *GK = md->GK, *Gc0 = md->Gc0;
+  ls_vec w0 = V(y, 0), w1 = V(y, 1), w2 = V(y, 2), x3 = V(y, 3), x4 = V(y, 4), x5 = V(y, 5);
+  ls_vec t0 = D[0] * w0 + D[1] * w1 + D[2] * w2;
+  ls_vec t1 = D[3] * w0 + D[4] * w1 + D[5] * w2;
+  ls_vec t2 = D[6] * w0 + D[7] * w1 + D[8] * w2;
+  t0 += Gc0[0] + GK[0] * w0 + GK[1] * w1 + GK[2] * w2 + GK[3] * x3 + GK[4] * x4 + GK[5] * x5;
+  t1 += Gc0[1] + GK[6] * w0 + GK[7] * w1 + GK[8] * w2 + GK[9] * x3 + GK[10] * x4 + GK[11] * x5;
+  t2 += Gc0[2] + GK[12] * w0 + GK[13] * w1 + GK[14] * w2 + GK[15] * x3 + GK[16] * x4 +
+        GK[17] * x5;
+  ls_vec h0 = I[0] * w0 + I[1] * w1 + I[2] * w2;
+  ls_vec h1 = I[3] * w0 + I[4] * w1 + I[5] * w2;
+  ls_vec h2 = I[6] * w0 + I[7] * w1 + I[8] * w2;
+  t0 -= w1 * h2 - w2 * h1;
+  t1 -= w2 * h0 - w0 * h2;
+  t2 -= w0 * h1 - w1 * h0;
+  ls_vec *o = (ls_vec *)f;
+  o[0] = Ii[0] * t0 + Ii[1] * t1 + Ii[2] * t2;
+  o[1] = Ii[3] * t0 + Ii[4] * t1 + Ii[5] * t2;
+  o[2] = Ii[6] * t0 + Ii[7] * t1 + Ii[8] * t2;
+  ls_vec sp, cp, st, ct;
+  ls_sincos(&x3, &sp, &cp);
+  ls_sincos(&x4, &st, &ct);
+  ls_vec ict = 1 / ct;
+  ls_vec a = (w1 * sp + w2 * cp) * ict;
+  o[3] = w0 + a * st;
+  o[4] = w1 * cp - w2 * sp;
+  o[5] = a;
+  int large = 0;
+  for (int l = 0; l < LG; l++) large |= !(fabs(y[3 * LG + l]) < 1e5) | !(fabs(y[4 * LG + l]) < 1e5);
+  if (large)
+    for (int l = 0; l < LG; l++)
+      if (!(fabs(y[3 * LG + l]) < 1e5) || !(fabs(y[4 * LG + l]) < 1e5)) ls_fix_large(y, f, l);
 }
-
-/* One component of the group as a GCC vector of LG doubles (the stage
-   sums keep their accumulators in registers; without AVX the compiler
-   splits the vectors). */
-typedef double ls_vec __attribute__((vector_size(LG * sizeof(double)), may_alias));
-#define V(p, i) (((const ls_vec *)(p))[i])
 
 /* out = y + h sum_j<s a[j] k_j */
 static inline __attribute__((always_inline)) void ls_combine(const double *restrict y,
@@ -178,7 +186,7 @@ static inline __attribute__((always_inline)) void ls_combine(const double *restr
                                                              double h, double *restrict out) {
   ls_vec c0 = a[0] * V(k[0], 0), c1 = a[0] * V(k[0], 1), c2 = a[0] * V(k[0], 2),
          c3 = a[0] * V(k[0], 3), c4 = a[0] * V(k[0], 4), c5 = a[0] * V(k[0], 5);
-  for (int j = 1; j < s; j++) {
+  LS_UNROLL for (int j = 1; j < s; j++) {
     double c = a[j];
     if (c == 0) continue;
     c0 += c * V(k[j], 0);
@@ -208,7 +216,7 @@ static inline __attribute__((always_inline)) void ls_errnorm(const double *restr
   double e5[NV], e3[NV], s5[LG], s3[LG];
   for (int i = 0; i < 6; i++) {
     ls_vec a5 = E5_[0] * V(k[0], i), a3 = E3_(0) * V(k[0], i);
-    for (int j = 1; j < 12; j++) {
+    LS_UNROLL for (int j = 1; j < 12; j++) {
       if (E5_[j] != 0) a5 += E5_[j] * V(k[j], i);
       a3 += E3_(j) * V(k[j], i);
     }
@@ -274,7 +282,7 @@ static ls_result ls_group(const ls_model *md, ls_work *w, double t0, double t1, 
   /* initial step (Hairer's hinit), the smallest over the lanes */
   double span = t1 - t0, h = span;
   {
-    double dnf[LG], dny[LG], d2[LG], hl[LG];
+    double dnf[LG], dny[LG], d2[LG], h0 = 0;
     for (int l = 0; l < LG; l++) dnf[l] = dny[l] = d2[l] = 0;
     for (int i = 0; i < 6; i++)
       for (int l = 0; l < LG; l++) {
@@ -283,12 +291,11 @@ static ls_result ls_group(const ls_model *md, ls_work *w, double t0, double t1, 
         dnf[l] += a * a;
         dny[l] += b * b;
       }
-    for (int l = 0; l < LG; l++) {
-      hl[l] = (dnf[l] <= 1e-10 || dny[l] <= 1e-10) ? 1e-6 : sqrt(dny[l] / dnf[l]) * 0.01;
-      if (hl[l] > span) hl[l] = span;
+    for (int l = 0; l < LG; l++) { /* h0: the smallest over the lanes */
+      double hl = (dnf[l] <= 1e-10 || dny[l] <= 1e-10) ? 1e-6 : sqrt(dny[l] / dnf[l]) * 0.01;
+      if (hl > span) hl = span;
+      if (l == 0 || hl < h0) h0 = hl;
     }
-    double h0 = hl[0];
-    for (int l = 1; l < LG; l++) if (hl[l] < h0) h0 = hl[l];
     for (int n = 0; n < NV; n++) w->ys[n] = w->y[n] + h0 * w->k[0][n];
     ls_rhs(md, w->ys, w->k[1]);
     for (int i = 0; i < 6; i++)
@@ -324,7 +331,7 @@ static ls_result ls_group(const ls_model *md, ls_work *w, double t0, double t1, 
       h = t1 - t;
       last = 1;
     }
-    for (int s = 1; s < 12; s++) {
+    LS_UNROLL for (int s = 1; s < 12; s++) {
       ls_combine(w->y, (const double(*)[NV])w->k, A_[s], s, h, w->ys);
       ls_rhs(md, w->ys, w->k[s]);
     }
