@@ -345,7 +345,7 @@ echo:
   $(ANALYZE_ENGINE:=.d) $(ANALYZE_BIND:=.d)
 
 # clang-format (.clang-format) over src/: counts the lines it would change
-# (about 11% of src/ today: long initialisers and argument lists);
+# (about 7% of src/ today: long initialisers and argument lists);
 # FMT_FIX=1 rewrites the files in place (review the diff before committing).
 FMT_SRC = $(wildcard src/*.c src/engine/*.[ch] src/bind/*.[ch])
 .PHONY: fmt

@@ -480,10 +480,11 @@ static void check_batch_args(lua_State *L, batch_args *a) {
     luaL_error(L, "a batch runs in C threads and cannot call a feedback function; give a gain "
                   "matrix K");
   size_t N = a->X0->rows;
-  a->Xf = lfd_newmatrix(L, N, 6);
-  a->pk = lfd_newmatrix(L, N, 3);
-  a->se = lfd_newmatrix(L, N, 1);
-  a->ns = lfd_newmatrix(L, N, 1);
+  /* written in full by either batch (NaN rows for runs failed with keep_going) */
+  a->Xf = lfd_newmatrix_uninit(L, N, 6);
+  a->pk = lfd_newmatrix_uninit(L, N, 3);
+  a->se = lfd_newmatrix_uninit(L, N, 1);
+  a->ns = lfd_newmatrix_uninit(L, N, 1);
 }
 
 /* the failed items of a batch {{index =, [t =,] error =}, ...} */
@@ -843,8 +844,8 @@ static int l_rot6_batch(lua_State *L) {
   flapdyn_rot6 m;
   check_rot6(L, 1, &m); /* may push the blade-element workspace: it stays below the outputs */
   size_t N = X0->rows;
-  lfd_matrix *Xf = lfd_newmatrix(L, N, 12);
-  lfd_matrix *ns = lfd_newmatrix(L, N, 1);
+  lfd_matrix *Xf = lfd_newmatrix_uninit(L, N, 12); /* written in full by the batch */
+  lfd_matrix *ns = lfd_newmatrix_uninit(L, N, 1);
   int *rst = lua_newuserdatauv(L, N * sizeof(int), 0);
   double *tf = lfd_newbuf(L, N);
   flapdyn_batch_fail fail = {keep_going, rst, tf, 0};
@@ -852,7 +853,8 @@ static int l_rot6_batch(lua_State *L) {
   flapdyn_progress prog;
   lfd_progress_ctx pc;
   lfd_progress_init(L, &prog, &pc, "simulate6_batch");
-  int st = flapdyn_rot6_batch(&m, N, X0->d, t0, t1, &o, nth, Xf->d, ns->d, &prog, &fail, &err);
+  flapdyn_rot6_batch_spec bs = {&m, N, X0->d, t0, t1, &o, nth, Xf->d, ns->d, &fail};
+  int st = flapdyn_rot6_batch(&bs, &prog, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
   lua_pushvalue(L, -4); /* Xf */

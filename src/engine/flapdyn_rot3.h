@@ -82,7 +82,8 @@ typedef struct flapdyn_rot3_batch_spec {
   /* Outputs, any may be NULL: Xf (nrun x 6) final states, peak (nrun x 3)
      largest |phi|, |theta|, |psi| over the accepted steps, settle (nrun) the
      time after which |omega| stays below settle_frac |omega0| (INFINITY if
-     it does not), steps (nrun) accepted steps. */
+     it does not), steps (nrun) accepted steps.  Every element is written (NaN
+     rows for a run that failed with keep_going), so they need not be zeroed. */
   double *Xf, *peak, *settle, *steps;
   flapdyn_batch_fail *fail;     /* NULL: stop at the first failing run */
 } flapdyn_rot3_batch_spec;

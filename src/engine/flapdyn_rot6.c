@@ -138,11 +138,8 @@ int flapdyn_rot6_simulate(const flapdyn_rot6 *m, const double *x0, size_t nt, co
 /* ---------------------------------------------------------------- 6-DOF batch */
 
 typedef struct batch6 {
-  const flapdyn_rot6 *m;
-  const double *X0;
-  double t0, t1;
+  const flapdyn_rot6_batch_spec *s;
   flapdyn_ode_opts o;
-  double *Xf, *steps;
 } batch6;
 
 typedef struct batch6_ws {
@@ -157,7 +154,7 @@ static void *batch6_ws_new(flapdyn_err *e, void *ctx) {
     flapdyn_fail(e, FLAPDYN_ENOMEM, "no memory for a batch workspace");
     return NULL;
   }
-  if (flapdyn_rot6_prepare(&ws->r, b->m, e) || (ws->w = flapdyn_ode_alloc(12, &b->o, e)) == NULL) {
+  if (flapdyn_rot6_prepare(&ws->r, b->s->model, e) || (ws->w = flapdyn_ode_alloc(12, &b->o, e)) == NULL) {
     free(ws);
     return NULL;
   }
@@ -173,45 +170,46 @@ static void batch6_ws_free(void *v) {
 
 static int batch6_item(size_t i, void *vws, double *t_fail, flapdyn_err *e, void *ctx) {
   batch6 *b = ctx;
+  const flapdyn_rot6_batch_spec *bs = b->s;
   batch6_ws *ws = vws;
-  double Y[24], tt[2] = {b->t0, b->t1};
+  double Y[24], tt[2] = {bs->t0, bs->t1};
   flapdyn_ode_stats s;
   memset(&s, 0, sizeof s);
   ws->r.status = FLAPDYN_OK;
-  int st = flapdyn_ode_run(ws->w, flapdyn_rot6_rhs, &ws->r, b->X0 + 12 * i, 2, tt, Y, &s, NULL, e);
+  int st = flapdyn_ode_run(ws->w, flapdyn_rot6_rhs, &ws->r, bs->X0 + 12 * i, 2, tt, Y, &s, NULL, e);
   *t_fail = s.t;
   if (st) return st;
-  if (b->Xf) memcpy(b->Xf + 12 * i, Y + 12, sizeof(double) * 12);
-  if (b->steps) b->steps[i] = (double)s.steps;
+  if (bs->Xf) memcpy(bs->Xf + 12 * i, Y + 12, sizeof(double) * 12);
+  if (bs->steps) bs->steps[i] = (double)s.steps;
   return FLAPDYN_OK;
 }
 
 static void batch6_soft_fail(size_t i, void *ctx) {
-  batch6 *b = ctx;
-  for (int k = 0; b->Xf && k < 12; k++) b->Xf[12 * i + k] = NAN;
-  if (b->steps) b->steps[i] = NAN;
+  const flapdyn_rot6_batch_spec *bs = ((batch6 *)ctx)->s;
+  for (int k = 0; bs->Xf && k < 12; k++) bs->Xf[12 * i + k] = NAN;
+  if (bs->steps) bs->steps[i] = NAN;
 }
 
-int flapdyn_rot6_batch(const flapdyn_rot6 *m, size_t nrun, const double *X0, double t0,
-                       double t1, const flapdyn_ode_opts *opts, int nthreads, double *Xf,
-                       double *steps, flapdyn_progress *progress, flapdyn_batch_fail *fail,
+int flapdyn_rot6_batch(const flapdyn_rot6_batch_spec *bs, flapdyn_progress *progress,
                        flapdyn_err *err) {
   flapdyn_err e0;
   if (err == NULL) err = &e0;
   flapdyn_err_clear(err);
-  int st = flapdyn_rot6_check(m, err);
+  if (bs == NULL || bs->model == NULL || bs->X0 == NULL || bs->opts == NULL)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "6-DOF batch: NULL model, initial states or options");
+  int st = flapdyn_rot6_check(bs->model, err);
   if (st) return st;
-  if (nrun == 0) return flapdyn_fail(err, FLAPDYN_EINVAL, "run count is 0, expected >= 1");
-  if ((st = flapdyn_rotutil_check("initial states", X0, 12 * nrun, err))) return st;
-  if (!(isfinite(t0) && isfinite(t1) && t1 > t0))
+  if (bs->nrun == 0) return flapdyn_fail(err, FLAPDYN_EINVAL, "run count is 0, expected >= 1");
+  if ((st = flapdyn_rotutil_check("initial states", bs->X0, 12 * bs->nrun, err))) return st;
+  if (!(isfinite(bs->t0) && isfinite(bs->t1) && bs->t1 > bs->t0))
     return flapdyn_fail(err, FLAPDYN_EINVAL, "time span is [%g, %g], expected t0 < t1 finite",
-                        t0, t1);
-  if ((st = flapdyn_ode_check_opts(opts, err))) return st;
-  batch6 b = {m, X0, t0, t1, *opts, Xf, steps};
+                        bs->t0, bs->t1);
+  if ((st = flapdyn_ode_check_opts(bs->opts, err))) return st;
+  batch6 b = {bs, *bs->opts};
   b.o.breaks = NULL;
   b.o.nbreaks = 0;
   b.o.on_step = NULL;
-  flapdyn_batch_job j = {nrun, nthreads, &b, batch6_ws_new, batch6_ws_free, batch6_item,
+  flapdyn_batch_job j = {bs->nrun, bs->threads, &b, batch6_ws_new, batch6_ws_free, batch6_item,
                          batch6_soft_fail, "run"};
-  return flapdyn_batch_run(&j, progress, fail, err);
+  return flapdyn_batch_run(&j, progress, bs->fail, err);
 }

@@ -55,14 +55,26 @@ int flapdyn_rot6_simulate(const flapdyn_rot6 *m, const double *x0, size_t nt, co
                           flapdyn_ode_stats *stats, flapdyn_progress *progress,
                           flapdyn_err *err);
 
-/* Batch of nrun 6-DOF runs from X0 (nrun x 12) over [t0, t1] on
-   flapdyn_batch_run (m->loads, if any, must be safe to call from several
-   threads: the blade-element ones are).  Outputs (may be NULL): Xf (nrun x
-   12) final states, steps (nrun) accepted steps; fail as for
-   flapdyn_rot3_batch (flapdyn_rot3.h; NaN rows for a failed run with keep_going). */
-int flapdyn_rot6_batch(const flapdyn_rot6 *m, size_t nrun, const double *X0, double t0,
-                       double t1, const flapdyn_ode_opts *opts, int nthreads, double *Xf,
-                       double *steps, flapdyn_progress *progress, flapdyn_batch_fail *fail,
+/* A batch of nrun 6-DOF runs (the spec of flapdyn_rot6_batch). */
+typedef struct flapdyn_rot6_batch_spec {
+  const flapdyn_rot6 *model;    /* model->loads, if any, must be safe to call from several
+                                   threads (the blade-element ones are) */
+  size_t nrun;                  /* >= 1 */
+  const double *X0;             /* nrun x 12 initial states */
+  double t0, t1;                /* t0 < t1, finite */
+  const flapdyn_ode_opts *opts; /* integrator */
+  int threads;                  /* 0: all online cores; 1..FLAPDYN_PAR_MAXTHREADS */
+  /* Outputs, any may be NULL: Xf (nrun x 12) final states, steps (nrun)
+     accepted steps; every element is written (NaN rows for a run that
+     failed with keep_going), so they need not be zeroed. */
+  double *Xf, *steps;
+  flapdyn_batch_fail *fail;     /* NULL: stop at the first failing run; else
+                                   as for flapdyn_rot3_batch (flapdyn_rot3.h) */
+} flapdyn_rot6_batch_spec;
+
+/* Run the batch on flapdyn_batch_run, each run integrated on its own.  On
+   error the failing run is named. */
+int flapdyn_rot6_batch(const flapdyn_rot6_batch_spec *spec, flapdyn_progress *progress,
                        flapdyn_err *err);
 
 #endif
