@@ -11,7 +11,7 @@
 --
 --   flapdyn scripts/sweep_example.lua n=20 trials=10 --csv
 --   for i in 1 2 3 4; do flapdyn scripts/sweep_example.lua --csv --shard $i/4 > s$i.csv; done
---   flapdyn merge s1.csv s2.csv s3.csv s4.csv > all.csv
+--   flapdyn merge --no-manifest s1.csv s2.csv s3.csv s4.csv > all.csv
 local here = (arg and arg[0] or ""):match("^(.*)/") or "."
 local p = flapdyn.params {
   "Gain sweep with a Monte Carlo over the aerodynamic damping (a sharding example).",

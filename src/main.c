@@ -340,10 +340,42 @@ static int pushargs(lua_State *L) {
   return n;
 }
 
+/* A script from stdin: read whole, kept in the registry as
+   "flapdyn.stdin_script" (the run id of a sharded run hashes the script's
+   text, flapdyn.emit), then loaded as luaL_loadfile would: a first line
+   starting with '#' skipped (its newline kept for the line numbers). */
+static int load_stdin(lua_State *L) {
+  luaL_Buffer b;
+  luaL_buffinit(L, &b);
+  size_t n;
+  do {
+    char *p = luaL_prepbuffer(&b);
+    n = fread(p, 1, LUAL_BUFFERSIZE, stdin);
+    luaL_addsize(&b, n);
+  } while (n == LUAL_BUFFERSIZE);
+  if (ferror(stdin)) {
+    lua_pushfstring(L, "cannot read stdin: %s", strerror(errno));
+    return LUA_ERRFILE;
+  }
+  luaL_pushresult(&b);
+  lua_pushvalue(L, -1);
+  lua_setfield(L, LUA_REGISTRYINDEX, "flapdyn.stdin_script");
+  size_t len;
+  const char *text = lua_tolstring(L, -1, &len);
+  size_t skip = 0;
+  if (len >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0) skip = 3; /* a UTF-8 BOM, as lua.c */
+  if (skip < len && text[skip] == '#') {
+    while (skip < len && text[skip] != '\n') skip++;
+  }
+  int status = luaL_loadbuffer(L, text + skip, len - skip, "=stdin");
+  lua_remove(L, -2);
+  return status;
+}
+
 static int handle_script(lua_State *L, char **argv) {
   const char *fname = argv[0];
   if (strcmp(fname, "-") == 0 && strcmp(argv[-1], "--") != 0) fname = NULL; /* stdin */
-  int status = luaL_loadfile(L, fname);
+  int status = fname == NULL ? load_stdin(L) : luaL_loadfile(L, fname);
   if (status == LUA_OK) {
     int n = pushargs(L);
     status = docall(L, n, LUA_MULTRET);

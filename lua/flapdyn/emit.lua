@@ -13,6 +13,12 @@ local fmtnum = output.fmtnum
 local checkp, info = params._checkp, params._info
 local run_id
 
+local function cols2_list(cols)
+  local l = {}
+  for j = 1, #cols do l[j] = tostring(cols[j]) end
+  return l
+end
+
 local function normalise(t)
   if type(t) ~= "table" then
     error(("flapdyn.emit: result is a %s, expected a table {name=, columns=, rows=}"):format(type(t)), 3)
@@ -79,6 +85,18 @@ local function normalise(t)
       end
       row[j] = v
     end
+    -- a cell beyond the columns would be lost: refused, naming it
+    for key in pairs(r) do
+      if math.type(key) == "integer" then
+        if key < 1 or key > ncol then
+          error(("flapdyn.emit: rows[%d][%d] is an extra cell (%s): the result has %d columns")
+            :format(i, key, showv(r[key]), ncol), 3)
+        end
+      elseif type(key) ~= "string" or not colset[key] then
+        error(("flapdyn.emit: rows[%d].%s names no column (columns: %s)")
+          :format(i, tostring(key), table.concat(cols2_list(cols), ", ")), 3)
+      end
+    end
     R[i] = row
   end
   local cols2 = setmetatable({}, ARRAY)
@@ -102,21 +120,14 @@ end
 
 local render_rows = output.render_rows
 
+-- header, "# units:", "# shard i/N run ID" (a shard), rows: the dialect of
+-- output.csv; merge re-creates the unsharded text by leaving out the shard line
 local function render_csv(r, shard)
   local out = {}
-  local hasu = false
-  for _, x in ipairs(r.units) do if x ~= "" then hasu = true end end
   if shard then
-    out[#out + 1] = ("# shard %d/%d"):format(shard.i, shard.n) .. (shard.run and (" run " .. shard.run) or "")
+    out[1] = ("# shard %d/%d"):format(shard.i, shard.n) .. (shard.run and (" run " .. shard.run) or "")
   end
-  if hasu then
-    local parts = {}
-    for j, c in ipairs(r.columns) do
-      if r.units[j] ~= "" then parts[#parts + 1] = c .. "=" .. r.units[j] end
-    end
-    out[#out + 1] = "# units: " .. table.concat(parts, " ")
-  end
-  return output.csv {comments = out, header = r.columns, rows = r.rows, ncol = #r.columns}
+  return output.csv {header = r.columns, units = r.units, comments = out, rows = r.rows, ncol = #r.columns}
 end
 
 -- Fixed layout: one row per line; merge re-creates it byte for byte.
@@ -168,8 +179,6 @@ local function render_text(r)
   return table.concat(out, "\n") .. "\n"
 end
 
--- Write text to path atomically (temporary name in the same directory, then rename).
-local write_atomic = output.write_atomic
 
 local ensure_dir = output.ensure_dir
 
@@ -179,12 +188,18 @@ local function command_line(p, si)
   return table.concat(parts, " ")
 end
 
-local function file_sha256(path)
-  local f = io.open(path, "rb")
+-- the text of the script that is running: the file, or what flapdyn read
+-- from stdin (`flapdyn - ...`, kept by src/main.c); nil when unknown
+local function script_text(si)
+  if si.script == "-" then
+    local reg = debug.getregistry()["flapdyn.stdin_script"]
+    if type(reg) == "string" then return reg end
+  end
+  local f = io.open(si.script, "rb")
   if not f then return nil end
   local text = f:read("a")
   f:close()
-  return text and sha256(text) or nil
+  return text
 end
 
 -- the declared parameters of p as JSON values (lists as arrays)
@@ -198,7 +213,8 @@ local function param_values(p, si)
   return params
 end
 
-local function manifest(p, si, r, files, texts)
+-- the manifest's text; committing marks a set not yet in place (output.commit_set)
+local function manifest(p, si, r, files, texts, committing)
   local params = param_values(p, si)
   local outs = setmetatable({}, ARRAY)
   for i, f in ipairs(files) do outs[i] = f:match("[^/]*$") end
@@ -209,7 +225,8 @@ local function manifest(p, si, r, files, texts)
     shard = p.shard and {i = p.shard.i, n = p.shard.n} or nil,
     outputs = outs, rows = #r.rows, columns = r.columns, units = r.units,
     created = os.date("!%Y-%m-%dT%H:%M:%SZ"),
-    script_sha256 = file_sha256(si.script),
+    script_sha256 = script_text(si) and sha256(script_text(si)) or nil,
+    state = committing and "committing" or nil,
   }
   local sums = {}
   for i, f in ipairs(files) do sums[f:match("[^/]*$")] = sha256(texts[i]) end
@@ -217,15 +234,13 @@ local function manifest(p, si, r, files, texts)
   return encode(m, "  ") .. "\n"
 end
 
--- What makes the shards of one run one run: script text, parameters, seed,
--- --quick, flapdyn version and result name.  Shards whose ids differ are
--- refused by merge (a shard run with another seed or value would
--- otherwise join silently).
+-- What makes the shards of one run one run: script text (a script read
+-- from stdin included), parameters, seed, --quick, flapdyn version and
+-- result name.  Shards whose ids differ are refused by merge (a shard run
+-- with another seed, value or script would otherwise join silently).
 function run_id(p, si, r)
   local params = param_values(p, si)
-  local f = io.open(si.script, "rb")
-  local script = f and f:read("a")
-  if f then f:close() end
+  local script = script_text(si)
   local key = encode({flapdyn = base.version, script = script and sha256(script) or
     si.script:match("[^/]*$"), parameters = params, seed = p.seed, quick = p.quick, name = r.name})
   return sha256(key):sub(1, 16)
@@ -236,7 +251,12 @@ function M.emit(p, t)
   local r = normalise(t)
   local si = p and info(p)
   local shard = p and p.shard
-  if shard then shard = {i = shard.i, n = shard.n, run = run_id(p, info(p), r)} end
+  if shard and not si.shard_range_called then
+    -- every shard would hold every row, and merge would repeat them
+    error(("flapdyn.emit: --shard %d/%d given, but %s never called flapdyn.shard_range(p, n): "
+      .. "it cannot be split into shards (run it without --shard)"):format(shard.i, shard.n, si.script), 2)
+  end
+  if shard then shard = {i = shard.i, n = shard.n, run = run_id(p, si, r)} end
   if p and p.out then
     local dir = p.out
     if not ensure_dir(dir) then
@@ -248,11 +268,11 @@ function M.emit(p, t)
     if p.json then files[#files + 1] = {stem .. ".json", render_json(r, shard)} end
     local names, texts = {}, {}
     for _, f in ipairs(files) do names[#names + 1] = f[1]; texts[#texts + 1] = f[2] end
-    files[#files + 1] = {stem .. ".manifest.json", manifest(p, si, r, names, texts)}
-    for _, f in ipairs(files) do
-      local ok, err = write_atomic(f[1], f[2])
-      if not ok then error(("flapdyn.emit: cannot write '%s': %s"):format(f[1], tostring(err)), 2) end
-    end
+    -- the outputs and their manifest as one set (output.commit_set)
+    local ok, err = output.commit_set(files, stem .. ".manifest.json", function(committing)
+      return manifest(p, si, r, names, texts, committing)
+    end)
+    if not ok then error(("flapdyn.emit: cannot write %s"):format(tostring(err)), 2) end
     if not (p.quiet or base.quiet()) then
       io.stderr:write(("flapdyn: wrote %s\n"):format(table.concat(names, ", ")))
     end
@@ -289,45 +309,7 @@ function M.json_encode(v, indent)
 end
 -- ------------------------------------------------------------ reading
 
--- cells of one CSV record: {text, quoted}
-local function csv_cells(rec)
-  local cells, pos, n = {}, 1, #rec
-  while true do
-    if rec:sub(pos, pos) == '"' then
-      local buf, i = {}, pos + 1
-      while true do
-        local q = rec:find('"', i, true)
-        if not q then return nil, "unterminated quote" end
-        buf[#buf + 1] = rec:sub(i, q - 1)
-        if rec:sub(q + 1, q + 1) == '"' then buf[#buf + 1] = '"'; i = q + 2
-        else pos = q + 1; break end
-      end
-      cells[#cells + 1] = {table.concat(buf), true}
-      local c = rec:sub(pos, pos)
-      if c == "" then break end
-      if c ~= "," then return nil, "text after a closing quote" end
-      pos = pos + 1
-    else
-      local c = rec:find(",", pos, true)
-      cells[#cells + 1] = {rec:sub(pos, (c or n + 1) - 1), false}
-      if not c then break end
-      pos = c + 1
-    end
-  end
-  return cells
-end
-
-local function csv_value(cell)
-  local t, quoted = cell[1], cell[2]
-  if quoted then return t end
-  if t == "" then return nil end
-  if t == "true" then return true elseif t == "false" then return false end
-  if t == "nan" then return 0 / 0 elseif t == "inf" then return math.huge
-  elseif t == "-inf" then return -math.huge end
-  local x = tonumber(t)
-  if x ~= nil and t:match("^[-+]?[%d.]") then return x end
-  return t
-end
+local csv_cells, csv_value = output.csv_cells, output.csv_value
 
 function M.read_result(path)
   base.checkpath("flapdyn.read_result", path, "path")
@@ -336,6 +318,9 @@ function M.read_result(path)
   local text = f:read("a")
   f:close()
   if text == nil then error(("flapdyn.read_result: cannot read '%s' (a directory?)"):format(path), 2) end
+  -- the manifest beside it, when there is one (an -o run), must agree
+  local mok, merr = output.check_manifest(path, text)
+  if mok == nil then error("flapdyn.read_result: " .. merr, 2) end
   if text:match("^%s*{") then
     local ok, d = pcall(decode, text)
     if not ok then error(("flapdyn.read_result: %s: %s"):format(path, tostring(d)), 2) end
@@ -347,19 +332,23 @@ function M.read_result(path)
   local recs = csv_records(text)
   local r = {columns = setmetatable({}, ARRAY), units = setmetatable({}, ARRAY),
     rows = setmetatable({}, ARRAY)}
-  local k, unitline = 1, nil
-  while recs[k] and recs[k]:sub(1, 1) == "#" do
-    local rec = recs[k]
-    local si_, sn, run = rec:match("^# shard (%d+)/(%d+) run (%x+)$")
-    if not si_ then si_, sn = rec:match("^# shard (%d+)/(%d+)$") end
-    if si_ then
-      r.shard = {i = math.tointeger(tonumber(si_)), n = math.tointeger(tonumber(sn)), run = run}
-    end
-    if rec:match("^# units: ") then unitline = rec:sub(10) end
-    k = k + 1
+  -- comment records: "#" first (a string cell is always quoted, so no row
+  -- starts with '#'); the header is the first other record
+  local unitline, hdrk
+  local data = {}
+  for k, rec in ipairs(recs) do
+    if rec:sub(1, 1) == "#" then
+      local si_, sn, run = rec:match("^# shard (%d+)/(%d+) run (%x+)$")
+      if not si_ then si_, sn = rec:match("^# shard (%d+)/(%d+)$") end
+      if si_ then
+        r.shard = {i = math.tointeger(tonumber(si_)), n = math.tointeger(tonumber(sn)), run = run}
+      end
+      if rec:match("^# units: ") then unitline = rec:sub(10) end
+    elseif not hdrk then hdrk = k
+    else data[#data + 1] = k end
   end
-  if not recs[k] then error(("flapdyn.read_result: %s has no CSV header line"):format(path), 2) end
-  local hdr, herr = csv_cells(recs[k])
+  if not hdrk then error(("flapdyn.read_result: %s has no CSV header line"):format(path), 2) end
+  local hdr, herr = csv_cells(recs[hdrk])
   if not hdr then error(("flapdyn.read_result: %s: header: %s"):format(path, herr), 2) end
   local colset = {}
   for j, c in ipairs(hdr) do r.columns[j] = c[1]; r.units[j] = ""; colset[c[1]] = j end
@@ -372,11 +361,15 @@ function M.read_result(path)
     end
   end
   local ncol = #r.columns
-  for i = k + 1, #recs do
+  for n, i in ipairs(data) do
     local cells, cerr = csv_cells(recs[i])
-    if not cells then error(("flapdyn.read_result: %s: record %d: %s"):format(path, i, cerr), 2) end
-    if #cells ~= ncol then
-      error(("flapdyn.read_result: %s: record %d has %d fields, expected %d"):format(path, i, #cells, ncol), 2)
+    if not cells then error(("flapdyn.read_result: %s: row %d (record %d): %s"):format(path, n, i, cerr), 2) end
+    if #cells > ncol then
+      error(("flapdyn.read_result: %s: row %d (record %d) has %d fields, expected %d: an extra cell in column %d (%s)")
+        :format(path, n, i, #cells, ncol, ncol + 1, showv(cells[ncol + 1][1])), 2)
+    elseif #cells < ncol then
+      error(("flapdyn.read_result: %s: row %d (record %d) has %d fields, expected %d: column %d ('%s') is missing")
+        :format(path, n, i, #cells, ncol, #cells + 1, r.columns[#cells + 1]), 2)
     end
     local row = setmetatable({}, ARRAY)
     for j = 1, ncol do row[j] = csv_value(cells[j]) end

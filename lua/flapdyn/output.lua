@@ -81,16 +81,16 @@ function M.object(t, keys) key_order[t] = keys; return t end
 --- array(t) -> t: encode writes t as an array even when empty.
 function M.array(t) return setmetatable(t, ARRAY) end
 
---- encode(v [, indent, depth, seen, path, style]): style = {num =, sep =,
---- colon =} for the older layouts (numbers by num, e.g. M.g17 with
---- non-finite as null; "," and ":" without spaces); default shortest
---- numbers, ", " and ": ".
+--- encode(v [, indent, depth, seen, path, style]): numbers in the shortest
+--- round trip (NaN/inf as null); style = {sep =, colon =} for the compact
+--- layout of Trajectory:json ("," and ":" without spaces); default ", "
+--- and ": ".
 local function encode(v, indent, depth, seen, path, style)
   depth, seen, path = depth or 0, seen or {}, path or "value"
   local t = type(v)
   if v == nil then return "null" end
   if t == "boolean" then return tostring(v) end
-  if t == "number" then return style and style.num and style.num(v) or fmtnum(v, "null") end
+  if t == "number" then return fmtnum(v, "null") end
   if t == "string" then return jstring(v) end
   if t ~= "table" then
     error(("flapdyn.json_encode: %s is a %s, expected a number, string, boolean or table")
@@ -237,16 +237,21 @@ M.decode = decode
 
 -- ------------------------------------------------------------ CSV
 
-local function csvcell(v, where)
+-- One CSV cell of the dialect (flapdyn(1) OUTPUT): numbers as fmtnum,
+-- booleans true/false, nil empty, strings always quoted (RFC 4180: '"' as
+-- '""'), so that a string "1", "nan", "true" or "" reads back as a string.
+-- header: a column name, quoted only when it must be (a comma, quote,
+-- newline, edge space or a leading '#', which would read as a comment).
+local function csvcell(v, where, header)
   local t = type(v)
   if v == nil then return "" end
   if t == "number" then return fmtnum(v) end
   if t == "boolean" then return tostring(v) end
   if t == "string" then
-    if v:find('[,"\r\n]') or v:match("^%s") or v:match("%s$") then
-      return '"' .. v:gsub('"', '""') .. '"'
+    if header and not (v:find('[,"\r\n]') or v:match("^%s") or v:match("%s$") or v:match("^#")) then
+      return v
     end
-    return v
+    return '"' .. v:gsub('"', '""') .. '"'
   end
   error(("flapdyn.emit: %s is a %s, expected a number, string, boolean or nil"):format(where, t), 0)
 end
@@ -265,6 +270,50 @@ local function csv_records(text)
   return recs
 end
 
+-- cells of one CSV record: {text, quoted}
+local function csv_cells(rec)
+  local cells, pos, n = {}, 1, #rec
+  while true do
+    if rec:sub(pos, pos) == '"' then
+      local buf, i = {}, pos + 1
+      while true do
+        local q = rec:find('"', i, true)
+        if not q then return nil, "unterminated quote" end
+        buf[#buf + 1] = rec:sub(i, q - 1)
+        if rec:sub(q + 1, q + 1) == '"' then buf[#buf + 1] = '"'; i = q + 2
+        else pos = q + 1; break end
+      end
+      cells[#cells + 1] = {table.concat(buf), true}
+      local c = rec:sub(pos, pos)
+      if c == "" then break end
+      if c ~= "," then return nil, "text after a closing quote" end
+      pos = pos + 1
+    else
+      local c = rec:find(",", pos, true)
+      cells[#cells + 1] = {rec:sub(pos, (c or n + 1) - 1), false}
+      if not c then break end
+      pos = c + 1
+    end
+  end
+  return cells
+end
+
+-- the value of a cell: quoted -> the string; "" -> nil; true/false;
+-- nan/inf/-inf; a number; else nil, "not a value" (unquoted text is not in
+-- the dialect: a damaged file)
+local function csv_value(cell)
+  local t, quoted = cell[1], cell[2]
+  if quoted then return t end
+  if t == "" then return nil end
+  if t == "true" then return true elseif t == "false" then return false end
+  if t == "nan" then return 0 / 0 elseif t == "inf" then return math.huge
+  elseif t == "-inf" then return -math.huge end
+  local x = tonumber(t)
+  if x ~= nil and t:match("^[-+]?[%d.]") then return x end
+  return t, false
+end
+
+M.csv_cells, M.csv_value = csv_cells, csv_value
 M.shquote, M.jstring, M.csvcell, M.csv_records, M.array_len = shquote, jstring, csvcell, csv_records, array_len
 
 -- the C versions of the hot paths (src/bind/lflapdyn_batch.c); the Lua
@@ -294,43 +343,46 @@ end
 
 local render_rows = M.render_rows
 
---- g17(x): the "%.17g" numbers of the older CSV writers (trajectories,
---- modes, sweeps, export; byte for byte as before -- another issue moves
---- them to the shortest round trip).
-function M.g17(x) return ("%.17g"):format(x) end
-
---- csv{comments =, header =, rows = [, num =, ncol =]} -> text: the one CSV
---- writer of the library.  comments: whole lines written first ("# units:
---- ...", "# shard ..."); header: the column names; rows: lists of cells
---- (numbers, strings, booleans, nil = empty; strings quoted when they hold
---- a comma, quote, newline or edge space).  num formats the numbers: nil
---- is the shortest round trip (fmtnum; rows rendered in C), else a
---- function such as M.g17.  Lines end in "\n".
-function M.csv(t)
-  local out = {}
-  for _, c in ipairs(t.comments or {}) do out[#out + 1] = c end
-  local hdr = {}
-  for j, c in ipairs(t.header) do hdr[j] = csvcell(c, "columns[" .. j .. "]") end
-  out[#out + 1] = table.concat(hdr, ",")
-  local rows, num = t.rows, t.num
-  if #rows > 0 then
-    if num == nil then
-      out[#out + 1] = render_rows(rows, t.ncol or #t.header, "csv")
-    else
-      for i, row in ipairs(rows) do
-        local cells = {}
-        for j = 1, row.n or #row do
-          local v = row[j]
-          cells[j] = type(v) == "number" and num(v) or csvcell(v, ("rows[%d][%d]"):format(i, j))
-        end
-        out[#out + 1] = table.concat(cells, ",")
-      end
-    end
+--- units_line(header, units) -> "# units: a=s b=N m" or nil: units a list
+--- parallel to header or a table by column name; empty units left out.
+function M.units_line(header, units)
+  if units == nil then return nil end
+  local parts = {}
+  for j, c in ipairs(header) do
+    local u = units[j] or units[c]
+    if u ~= nil and u ~= "" then parts[#parts + 1] = c .. "=" .. u end
   end
+  return #parts > 0 and ("# units: " .. table.concat(parts, " ")) or nil
+end
+
+--- csv{header =, units =, comments =, rows = [, ncol =]} -> text: the one
+--- CSV writer of the library, in its one dialect (flapdyn(1) OUTPUT):
+--- the header line first (so that numpy.genfromtxt(names=True) takes the
+--- names from it), then "# units: col=unit ..." (units: a list parallel to
+--- header or a table by name), then the comments (whole lines such as "#
+--- shard i/N run ID"), then the rows: lists of cells, numbers in the
+--- shortest text that reads back as the same double, strings always
+--- quoted, booleans true/false, nil empty.  Rows rendered in C.  Lines
+--- end in "\n".
+function M.csv(t)
+  local hdr = {}
+  for j, c in ipairs(t.header) do hdr[j] = csvcell(c, "columns[" .. j .. "]", true) end
+  local out = {table.concat(hdr, ",")}
+  out[#out + 1] = M.units_line(t.header, t.units)
+  for _, c in ipairs(t.comments or {}) do out[#out + 1] = c end
+  local rows = t.rows
+  if #rows > 0 then out[#out + 1] = render_rows(rows, t.ncol or #t.header, "csv") end
   return table.concat(out, "\n") .. "\n"
 end
 
 -- ------------------------------------------------------------ atomic write
+--- tmpname(path) -> a temporary name beside path, path.tmp-<hex> (unique
+--- in the process; no math.random: the user's random sequence is theirs).
+local function tmpname(path)
+  return ("%s.tmp-%s"):format(path, (tostring({}):match("0x(%x+)") or tostring(os.time())))
+end
+M.tmpname = tmpname
+
 --- write_atomic(path, text) -> true | nil, message
 --- Write text to a temporary file beside path, then rename it onto path,
 --- so a reader (or a run killed half-way) never sees half a file.  Any error
@@ -340,7 +392,7 @@ function M.write_atomic(path, text)
   local bad = base.badpath(path)
   if bad then return nil, "file name " .. bad end
   if type(text) ~= "string" then return nil, "text to write is a " .. type(text) end
-  local tmp = ("%s.tmp-%s"):format(path, (tostring({}):match("0x(%x+)") or tostring(os.time())))
+  local tmp = tmpname(path)
   local f, err
   local ok, perr = pcall(function()
     f, err = io.open(tmp, "wb")
@@ -360,6 +412,112 @@ function M.write_atomic(path, text)
   end
   if err then return nil, err end
   return true
+end
+
+-- ------------------------------------------------------------ sets of files
+-- A test hook: FLAPDYN_TEST_KILL_AT=k sends SIGKILL to this process at
+-- step k of commit_set (tests/cli/test_merge.sh kills at every step).
+local function test_kill(step)
+  local k = os.getenv("FLAPDYN_TEST_KILL_AT")
+  if k == nil or tonumber(k) ~= step then return end
+  local f = io.open("/proc/self/stat")
+  local pid = f and f:read("a"):match("^(%d+)")
+  if f then f:close() end
+  if pid then os.execute("kill -KILL " .. pid); while true do end end
+end
+
+--- manifest_path(path) -> the manifest that describes path, nil when none
+--- exists: FILE.manifest.json (merge -o FILE), else the -o run's
+--- STEM.manifest.json (STEM: path without its extension).
+function M.manifest_path(path)
+  for _, m in ipairs {path .. ".manifest.json", (path:gsub("%.[%w]+$", "")) .. ".manifest.json"} do
+    local f = io.open(m, "rb")
+    if f then f:close(); return m end
+  end
+  return nil
+end
+
+--- commit_set(files, mpath, mtext) -> true | nil, message: write the
+--- files ({{path, text}, ...}) and their manifest mpath as one set.  Every
+--- text goes to a temporary first; then the manifest is replaced by the
+--- new one marked "state": "committing", the files are renamed into place
+--- and the manifest is rewritten without the mark -- its last step.  A run
+--- killed at any point leaves the old set with its manifest, the new set
+--- with its manifest, or a manifest marked committing, which every reader
+--- (merge, read_result, check_manifest) refuses: never a mix that passes.
+--- mtext(committing) returns the manifest's text.  On an error (Ctrl-C
+--- included) the temporaries are removed.
+function M.commit_set(files, mpath, mtext)
+  local tmps = {}
+  local ok, res, err = pcall(function()
+    for i, f in ipairs(files) do
+      local bad = base.badpath(f[1])
+      if bad then return nil, ("'%s': file name %s"):format(tostring(f[1]), bad) end
+      local t = tmpname(f[1])
+      tmps[i] = t
+      local h, oerr = io.open(t, "wb")
+      if not h then return nil, ("'%s': %s"):format(f[1], tostring(oerr)) end
+      local wok, werr = h:write(f[2])
+      local cok, cerr = h:close()
+      if not (wok and cok) then return nil, ("'%s': %s"):format(f[1], tostring(werr or cerr)) end
+    end
+    test_kill(1)
+    local wok, werr = M.write_atomic(mpath, mtext(true))
+    if not wok then return nil, ("'%s': %s"):format(mpath, tostring(werr)) end
+    for i, f in ipairs(files) do
+      test_kill(i + 1)
+      local rok, rerr = os.rename(tmps[i], f[1])
+      if not rok then return nil, ("'%s': %s"):format(f[1], tostring(rerr)) end
+      tmps[i] = false
+    end
+    test_kill(#files + 2)
+    wok, werr = M.write_atomic(mpath, mtext(false))
+    if not wok then return nil, ("'%s': %s"):format(mpath, tostring(werr)) end
+    return true
+  end)
+  for _, t in ipairs(tmps) do if t then os.remove(t) end end
+  if not ok then error(res, 0) end
+  if not res then return nil, err end
+  return true
+end
+
+--- check_manifest(path, text [, required]) -> manifest | false, or nil,
+--- message: path's text against the manifest beside it (manifest_path):
+--- refused when the manifest is marked committing (an interrupted -o
+--- run), does not list path, or its SHA-256 differs.  false when there is
+--- no manifest (an error when required).
+function M.check_manifest(path, text, required)
+  local mpath = M.manifest_path(path)
+  local f = mpath and io.open(mpath, "rb")
+  local mt = f and f:read("a")
+  if f then f:close() end
+  if not mt then
+    if required then
+      return nil, ("%s: no manifest (%s) to verify it against"):format(path,
+        (path:gsub("%.[%w]+$", "")) .. ".manifest.json")
+    end
+    return false
+  end
+  local ok, m = pcall(decode, mt)
+  if not ok or type(m) ~= "table" or type(m.sha256) ~= "table" then
+    return nil, ("%s: its manifest '%s' is not a flapdyn manifest%s"):format(path, mpath,
+      ok and "" or (" (" .. tostring(m) .. ")"))
+  end
+  if m.state == "committing" then
+    return nil, ("%s: its manifest '%s' is marked committing: the run that wrote them was interrupted (rerun it)")
+      :format(path, mpath)
+  end
+  local base_name = path:match("[^/]*$")
+  local want = m.sha256[base_name]
+  if want == nil then
+    return nil, ("%s: its manifest '%s' does not list '%s'"):format(path, mpath, base_name)
+  end
+  local have = M.sha256(text)
+  if have ~= want then
+    return nil, ("%s: SHA-256 %s differs from its manifest's %s (damaged, cut short or from another run)")
+      :format(path, have, tostring(want))
+  end
+  return m
 end
 
 --- write_file(fname, path, text [, what]) -> path: write_atomic, its
@@ -412,12 +570,6 @@ function M.gp_quote(s)
   return "'" .. s .. "'"
 end
 
---- tmpname(path) -> a temporary name beside path, path.tmp-<hex> (unique
---- in the process; no math.random: the user's random sequence is theirs).
-local function tmpname(path)
-  return ("%s.tmp-%s"):format(path, (tostring({}):match("0x(%x+)") or tostring(os.time())))
-end
-M.tmpname = tmpname
 
 --- gnuplot(fname, build, file) -> file | text: the one gnuplot driver.
 --- build(out) returns the script, given out, the quoted name gnuplot is to

@@ -261,7 +261,7 @@ local function parse(spec, argv, script)
       local v = optarg()
       local si_, sn = (v or ""):match("^(%d+)/(%d+)$")
       si_, sn = math.tointeger(tonumber(si_)), math.tointeger(tonumber(sn))
-      if not si_ or not sn or sn < 1 or sn > 1000000000 or si_ < 1 or si_ > sn then
+      if not si_ or not sn or sn < 1 or sn > M.MAX_SHARDS or si_ < 1 or si_ > sn then
         return usage(("bad --shard %s (expected i/N with 1 <= i <= N <= 1e9, e.g. --shard 2/8)")
           :format(v == nil and "(missing)" or ("'" .. v .. "'")))
       end
@@ -350,6 +350,8 @@ function M.params(spec, argv)
 end
 
 -- ------------------------------------------------------------ sharding
+--- the most shards of one run (--shard i/N, and what merge accepts)
+M.MAX_SHARDS = 1000000000
 
 local function checkp(fname, p)
   if getmetatable(p) ~= Params then
@@ -382,6 +384,7 @@ function M.shard_range(p, n)
       :format(showv(n)), 2)
   end
   n = nn
+  info[p].shard_range_called = true -- flapdyn.emit refuses --shard without it
   if not p.shard then return 1, n end
   local i, k = p.shard.i, p.shard.n
   -- floor(j n / k) without forming j n (which wraps for n near 2^63):

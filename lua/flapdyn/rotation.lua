@@ -310,24 +310,25 @@ end
 
 function Batch.csv(r, path)
   if getmetatable(r) ~= Batch then uerror("csv: self is not a BatchResult (use res:csv(path))") end
-  local units = "# units: p0=rad/s q0=rad/s r0=rad/s phi0=rad theta0=rad psi0=rad p=rad/s q=rad/s r=rad/s phi=rad theta=rad psi=rad settle=s"
+  local units = {p0 = "rad/s", q0 = "rad/s", r0 = "rad/s", phi0 = "rad", theta0 = "rad", psi0 = "rad",
+    p = "rad/s", q = "rad/s", r = "rad/s", phi = "rad", theta = "rad", psi = "rad",
+    peak_phi = "rad", peak_theta = "rad", peak_psi = "rad", settle = "s"}
   local header = {"run", "p0", "q0", "r0", "phi0", "theta0", "psi0", "p", "q", "r", "phi", "theta", "psi",
     "peak_phi", "peak_theta", "peak_psi", "settle", "steps"}
   local rows = {}
-  -- the library's one number formatter: a failed run's NaN row is written
+  -- numbers through the one CSV writer: a failed run's NaN row is written
   -- as nan (fmt("%d", NaN) raised here before)
-  local num = output.fmtnum
   for i = 1, #r.settle do
-    local row = {tostring(i)}
-    for j = 1, 6 do row[#row + 1] = num(r.x0[i][j]) end
-    for j = 1, 6 do row[#row + 1] = num(r.final[i][j]) end
-    for j = 1, 3 do row[#row + 1] = num(r.peak[i][j]) end
-    row[#row + 1] = num(r.settle[i])
+    local row = {i}
+    for j = 1, 6 do row[#row + 1] = r.x0[i][j] end
+    for j = 1, 6 do row[#row + 1] = r.final[i][j] end
+    for j = 1, 3 do row[#row + 1] = r.peak[i][j] end
+    row[#row + 1] = r.settle[i]
     local st = r.steps[i]
-    row[#row + 1] = (st == st and st == math.floor(st)) and fmt("%d", st) or num(st)
+    row[#row + 1] = math.tointeger(st) or st
     rows[i] = row
   end
-  local text = output.csv {comments = {units}, header = header, rows = rows, num = tostring}
+  local text = output.csv {header = header, units = units, rows = rows}
   if path == nil then return text end
   return atomic_write("csv", path, text)
 end

@@ -440,14 +440,14 @@ function Modes.csv(list)
   for _, s in ipairs(list.states) do h[#h + 1] = s .. "_re"; h[#h + 1] = s .. "_im" end
   local rows = {}
   for k, m in ipairs(list) do
-    local row = {tostring(k), m.re, m.im}
+    local row = {k, m.re, m.im}
     for i = 1, #list.states do
       row[#row + 1] = m.vector[i].re
       row[#row + 1] = m.vector[i].im
     end
     rows[k] = row
   end
-  return output.csv {header = h, rows = rows, num = output.g17}
+  return output.csv {header = h, rows = rows}
 end
 
 function StateSpace.__tostring(sys)
@@ -534,8 +534,7 @@ end
 ------------------------------------------------------------ export
 local function atomic_write(fname, path, text) return output.write_file(fname, path, text, "file") end
 
-local function num(x) return ("%.17g"):format(x) end
-M._num = num
+local num = output.fmtnum
 
 function StateSpace.export(sys, opts)
   local fname = "export"
@@ -560,7 +559,7 @@ function StateSpace.export(sys, opts)
       r[#r + 1] = su[i] or ""
       rows[i] = r
     end
-    out[1] = output.csv({header = h, rows = rows, num = output.g17}):sub(1, -2)
+    out[1] = output.csv({header = h, rows = rows}):sub(1, -2)
   elseif fmt == "octave" or fmt == "matlab" then
     local function mat(name, M, r, c)
       out[#out + 1] = name .. " = ["
@@ -606,7 +605,7 @@ function StateSpace.export(sys, opts)
     out[1] = output.encode(output.object({name = ((sys.name or ""):gsub('[%c"\\]', "")),
       states = list(sys.states), inputs = list(sys.inputs), outputs = list(sys.outputs), A = arr(A, n, n),
       B = m > 0 and arr(B, n, m) or nil, C = arr(sys._C, sys.p, n), D = m > 0 and arr(sys._D, sys.p, m) or nil},
-      {"name", "states", "inputs", "outputs", "A", "B", "C", "D"}), nil, 0, {}, "export", {num = num})
+      {"name", "states", "inputs", "outputs", "A", "B", "C", "D"}), nil, 0, {}, "export", {sep = ", "})
   else
     error(("export: format is %s, expected 'csv', 'octave', 'numpy' or 'json'"):format(tostring(fmt)), 2)
   end

@@ -11,7 +11,7 @@ local doc, matrix, isnum, set = base.doc, core.matrix, base.isnum, base.set
 local StateSpace = ss.StateSpace
 local atomic_write = output.write_file
 local G0, dimscale, lon, lat, ctl, zdown_flip = base.defaults.g, models._dimscale, models._lon, models._lat, models._ctl, models._zdown_flip
-local checkspec, checksys, num = base.check_options, ss._checksys, ss._num
+local checkspec, checksys, num = base.check_options, ss._checksys, output.fmtnum
 local methods = {}
 M.methods = methods
 
@@ -322,7 +322,7 @@ function Sweep.csv(res, file)
     for k = 1, res.n do r[#r + 1] = rr[k]; r[#r + 1] = ii[k] end
     rows[j] = r
   end
-  local text = output.csv {header = h, rows = rows, num = output.g17}
+  local text = output.csv {header = h, rows = rows}
   if file ~= nil then atomic_write("csv", file, text) end
   return text
 end

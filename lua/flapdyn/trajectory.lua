@@ -115,22 +115,21 @@ function Tmeth.series(self, name)
   return c
 end
 
---- CSV text: header t,<names>; units comment first.
+--- CSV text: header t,<names>, then the units line (output.csv's dialect).
 local function csv_text(self, opts)
   local deg = opts and opts.deg
-  local out = {}
-  local u = {"t=s"}
+  local u = {"s"}
   local head = {"t"}
   local conv = {}
   for _, s in ipairs(self.names) do
     local unit = self.units[s]
     if deg and unit == "rad" then
-      head[#head + 1] = s .. "_deg"; u[#u + 1] = s .. "_deg=deg"; conv[s] = 180 / math.pi
+      head[#head + 1] = s .. "_deg"; u[#u + 1] = "deg"; conv[s] = 180 / math.pi
     elseif deg and unit == "rad/s" then
-      head[#head + 1] = s .. "_deg"; u[#u + 1] = s .. "_deg=deg/s"; conv[s] = 180 / math.pi
+      head[#head + 1] = s .. "_deg"; u[#u + 1] = "deg/s"; conv[s] = 180 / math.pi
     else
       head[#head + 1] = s
-      if unit then u[#u + 1] = s .. "=" .. unit end
+      u[#u + 1] = unit or ""
     end
   end
   local cols, rows = {}, {}
@@ -140,8 +139,7 @@ local function csv_text(self, opts)
     for j, s in ipairs(self.names) do row[j + 1] = cols[j][i] * (conv[s] or 1) end
     rows[i] = row
   end
-  return output.csv {comments = {"# units: " .. table.concat(u, " ")}, header = head, rows = rows,
-    num = output.g17}
+  return output.csv {header = head, units = u, rows = rows}
 end
 
 local atomic_write = output.write_file
@@ -156,14 +154,9 @@ function Tmeth.csv(self, path, opts)
   return atomic_write("csv", path, text)
 end
 
--- the layout Trajectory:json has always had: "%.17g" numbers (NaN, inf as
+-- the layout of Trajectory:json: shortest round-trip numbers (NaN, inf as
 -- null), no spaces, keys in this order (output.encode with a style)
-local function jnum(x)
-  if x ~= x or x == math.huge or x == -math.huge then return "null" end
-  if math.type(x) == "integer" then return tostring(x) end
-  return output.g17(x)
-end
-local JSON_STYLE = {num = jnum, sep = ",", colon = ":"}
+local JSON_STYLE = {sep = ",", colon = ":"}
 
 --- JSON: {"t": [...], "columns": {"name": [...]}, "units": {...}, "states": [...], "inputs": [...]}
 function Tmeth.json(self, path)

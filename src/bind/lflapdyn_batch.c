@@ -73,19 +73,9 @@ static int l_fmtnum(lua_State *L) {
 
 /* ------------------------------------------------------------ rows */
 
-static int csv_needs_quotes(const char *s, size_t len) {
-  if (len == 0) return 0;
-  if (strchr(" \t\n\v\f\r", s[0]) != NULL || strchr(" \t\n\v\f\r", s[len - 1]) != NULL) return 1;
-  for (size_t i = 0; i < len; i++)
-    if (s[i] == ',' || s[i] == '"' || s[i] == '\r' || s[i] == '\n') return 1;
-  return 0;
-}
-
+/* A string cell of the CSV dialect: always quoted, '"' doubled (RFC 4180),
+   so that "1", "nan", "true" or "" read back as strings, not values. */
 static void add_csv_string(luaL_Buffer *b, const char *s, size_t len) {
-  if (!csv_needs_quotes(s, len)) {
-    luaL_addlstring(b, s, len);
-    return;
-  }
   luaL_addchar(b, '"');
   for (size_t i = 0; i < len; i++) {
     if (s[i] == '"') luaL_addchar(b, '"');

@@ -97,7 +97,7 @@ cd "$TMP" || exit 1
 for fmt in csv json; do
   "$FD" "$SW" n=9 trials=3 --$fmt > full.$fmt
   for i in 1 2 3 4; do "$FD" "$SW" n=9 trials=3 --$fmt --shard $i/4 > s$i.$fmt; done
-  run "$FD" merge s4.$fmt s2.$fmt s1.$fmt s3.$fmt
+  run "$FD" merge --no-manifest s4.$fmt s2.$fmt s1.$fmt s3.$fmt
   check_status "merge $fmt" 0
   if cmp -s "$OUT" full.$fmt; then ok; else bad "merged $fmt differs from the unsharded run"; diff "$OUT" full.$fmt | head >&2; fi
   # shards really are partial (so the test can fail)
@@ -108,13 +108,13 @@ done
 for fmt in csv json; do
   "$FD" "$MC" runs=30 --$fmt > mcfull.$fmt
   for i in 1 2 3 4; do "$FD" "$MC" runs=30 --$fmt --shard $i/4 > mc$i.$fmt; done
-  run "$FD" merge mc1.$fmt mc2.$fmt mc3.$fmt mc4.$fmt
+  run "$FD" merge --no-manifest mc1.$fmt mc2.$fmt mc3.$fmt mc4.$fmt
   if cmp -s "$OUT" mcfull.$fmt; then ok; else bad "merged Monte Carlo $fmt differs from the unsharded run"; fi
 done
 # more shards than items: empty shards are fine
 "$FD" "$SW" n=1 trials=3 --csv > full3.csv
 for i in 1 2 3 4 5; do "$FD" "$SW" n=1 trials=3 --csv --shard $i/5 > e$i.csv; done
-run "$FD" merge -o m3.csv e1.csv e2.csv e3.csv e4.csv e5.csv
+run "$FD" merge --no-manifest -o m3.csv e1.csv e2.csv e3.csv e4.csv e5.csv
 check_status "merge with empty shards" 0
 if cmp -s m3.csv full3.csv; then ok; else bad "merge with empty shards differs"; fi
 
@@ -154,7 +154,7 @@ for i in 1 2 3 4; do "$FD" "$SW" n=9 trials=3 --json -o res --shard $i/4 -q; don
 run "$FD" merge -o res/sweep.json res/sweep.shard-*-of-4.json
 check_status "merge -o from a glob" 0
 if cmp -s res/sweep.json whole/sweep.json; then ok; else bad "merge -o differs from -o of one run"; fi
-run cat res/sweep.manifest.json
+run cat res/sweep.json.manifest.json
 check_out "merged manifest has no shard option" '"command": "flapdyn'
 check_no_out "merged manifest has no shard option" "--shard"
 check_out "merged manifest lists shards" '"merged_from": ["sweep.shard-1-of-4.json"'
@@ -163,23 +163,27 @@ sum=$(sha256sum res/sweep.json | cut -d' ' -f1)
 check_out "merged manifest sha256" "\"sweep.json\": \"$sum\""
 
 # merge errors
-run "$FD" merge s1.csv s2.csv s3.csv
+run "$FD" merge s1.csv s2.csv s3.csv s4.csv
+check_status "stdout shards need --no-manifest" 1
+check_err "merge says why" "s1.csv: no manifest (s1.manifest.json) to verify it against"
+check_err "merge names the flag" "merge --no-manifest accepts shards written to stdout"
+run "$FD" merge --no-manifest s1.csv s2.csv s3.csv
 check_status "missing shard" 1
 check_err "missing shard" "missing shard(s) 4/4"
-run "$FD" merge s1.csv s1.csv s2.csv s3.csv
+run "$FD" merge --no-manifest s1.csv s1.csv s2.csv s3.csv
 check_status "duplicate shard" 1
 check_err "duplicate shard" "both shard 1/4"
 "$FD" "$SW" n=9 trials=3 --csv --seed 5 --shard 2/4 > s2seed.csv
-run "$FD" merge s1.csv s2seed.csv s3.csv s4.csv
+run "$FD" merge --no-manifest s1.csv s2seed.csv s3.csv s4.csv
 check_status "shard of another seed" 1
 check_err "shard of another seed" "come from different runs"
 "$FD" "$SW" n=9 trials=4 --csv --shard 2/4 > s2par.csv
-run "$FD" merge s1.csv s2par.csv s3.csv s4.csv
+run "$FD" merge --no-manifest s1.csv s2par.csv s3.csv s4.csv
 check_status "shard with another parameter" 1
-run "$FD" merge full.csv
+run "$FD" merge --no-manifest full.csv
 check_status "not a shard" 1
-check_err "not a shard" "first line is not '# shard i/N'"
-run "$FD" merge s1.csv s2.json
+check_err "not a shard" "full.csv: has no '# shard i/N run ID' line after the header"
+run "$FD" merge --no-manifest s1.csv s2.json
 check_status "mixed formats" 1
 run "$FD" merge
 check_status "merge without files" 2
@@ -188,8 +192,8 @@ run "$FD" merge --bogus s1.csv
 check_status "merge bad option" 2
 run "$FD" merge --help
 check_status "merge --help" 0
-check_out "merge --help" "usage: flapdyn merge [-o FILE] SHARD..."
-run "$FD" merge -o /proc/nonexistent/m.csv s1.csv s2.csv s3.csv s4.csv
+check_out "merge --help" "usage: flapdyn merge [-o FILE] [--no-manifest] SHARD..."
+run "$FD" merge --no-manifest -o /proc/nonexistent/m.csv s1.csv s2.csv s3.csv s4.csv
 check_status "merge to an unwritable file" 1
 check_err "merge names the file" "cannot write '/proc/nonexistent/m.csv'"
 run "$FD" merge -o

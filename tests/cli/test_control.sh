@@ -16,8 +16,8 @@ check_status "gain_study --csv" 0
 check_out "gain_study csv header" "step,gain,kind,value,re,im,mode"
 cp "$OUT" "$TMP/gs.csv"
 if awk -F, 'BEGIN { C3 = 1 / 0.5060e-12; c = C3 * -3.77e-12; k = -(c * c) / (4 * C3 * 1.63e-8) }
-    $1 == 1 && $3 == "oscillatory" { f = 1; d = ($4 - k) / k; if (d < 0) d = -d; if (d > 1e-9) bad = 1 }
-    $1 == 2 && $3 == "oscillatory" { n2++; if ($4 > -4.3e-4) bad = 1 }   # roll/yaw after pitch
+    $1 == 1 && $3 == "\"oscillatory\"" { f = 1; d = ($4 - k) / k; if (d < 0) d = -d; if (d > 1e-9) bad = 1 }
+    $1 == 2 && $3 == "\"oscillatory\"" { n2++; if ($4 > -4.3e-4) bad = 1 }   # roll/yaw after pitch
     END { exit !(f && n2 == 2 && !bad) }' "$TMP/gs.csv"; then ok; else bad "gain_study: k4 transition vs closed form"; cat "$TMP/gs.csv" >&2; fi
 run "$FD" "$GS" plot="$TMP/locus.svg" -q
 check_status "gain_study plot" 0

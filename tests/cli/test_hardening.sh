@@ -58,7 +58,7 @@ if [ -w /dev/full ]; then
   check_err "--csv > /dev/full says why" "write error on standard output: No space left on device"
   "$FD" scripts/sweep_example.lua --csv --shard 1/2 >"$TMP/p1.csv" 2>"$ERR" </dev/null
   "$FD" scripts/sweep_example.lua --csv --shard 2/2 >"$TMP/p2.csv" 2>"$ERR" </dev/null
-  "$FD" merge "$TMP/p1.csv" "$TMP/p2.csv" >/dev/full 2>"$ERR" </dev/null; ST=$?
+  "$FD" merge --no-manifest "$TMP/p1.csv" "$TMP/p2.csv" >/dev/full 2>"$ERR" </dev/null; ST=$?
   check_status "merge > /dev/full fails" 1
   check_err "merge > /dev/full says why" "merge: write error on standard output"
   for chunk in 'print(1)' 'io.write(("x"):rep(10))' 'io.write("x") os.exit(0)' 'io.stdout:setvbuf("full") print(("y"):rep(100000))'; do
@@ -126,7 +126,7 @@ check_no_out "FLAPDYN_PATH: no spliced pattern" "/evil/"
 check_out "FLAPDYN_PATH: the clean entry is kept" "$TMP/c/?.lua;"
 check_err "FLAPDYN_PATH: the bad entry is named" "FLAPDYN_PATH entry '$TMP/a;/evil/?.lua' contains ';' or '?', ignored"
 if [ -s "$TMP/p1.csv" ]; then
-  FLAPDYN_INIT='print("INIT RAN")' run "$FD" merge "$TMP/p1.csv" "$TMP/p2.csv"
+  FLAPDYN_INIT='print("INIT RAN")' run "$FD" merge --no-manifest "$TMP/p1.csv" "$TMP/p2.csv"
   check_status "merge with FLAPDYN_INIT" 0
   check_no_out "merge does not run FLAPDYN_INIT" "INIT RAN"
   check_err "merge says it ignores FLAPDYN_INIT" "FLAPDYN_INIT is ignored"

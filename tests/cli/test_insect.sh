@@ -5,9 +5,10 @@
 T3=$(pwd)/scripts/paper/table3.lua
 T4=$(pwd)/scripts/paper/table4.lua
 
-# within REL of the paper, read by awk (not by flapdyn)
+# within REL of the paper, read by awk (not by flapdyn); string cells are
+# quoted in flapdyn's CSV (flapdyn(1) OUTPUT)
 check_csv() { # NAME FILE KEY PAPER REL
-  if awk -F, -v k="$3" -v p="$4" -v r="$5" '
+  if awk -F, -v k="\"$3\"" -v p="$4" -v r="$5" '
       $1 == k { f = 1; d = ($2 - p) / (p < 0 ? -p : p); if (d < 0) d = -d; if (d > r) bad = 1 }
       END { exit !(f && !bad) }' "$2"; then ok; else bad "$1: $3 not within $5 of $4"; sed 's/^/  | /' "$2" >&2; fi
 }
@@ -26,8 +27,8 @@ check_csv "table3 drosophila" "$TMP/t3.csv" Mq -3.77e-12 0.005
 check_csv "table3 drosophila" "$TMP/t3.csv" Nr -26.55e-12 0.005
 run "$FD" "$T3" preset=paper --csv
 check_status "table3 paper" 0
-check_out "table3 paper exact Lp" "Lp,-7.55e-12"
-check_out "table3 paper exact Nr" "Nr,-2.655e-11"
+check_out "table3 paper exact Lp" '"Lp",-7.55e-12'
+check_out "table3 paper exact Nr" '"Nr",-2.655e-11'
 
 run "$FD" "$T4" --csv
 check_status "table4 --csv" 0

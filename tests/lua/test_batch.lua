@@ -1,7 +1,11 @@
 -- tests/lua/test_batch.lua: flapdyn.params, emit, shard_range, item_seed,
 -- JSON, merge (lua/flapdyn/params.lua, emit.lua, output.lua, merge.lua).
 -- the library's output layer and shard merger
-local batch = {merge = require("flapdyn.merge").merge}
+-- (shards captured from stdout have no manifest: merge them as
+-- `flapdyn merge --no-manifest` does)
+local batch = {merge = function(paths, opts)
+  return require("flapdyn.merge").merge(paths, opts or {no_manifest = true})
+end}
 do
   local output = require "flapdyn.output"
   batch.sha256, batch.fmtnum, batch.fmtnum_lua = output.sha256, output.fmtnum, output.fmtnum_lua
@@ -206,7 +210,8 @@ local RESULT = {name = "r", title = "A result", columns = {"k", "x", "label"},
 
 test("emit: CSV with units comment and shortest round-trip numbers", function()
   local s = capture(flapdyn.emit, parse {"--csv"}, RESULT)
-  T.eq(s, '# units: x=1/s\nk,x,label\n1,0.1,"a,b"\n2,0.3333333333333333,"q""t"\n3,-0.0,c\n')
+  -- header first, then the units line; strings always quoted (RFC 4180)
+  T.eq(s, 'k,x,label\n# units: x=1/s\n1,0.1,"a,b"\n2,0.3333333333333333,"q""t"\n3,-0.0,"c"\n')
 end)
 
 test("emit: JSON with units field, rows one per line", function()
@@ -225,8 +230,10 @@ test("emit: text, text function and sharded marks", function()
   T.eq(s, "custom r\n")
   s = capture(flapdyn.emit, nil, {name = "r", columns = {"a"}, rows = {{1}}, text = "plain"})
   T.eq(s, "plain\n")
-  s = capture(flapdyn.emit, parse {"--csv", "--shard", "2/3"}, {name = "r", columns = {"a"}, rows = {{1}}})
-  T.ok(s:match("^# shard 2/3 run %x+\na\n1\n$"), s)
+  local p = parse {"--csv", "--shard", "2/3"}
+  flapdyn.shard_range(p, 3)
+  s = capture(flapdyn.emit, p, {name = "r", columns = {"a"}, rows = {{1}}})
+  T.ok(s:match("^a\n# shard 2/3 run %x+\n1\n$"), s)
 end)
 
 test("emit: bad results name the field", function()
@@ -437,6 +444,7 @@ test("read_result: what emit writes reads back exactly (CSV and JSON)", function
     units = {x = "N m s", y = "1/s"}, rows = rows}
   for _, fmt in ipairs {"--csv", "--json"} do
     local p = parse {fmt, "-o", d, "-q", "--shard", "1/1"}
+    flapdyn.shard_range(p, #rows)
     flapdyn.emit(p, res)
     local r = flapdyn.read_result(d .. "/rt.shard-1-of-1." .. fmt:sub(3))
     T.eq(r.columns[3], "s"); T.eq(r.units[2], "N m s"); T.eq(r.units[5], "1/s"); T.eq(r.units[1], "")
@@ -459,6 +467,6 @@ test("read_result: what emit writes reads back exactly (CSV and JSON)", function
   T.err("cannot open", flapdyn.read_result, d .. "/nope.csv")
   T.err("path is 3", flapdyn.read_result, 3)
   local f = assert(io.open(d .. "/bad.csv", "wb")); f:write("a,b\n1,2,3\n"); f:close()
-  T.err("record 2 has 3 fields, expected 2", flapdyn.read_result, d .. "/bad.csv")
+  T.err("row 1 (record 2) has 3 fields, expected 2: an extra cell in column 3 ('3')", flapdyn.read_result, d .. "/bad.csv")
   os.execute("rm -rf " .. d)
 end)

@@ -902,7 +902,7 @@ test("export: csv, octave, numpy, json carry the exact matrices", function()
     if row > 0 then
       local cells = {}
       for c in line:gmatch("[^,]+") do cells[#cells + 1] = c end
-      T.eq(cells[1], sys.states[row])
+      T.eq(cells[1], '"' .. sys.states[row] .. '"')   -- strings quoted
       for j = 1, 6 do T.eq(tonumber(cells[1 + j]), A[row][j]) end
       for j = 1, 3 do T.eq(tonumber(cells[7 + j]), B[row][j]) end
     end
