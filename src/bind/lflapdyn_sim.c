@@ -162,7 +162,7 @@ static void check_opts(lua_State *L, int idx, flapdyn_ode_opts *o) {
     const char *s = lua_tostring(L, -1);
     int k = s ? flapdyn_ode_method(s) : -1;
     if (k < 0)
-      luaL_error(L, "method is %s, expected one of 'rk8pd', 'rkf45', 'rkck', 'rk4'",
+      luaL_error(L, "method is %s, expected one of 'rk8pd', 'rkf45', 'rkck', 'rk4', 'dop853'",
                  s ? lua_pushfstring(L, "'%s'", s) : luaL_typename(L, -1));
     o->method = k;
   }

@@ -9,7 +9,8 @@
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_odeiv2.h>
 
-const char *const flapdyn_ode_method_names[] = {"rk8pd", "rkf45", "rkck", "rk4", NULL};
+const char *const flapdyn_ode_method_names[] = {"rk8pd", "rkf45", "rkck", "rk4", "dop853",
+                                                 NULL};
 
 void flapdyn_ode_defaults(flapdyn_ode_opts *o) {
   memset(o, 0, sizeof *o);
@@ -27,7 +28,7 @@ int flapdyn_ode_method(const char *name) {
 int flapdyn_ode_check_opts(const flapdyn_ode_opts *o, flapdyn_err *err) {
   if (o->method < 0 || o->method >= FLAPDYN_ODE_NMETHODS)
     return flapdyn_fail(err, FLAPDYN_EINVAL,
-                        "method is %d, expected one of rk8pd, rkf45, rkck, rk4", o->method);
+                        "method is %d, expected one of rk8pd, rkf45, rkck, rk4, dop853", o->method);
   if (!(isfinite(o->atol) && o->atol >= 0))
     return flapdyn_fail(err, FLAPDYN_EINVAL, "atol is %g, expected a finite number >= 0", o->atol);
   if (!(isfinite(o->rtol) && o->rtol >= 0))
@@ -69,6 +70,41 @@ int flapdyn_check_increasing(size_t nt, const double *t, flapdyn_err *err) {
   return FLAPDYN_OK;
 }
 
+/* Dormand-Prince 8(5,3) with its 7th-order dense output (Hairer, Norsett,
+   Wanner, Solving ODEs I, sec. II.10, dop853.f; the coefficients as in
+   scipy.integrate's dop853_coefficients: nodes dp_c, stages dp_a (row 12 =
+   the 8th-order weights; rows 13-15 the three extra stages of the dense
+   output), error weights dp_e5 (5th order) and dp_e3 (3rd order), dense
+   output rows dp_d). */
+static const double dp_c[16] = {0.0, 0.05260015195876773, 0.0789002279381516, 0.1183503419072274, 0.2816496580927726, 0.3333333333333333, 0.25, 0.3076923076923077, 0.6512820512820513, 0.6, 0.8571428571428571, 1.0, 1.0, 0.1, 0.2, 0.7777777777777778};
+static const double dp_a[16][15] = {
+  {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.05260015195876773, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.0197250569845379, 0.0591751709536137, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.02958758547680685, 0.0, 0.08876275643042054, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.2413651341592667, 0.0, -0.8845494793282861, 0.924834003261792, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.037037037037037035, 0.0, 0.0, 0.17082860872947386, 0.12546768756682242, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.037109375, 0.0, 0.0, 0.17025221101954405, 0.06021653898045596, -0.017578125, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.03709200011850479, 0.0, 0.0, 0.17038392571223998, 0.10726203044637328, -0.015319437748624402, 0.008273789163814023, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.6241109587160757, 0.0, 0.0, -3.3608926294469414, -0.868219346841726, 27.59209969944671, 20.154067550477894, -43.48988418106996, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {0.47766253643826434, 0.0, 0.0, -2.4881146199716677, -0.590290826836843, 21.230051448181193, 15.279233632882423, -33.28821096898486, -0.020331201708508627, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {-0.9371424300859873, 0.0, 0.0, 5.186372428844064, 1.0914373489967295, -8.149787010746927, -18.52006565999696, 22.739487099350505, 2.4936055526796523, -3.0467644718982196, 0.0, 0.0, 0.0, 0.0, 0.0},
+  {2.273310147516538, 0.0, 0.0, -10.53449546673725, -2.0008720582248625, -17.9589318631188, 27.94888452941996, -2.8589982771350235, -8.87285693353063, 12.360567175794303, 0.6433927460157636, 0.0, 0.0, 0.0, 0.0},
+  {0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034, 0.04471061572777259, 0.0, 0.0, 0.0},
+  {0.056167502283047954, 0.0, 0.0, 0.0, 0.0, 0.0, 0.25350021021662483, -0.2462390374708025, -0.12419142326381637, 0.15329179827876568, 0.00820105229563469, 0.007567897660545699, -0.008298, 0.0, 0.0},
+  {0.03183464816350214, 0.0, 0.0, 0.0, 0.0, 0.028300909672366776, 0.053541988307438566, -0.05492374857139099, 0.0, 0.0, -0.00010834732869724932, 0.0003825710908356584, -0.00034046500868740456, 0.1413124436746325, 0.0},
+  {-0.42889630158379194, 0.0, 0.0, 0.0, 0.0, -4.697621415361164, 7.683421196062599, 4.06898981839711, 0.3567271874552811, 0.0, 0.0, 0.0, -0.0013990241651590145, 2.9475147891527724, -9.15095847217987},
+};
+static const double dp_e5[12] = {0.01312004499419488, 0.0, 0.0, 0.0, 0.0, -1.2251564463762044, -0.4957589496572502, 1.6643771824549864, -0.35032884874997366, 0.3341791187130175, 0.08192320648511571, -0.022355307863886294};
+static const double dp_e3[12] = {-0.18980075407240762, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, -0.4226823213237919, -0.1521609496625161, 0.20136540080403034, 0.02265179219836082};
+static const double dp_d[4][16] = {
+  {-8.428938276109013, 0.0, 0.0, 0.0, 0.0, 0.5667149535193777, -3.0689499459498917, 2.38466765651207, 2.117034582445028, -0.871391583777973, 2.2404374302607883, 0.6315787787694688, -0.08899033645133331, 18.148505520854727, -9.194632392478356, -4.436036387594894},
+  {10.427508642579134, 0.0, 0.0, 0.0, 0.0, 242.28349177525817, 165.20045171727028, -374.5467547226902, -22.113666853125306, 7.733432668472264, -30.674084731089398, -9.332130526430229, 15.697238121770845, -31.139403219565178, -9.35292435884448, 35.81684148639408},
+  {19.985053242002433, 0.0, 0.0, 0.0, 0.0, -387.0373087493518, -189.17813819516758, 527.8081592054236, -11.57390253995963, 6.8812326946963, -1.0006050966910838, 0.7777137798053443, -2.778205752353508, -60.19669523126412, 84.32040550667716, 11.99229113618279},
+  {-25.69393346270375, 0.0, 0.0, 0.0, 0.0, -154.18974869023643, -231.5293791760455, 357.6391179106141, 93.40532418362432, -37.45832313645163, 104.0996495089623, 29.8402934266605, -43.53345659001114, 96.32455395918828, -39.17726167561544, -149.72683625798564},
+};
+#define DP_ROWS (16 + 2 + 7)
+
 struct flapdyn_ode {
   size_t n;
   flapdyn_ode_opts o;
@@ -76,6 +112,7 @@ struct flapdyn_ode {
   gsl_odeiv2_control *c;
   gsl_odeiv2_evolve *e;
   double *y, *yerr;
+  double *dk; /* dop853: 16 stages, new state, stage state, 7 dense-output rows (n each) */
   /* per run */
   flapdyn_ode_fn f;
   void *ctx;
@@ -110,10 +147,16 @@ flapdyn_ode *flapdyn_ode_alloc(size_t n, const flapdyn_ode_opts *o, flapdyn_err 
   case FLAPDYN_ODE_RK4: T = gsl_odeiv2_step_rk4; break;
   default: break;
   }
-  w->s = gsl_odeiv2_step_alloc(T, n);
   w->y = malloc(sizeof(double) * n);
   w->yerr = malloc(sizeof(double) * n);
-  if (w->s == NULL || w->y == NULL || w->yerr == NULL) goto nomem;
+  if (w->y == NULL || w->yerr == NULL) goto nomem;
+  if (o->method == FLAPDYN_ODE_DOP853) {
+    w->dk = malloc(sizeof(double) * n * DP_ROWS);
+    if (w->dk == NULL) goto nomem;
+    return w;
+  }
+  w->s = gsl_odeiv2_step_alloc(T, n);
+  if (w->s == NULL) goto nomem;
   if (o->method != FLAPDYN_ODE_RK4) {
     w->c = gsl_odeiv2_control_standard_new(o->atol, o->rtol, 1.0, 0.0);
     w->e = gsl_odeiv2_evolve_alloc(n);
@@ -133,6 +176,7 @@ void flapdyn_ode_free(flapdyn_ode *w) {
   if (w->s) gsl_odeiv2_step_free(w->s);
   free(w->y);
   free(w->yerr);
+  free(w->dk);
   free(w);
 }
 
@@ -149,6 +193,184 @@ static int fail_f(flapdyn_ode *w, double t, flapdyn_err *err) {
   if (err != NULL && err->code == st && err->msg[0] != '\0') return st; /* rhs wrote one */
   return flapdyn_fail(err, st, "right-hand side failed at t = %.9g s: %s", t,
                       flapdyn_strerror(st));
+}
+
+/* flapdyn_ode_run's loop for dop853: free steps, the output times by the
+   dense output, the breakpoints and the last time stepped to. */
+static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
+                      flapdyn_ode_stats *stats, flapdyn_progress *progress, flapdyn_err *err) {
+  const flapdyn_ode_opts *o = &w->o;
+  const size_t n = w->n;
+  double *K[16];
+  for (int s = 0; s < 16; s++) K[s] = w->dk + (size_t)s * n;
+  double *yn = w->dk + 16 * n, *yt = w->dk + 17 * n, *F = w->dk + 18 * n;
+  double *y = w->y;
+  void *ctx = w->ctx;
+  const double span = t[nt - 1] - t[0];
+  double h = o->h > 0 ? o->h : 1e-6 * span;
+  const size_t max_steps = o->max_steps ? o->max_steps : 10000000;
+  size_t ib = 0; /* next breakpoint */
+  while (ib < o->nbreaks && o->breaks[ib] <= t[0]) ib++;
+  double tc = t[0];
+  int st = w->f(tc, y, K[0], ctx);
+  if (st) {
+    w->status = st;
+    stats->t = tc;
+    return fail_f(w, tc, err);
+  }
+  size_t k = 1, since_progress = 0;
+  int rejected = 0, retries = 0;
+  while (k < nt) {
+    double tend = t[nt - 1];
+    int at_break = 0;
+    if (ib < o->nbreaks && o->breaks[ib] < tend) {
+      tend = o->breaks[ib];
+      at_break = 1;
+    }
+    if (flapdyn_interrupted()) {
+      stats->t = tc;
+      return flapdyn_fail(err, FLAPDYN_EINTR, "interrupted!");
+    }
+    if (stats->steps >= max_steps) {
+      stats->t = tc;
+      return flapdyn_fail(err, FLAPDYN_ESTEP, "step limit of %zu steps reached at t = %.9g s",
+                          max_steps, tc);
+    }
+    if (o->hmax > 0 && h > o->hmax) h = o->hmax;
+    double hs = h;
+    int last = 0;
+    if (tc + 1.01 * hs >= tend) {
+      hs = tend - tc;
+      last = 1;
+    }
+    if (!(hs > 10 * (nextafter(tc, INFINITY) - tc))) {
+      stats->t = tc;
+      return flapdyn_fail(err, FLAPDYN_ESTEP,
+                          "step-size failure at t = %.9g s (step %.3g s underflowed; "
+                          "the problem may be stiff or singular there)",
+                          tc, hs);
+    }
+    /* stages 1..11 and the 8th-order solution */
+    for (int s = 1; s <= 12; s++) {
+      double *dst = s < 12 ? yt : yn;
+      for (size_t i = 0; i < n; i++) {
+        double acc = 0;
+        for (int j = 0; j < s; j++) acc += dp_a[s][j] * K[j][i];
+        dst[i] = y[i] + hs * acc;
+      }
+      if (s < 12 && (st = w->f(tc + dp_c[s] * hs, yt, K[s], ctx))) {
+        w->status = st;
+        stats->t = tc;
+        return fail_f(w, tc, err);
+      }
+    }
+    /* error: Hairer's 5th/3rd-order combination, per component */
+    double errn = 0;
+    for (size_t i = 0; i < n; i++) {
+      double e5 = 0, e3 = 0;
+      for (int j = 0; j < 12; j++) {
+        e5 += dp_e5[j] * K[j][i];
+        e3 += dp_e3[j] * K[j][i];
+      }
+      double sc = o->atol + o->rtol * fmax(fabs(y[i]), fabs(yn[i]));
+      double den = sqrt(e5 * e5 + 0.01 * e3 * e3);
+      double d = den > 0 ? fabs(hs) * (e5 * e5 / den) / sc : 0;
+      if (!(d <= errn)) errn = d; /* (NaN propagates) */
+    }
+    if (!(errn <= 1) || bad_state(n, yn)) {
+      stats->failed++;
+      rejected = 1;
+      if (!isfinite(errn) || bad_state(n, yn)) {
+        /* a state that overflows: retry 16x shorter; only one that overflows
+           on ever shorter steps is a blow-up */
+        if (++retries > 40) {
+          size_t bad = bad_state(n, yn);
+          stats->t = tc;
+          return flapdyn_fail(err, FLAPDYN_ENONFINITE,
+                              "state %zu became %s at t = %.9g s (blow-up after t = %.9g s)",
+                              bad ? bad : 1, bad && isfinite(yn[bad - 1]) ? "larger than 1e150"
+                                                                          : "non-finite",
+                              tc + hs, tc);
+        }
+        h = hs / 16;
+      } else
+        h = hs * fmax(0.2, 0.9 * pow(errn, -0.125));
+      continue;
+    }
+    retries = 0;
+    double tnew = last ? tend : tc + hs;
+    if ((st = w->f(tnew, yn, K[12], ctx))) {
+      w->status = st;
+      stats->t = tnew;
+      return fail_f(w, tnew, err);
+    }
+    /* output times inside the step: the dense output */
+    if (t[k] < tnew) {
+      for (int s = 13; s <= 15; s++) {
+        for (size_t i = 0; i < n; i++) {
+          double acc = 0;
+          for (int j = 0; j < s; j++) acc += dp_a[s][j] * K[j][i];
+          yt[i] = y[i] + hs * acc;
+        }
+        if ((st = w->f(tc + dp_c[s] * hs, yt, K[s], ctx))) {
+          w->status = st;
+          stats->t = tc;
+          return fail_f(w, tc, err);
+        }
+      }
+      for (size_t i = 0; i < n; i++) {
+        double dy = yn[i] - y[i];
+        F[i] = dy;
+        F[n + i] = hs * K[0][i] - dy;
+        F[2 * n + i] = 2 * dy - hs * (K[12][i] + K[0][i]);
+        for (int r = 0; r < 4; r++) {
+          double acc = 0;
+          for (int j = 0; j < 16; j++) acc += dp_d[r][j] * K[j][i];
+          F[(3 + r) * n + i] = hs * acc;
+        }
+      }
+      for (; k < nt && t[k] < tnew; k++) {
+        double x = (t[k] - tc) / hs, x1 = 1 - x;
+        double *out = Y + k * n;
+        for (size_t i = 0; i < n; i++) {
+          double v = F[6 * n + i];
+          v = F[5 * n + i] + x * v;
+          v = F[4 * n + i] + x1 * v;
+          v = F[3 * n + i] + x * v;
+          v = F[2 * n + i] + x1 * v;
+          v = F[n + i] + x * v;
+          v = F[i] + x1 * v;
+          out[i] = y[i] + x * v;
+        }
+      }
+    }
+    for (; k < nt && t[k] == tnew; k++) memcpy(Y + k * n, yn, sizeof(double) * n);
+    memcpy(y, yn, sizeof(double) * n);
+    double *f0 = K[0]; /* the last stage is the next step's first */
+    K[0] = K[12];
+    K[12] = f0;
+    tc = tnew;
+    stats->steps++;
+    if (o->on_step != NULL && o->on_step(tc, y, ctx) != 0) {
+      stats->t = tc;
+      if (w->status != FLAPDYN_OK) return fail_f(w, tc, err);
+      return flapdyn_fail(err, FLAPDYN_EBADFUNC, "step hook stopped at t = %.9g s", tc);
+    }
+    if (progress != NULL && progress->fn != NULL && ++since_progress >= 64) {
+      since_progress = 0;
+      progress->fn((size_t)(1000.0 * (tc - t[0]) / span), 1000, progress->ctx);
+    }
+    double fac = errn > 0 ? fmin(10.0, 0.9 * pow(errn, -0.125)) : 10.0;
+    if (rejected) fac = fmin(fac, 1.0);
+    rejected = 0;
+    double hnext = hs * fac;
+    if (last && hnext < h) hnext = fmin(h, fac * h); /* a step cut short to land on tend */
+    h = hnext;
+    if (last && at_break) ib++;
+  }
+  stats->t = tc;
+  if (progress != NULL && progress->fn != NULL) progress->fn(1000, 1000, progress->ctx);
+  return FLAPDYN_OK;
 }
 
 int flapdyn_ode_run(flapdyn_ode *w, flapdyn_ode_fn f, void *ctx, const double *y0,
@@ -168,10 +390,11 @@ int flapdyn_ode_run(flapdyn_ode *w, flapdyn_ode_fn f, void *ctx, const double *y
   w->f = f;
   w->ctx = ctx;
   w->status = FLAPDYN_OK;
-  gsl_odeiv2_system sys = {gsl_rhs, NULL, n, w};
   double *y = w->y;
   memcpy(y, y0, sizeof(double) * n);
   memcpy(Y, y0, sizeof(double) * n);
+  if (w->o.method == FLAPDYN_ODE_DOP853) return run_dop853(w, nt, t, Y, stats, progress, err);
+  gsl_odeiv2_system sys = {gsl_rhs, NULL, n, w};
   gsl_odeiv2_step_reset(w->s);
   if (w->e) {
     gsl_odeiv2_evolve_reset(w->e);

@@ -6,11 +6,18 @@
  *   "rkf45"  Runge-Kutta-Fehlberg 4(5), adaptive
  *   "rkck"   Cash-Karp 4(5), adaptive
  *   "rk4"    classical 4th order, FIXED step h (opts.h)
+ *   "dop853" Dormand-Prince 8(5,3) of Hairer's dop853 (flapdyn's own, not
+ *            GSL's), adaptive, with its 7th-order dense output: the output
+ *            times are interpolated, not stepped to, so a fine output grid
+ *            costs no extra steps (3 extra evaluations in a step that holds
+ *            output times); 12 evaluations per step (the last is the next
+ *            step's first), 11 per rejected one
  * Error control (adaptive methods): per component |err_i| <= atol + rtol |y_i|
  * (gsl_odeiv2_control_standard_new(atol, rtol, 1, 0)).
  *
  * Output: the state at each requested time t[0..nt-1] (t[0] is the initial
- * time, strictly increasing), reached by stepping exactly to each time.
+ * time, strictly increasing), reached by stepping exactly to each time
+ * (dop853: by its dense output; the last time is stepped to).
  * Breakpoints (discontinuities of the right-hand side, e.g. the start and end
  * of a torque pulse) restart the stepper there.
  *
@@ -27,7 +34,7 @@
 #include "flapdyn_err.h"
 
 enum { FLAPDYN_ODE_RK8PD, FLAPDYN_ODE_RKF45, FLAPDYN_ODE_RKCK, FLAPDYN_ODE_RK4,
-       FLAPDYN_ODE_NMETHODS };
+       FLAPDYN_ODE_DOP853, FLAPDYN_ODE_NMETHODS };
 
 /* NULL-terminated list of method names, index = method code. */
 extern const char *const flapdyn_ode_method_names[];

@@ -126,6 +126,51 @@ test("rk8pd vs rkf45 vs rk4 agree within their tolerances", function()
   end
 end)
 
+test("dop853 dense output: a fine output grid by interpolation, closed forms within 1e-9", function()
+  -- forced damped oscillator x'' + 2 z w x' + w^2 x = cos(W t), x(0) = 1,
+  -- x'(0) = 0: closed form (homogeneous part + steady state)
+  local w, z, W = 7, 0.1, 3
+  local wd = w * math.sqrt(1 - z * z)
+  local den = (w * w - W * W) ^ 2 + (2 * z * w * W) ^ 2
+  local A, B = (w * w - W * W) / den, 2 * z * w * W / den -- x_p = A cos + B sin
+  local c1 = 1 - A
+  local c2 = (z * w * c1 - B * W) / wd
+  local function exact(t)
+    return math.exp(-z * w * t) * (c1 * math.cos(wd * t) + c2 * math.sin(wd * t)) + A * math.cos(W * t) + B * math.sin(W * t)
+  end
+  local f = function(t, x) return {x[2], math.cos(W * t) - 2 * z * w * x[2] - w * w * x[1]} end
+  local tr = fd.ode(f, {1, 0}, 5, {method = "dop853", rtol = 1e-12, atol = 1e-14, n = 5001})
+  local err = 0
+  for k = 1, #tr.t do err = math.max(err, math.abs(tr.x1[k] - exact(tr.t[k]))) end
+  T.ok(err < 1e-9, ("dense output within 1e-9 of the closed form (%.2g)"):format(err))
+  T.ok(tr.steps < 1000, "the 5001 output times cost no steps: " .. tr.steps .. " steps")
+  T.near(tr.t[#tr.t], 5, 0)
+  -- the closed form at output times that fall inside steps and on a breakpoint-free end
+  local rk = fd.ode(f, {1, 0}, 5, {rtol = 1e-12, atol = 1e-14, n = 5001})
+  T.ok(rk.steps >= 5000, "rk8pd steps to each output time")
+end)
+
+test("simulate6 with dop853 = rk8pd at rtol 1e-12 (second method), all three loads", function()
+  local ins = fd.insect("paper"):trim()
+  local K = {k2 = -1, k4 = -1, k6 = -1}
+  for _, c in ipairs {{"derivatives", 0.2, 1e-9}, {"bem_average", 0.05, 1e-7}, {"wingbeat", 0.05, 1e-6}} do
+    local loads, t, tol = c[1], c[2], c[3]
+    local spec = {body = ins, t = t, n = 201, loads = loads, omega0 = {1, 1, 0}, K = K}
+    spec.method, spec.rtol, spec.atol = "rk8pd", 1e-12, 1e-15
+    local ref = fd.simulate6(spec)
+    spec.method, spec.rtol, spec.atol = "dop853", 1e-10, 1e-13
+    local tr = fd.simulate6(spec)
+    local err = 0
+    for _, s in ipairs(fd.STATES12) do
+      for k = 1, #tr.t do err = math.max(err, math.abs(tr[s][k] - ref[s][k])) end
+    end
+    -- tolerance: the states are O(1) (rad/s, rad) and O(1e-2) (m/s, m); the
+    -- wingbeat loads switch sides at every strip's zero angle of attack, which
+    -- both integrators step across
+    T.ok(err < tol, ("%s: dop853 within %g of rk8pd 1e-12 (%.2g)"):format(loads, tol, err))
+  end
+end)
+
 test("exact exponential and ODE of the same closed loop agree within 1e-9", function()
   local sys = attitude_ss()
   local K = {k1 = -1e-4, k2 = -1e-3, k3 = -2e-4, k4 = -1e-3, k5 = -1e-4, k6 = -1e-3}
@@ -272,7 +317,7 @@ end)
 
 ----------------------------------------------------------------- general ODE, expm, lsim
 test("ode: methods on the harmonic oscillator; blow-up reported with its time", function()
-  for _, m in ipairs {"rk8pd", "rkf45", "rkck"} do
+  for _, m in ipairs {"rk8pd", "rkf45", "rkck", "dop853"} do
     local tr = fd.ode(function(t, x) return {x[2], -x[1]} end, {1, 0}, {0, 1, 2 * pi}, {method = m, rtol = 1e-11, atol = 1e-13})
     T.near(tr.x1[2], math.cos(1), 1e-8, m)
     T.near(tr.x1[3], 1, 1e-8, m)
@@ -280,9 +325,11 @@ test("ode: methods on the harmonic oscillator; blow-up reported with its time", 
   local r4 = fd.ode(function(t, x) return {x[2], -x[1]} end, {1, 0}, 1, {method = "rk4", h = 1e-3, n = 2})
   T.near(r4.x1[2], math.cos(1), 1e-11) -- O(h^4) global error
   -- x' = x^2, x(0) = 1: x = 1/(1 - t) blows up at t = 1
-  local msg = T.err("at t = ", fd.ode, function(t, x) return {x[1] * x[1]} end, {1}, 2)
-  local tb = tonumber(msg:match("at t = ([%d%.e%-]+)"))
-  T.ok(tb and math.abs(tb - 1) < 1e-3, "blow-up time near 1: " .. msg)
+  for _, m in ipairs {"rk8pd", "dop853"} do
+    local msg = T.err("at t = ", fd.ode, function(t, x) return {x[1] * x[1]} end, {1}, 2, {method = m})
+    local tb = tonumber(msg:match("at t = ([%d%.e%-]+)"))
+    T.ok(tb and math.abs(tb - 1) < 1e-3, m .. ": blow-up time near 1: " .. msg)
+  end
   T.err("method is 'euler'", fd.ode, function(t, x) return x end, {1}, 1, {method = "euler"})
   T.err("expected 2", fd.ode, function(t, x) return {1} end, {1, 2}, 1)
   T.err("my rhs error", fd.ode, function() error("my rhs error") end, {1}, 1)
