@@ -210,7 +210,8 @@ doc(M.ode, "flapdyn.ode", [=[
 flapdyn.ode(f, x0, t [, {method=, rtol=, atol=, h=, hmax=, max_steps=, n=, states=}]) -> Trajectory
   Integrate dx/dt = f(t, x) (f returns a table) from x0 at t0 = 0 to the end
   time t (n output points, default 1001) or through the list of times t.
-  method: "rk8pd" (Dormand-Prince 8, default), "rkf45", "rkck", "rk4" (fixed
+  method: "rk8pd" (Dormand-Prince 8, default), "rkf45", "rkck", "dop853"
+  (Dormand-Prince 8(5,3), output times by its dense output), "rk4" (fixed
   step h).  Error per step <= atol + rtol |x_i| (defaults 1e-10, 1e-8).
   Step-size failures and non-finite states are errors naming the time.]=])
 doc(StateSpace.initial, "StateSpace:initial", [=[

@@ -1,5 +1,6 @@
 /*
- * flapdyn_ode.h -- initial-value problems through GSL odeiv2.
+ * flapdyn_ode.h -- initial-value problems through GSL odeiv2 and flapdyn's
+ * own DOP853.
  *
  * Methods (selectable by name, luaL_checkoption style):
  *   "rk8pd"  Dormand-Prince 8(7), adaptive (default)

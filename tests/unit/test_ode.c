@@ -2,8 +2,9 @@
    flapdyn_expm.h, flapdyn_rot.h, flapdyn_delay.h, flapdyn_floquet.h.
    Reference values: closed forms (harmonic oscillator, rotation matrices,
    first-order lag, pure pitch decay, x' = -k x(t - tau) margin pi/(2k),
-   diagonal periodic systems), the spec's Fig. 3 numbers, and second methods
-   (quaternion vs Euler angles, batch vs single run). */
+   diagonal periodic systems, exponential growth, piecewise polynomials),
+   the observed order of dop853 by step halving, the spec's Fig. 3 numbers,
+   and second methods (quaternion vs Euler angles, batch vs single run). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -220,12 +221,159 @@ static void test_floquet(void **state) {
   assert_true(fabs(Mf[0] - cos(1.0)) < 1e-8 && fabs(Mf[1] - sin(1.0)) < 1e-8);
 }
 
+/* ---- dop853: closed forms, the order by step halving, the dense output */
+
+static int growth(double t, const double *y, double *dy, void *ctx) {
+  (void)t;
+  dy[0] = *(const double *)ctx * y[0];
+  return FLAPDYN_OK;
+}
+
+/* y' = 1 before t = 1, 1 - 2 (t - 1) after (a kink of f at t = 1):
+   y = t, then t - (t - 1)^2; without the breakpoint a step across the kink
+   is only first-order accurate */
+static int kink(double t, const double *y, double *dy, void *ctx) {
+  (void)y;
+  (void)ctx;
+  dy[0] = t < 1 ? 1 : 1 - 2 * (t - 1);
+  return FLAPDYN_OK;
+}
+
+static int counted_harmonic(double t, const double *y, double *dy, void *ctx) {
+  ++*(int *)ctx;
+  return harmonic(t, y, dy, NULL);
+}
+
+static int fails_late(double t, const double *y, double *dy, void *ctx) {
+  (void)ctx;
+  dy[0] = -y[0];
+  return t > 0.5 ? FLAPDYN_EBADFUNC : FLAPDYN_OK;
+}
+
+static flapdyn_ode_opts dop_opts(double rtol, double atol) {
+  flapdyn_ode_opts o;
+  flapdyn_ode_defaults(&o);
+  o.method = FLAPDYN_ODE_DOP853;
+  o.rtol = rtol;
+  o.atol = atol;
+  return o;
+}
+
+/* fixed steps h = 1/N (tolerances so loose that no step is rejected, hmax
+   caps them): y' = 5 y, y(1) = e^5 and the dense output at the midpoints of
+   the steps; the errors fall 2^8 per halving (8th-order steps; the 7th-order
+   interpolant's local error is O(h^8) as well). */
+static void dop_fixed(int N, double *end_err, double *mid_err) {
+  double lam = 5;
+  flapdyn_ode_opts o = dop_opts(1e-3, 1e3);
+  o.h = o.hmax = 1.0 / N;
+  double t[2 * 16 + 1], Y[2 * 16 + 1], y0 = 1;
+  int nt = 2 * N + 1;
+  for (int k = 0; k < nt; k++) t[k] = (double)k / (2 * N);
+  t[nt - 1] = 1;
+  flapdyn_err err;
+  flapdyn_ode_stats st;
+  assert_int_equal(flapdyn_ode_solve(1, growth, &lam, &y0, (size_t)nt, t, Y, &o, &st, NULL, &err), 0);
+  assert_int_equal(st.steps, (size_t)N);
+  assert_int_equal(st.failed, 0);
+  *end_err = fabs(Y[nt - 1] / exp(lam) - 1);
+  *mid_err = 0;
+  for (int k = 1; k < nt; k += 2) *mid_err = fmax(*mid_err, fabs(Y[k] / exp(lam * t[k]) - 1));
+}
+
+static void test_dop853_order(void **state) {
+  (void)state;
+  double e4, m4, e8, m8, e16, m16;
+  dop_fixed(4, &e4, &m4);
+  dop_fixed(8, &e8, &m8);
+  dop_fixed(16, &e16, &m16);
+  /* observed orders log2(e_h / e_h/2) */
+  double p1 = log2(e4 / e8), p2 = log2(e8 / e16);
+  double q1 = log2(m4 / m8), q2 = log2(m8 / m16);
+  assert_true(e16 > 0 && e16 < 1e-9);
+  assert_true(p1 > 7.3 && p1 < 9.0 && p2 > 7.3 && p2 < 9.0);
+  assert_true(q1 > 6.8 && q1 < 9.0 && q2 > 6.8 && q2 < 9.0);
+}
+
+static void test_dop853_closed_forms(void **state) {
+  (void)state;
+  flapdyn_err err;
+  flapdyn_ode_stats st;
+  /* exponential growth and decay at rtol 1e-12: relative error ~ rtol */
+  for (int s = -1; s <= 1; s += 2) {
+    double lam = 3.0 * s, y0 = 2, t[3] = {0, 0.7, 4}, Y[3];
+    flapdyn_ode_opts o = dop_opts(1e-12, 1e-300);
+    assert_int_equal(flapdyn_ode_solve(1, growth, &lam, &y0, 3, t, Y, &o, &st, NULL, &err), 0);
+    for (int k = 1; k < 3; k++) assert_true(fabs(Y[k] / (2 * exp(lam * t[k])) - 1) < 2e-11);
+  }
+  /* harmonic oscillator over 10 periods, a 2001-point grid by the dense
+     output: every point within 1e-10 of (cos t, -sin t); the grid costs no
+     steps and does not change the solution */
+  enum { NT = 2001 };
+  static double t[NT], Y[2 * NT];
+  double T1 = 20 * PI;
+  for (int k = 0; k < NT; k++) t[k] = T1 * k / (NT - 1);
+  flapdyn_ode_opts o = dop_opts(1e-12, 1e-14);
+  int calls = 0;
+  assert_int_equal(flapdyn_ode_solve(2, counted_harmonic, &calls, (double[]){1, 0}, NT, t, Y, &o,
+                                     &st, NULL, &err), 0);
+  double e = 0;
+  for (int k = 0; k < NT; k++)
+    e = fmax(e, fmax(fabs(Y[2 * k] - cos(t[k])), fabs(Y[2 * k + 1] + sin(t[k]))));
+  assert_true(e < 1e-10);
+  assert_true(st.steps < NT / 4);
+  double t2[2] = {0, T1}, Y2[4];
+  flapdyn_ode_stats st2;
+  int calls2 = 0;
+  assert_int_equal(flapdyn_ode_solve(2, counted_harmonic, &calls2, (double[]){1, 0}, 2, t2, Y2,
+                                     &o, &st2, NULL, &err), 0);
+  assert_int_equal(st2.steps, st.steps);
+  assert_int_equal((size_t)calls2, 1 + 11 * (st2.steps + st2.failed) + st2.steps);
+  assert_true(Y2[2] == Y[2 * (NT - 1)] && Y2[3] == Y[2 * (NT - 1) + 1]);
+  /* the grid's only cost: 3 dense-output stages in each step that holds
+     output times (all but the first few short steps, h0 = 1e-6 span growing
+     at most 10x per step) */
+  int extra = calls - calls2;
+  assert_true(extra % 3 == 0 && (size_t)extra <= 3 * st.steps && (size_t)extra >= 3 * (st.steps - 6));
+  /* a breakpoint at the kink: exact (piecewise polynomial) at the output
+     times, before, on and after it */
+  double tb[6] = {0, 0.25, 1, 1.5, 2.75, 3}, Yb[6], brk = 1, y0 = 0;
+  o = dop_opts(1e-10, 1e-12);
+  o.breaks = &brk;
+  o.nbreaks = 1;
+  assert_int_equal(flapdyn_ode_solve(1, kink, NULL, &y0, 6, tb, Yb, &o, &st, NULL, &err), 0);
+  for (int k = 0; k < 6; k++) {
+    double ex = tb[k] <= 1 ? tb[k] : tb[k] - (tb[k] - 1) * (tb[k] - 1);
+    assert_true(fabs(Yb[k] - ex) < 1e-13);
+  }
+  assert_true(st.failed == 0);
+  /* the right-hand side's failure stops the run with the time */
+  double tf[2] = {0, 1}, Yf[2];
+  flapdyn_err_clear(&err);
+  int rc = flapdyn_ode_solve(1, fails_late, NULL, (double[]){1}, 2, tf, Yf, &o, &st, NULL, &err);
+  assert_int_equal(rc, FLAPDYN_EBADFUNC);
+  assert_true(st.t > 0.3 && st.t <= 0.5 + 1e-12);
+  /* blow-up of x' = x^2, x(0) = 1 at t = 1 */
+  double tu[2] = {0, 2}, Yu[2];
+  rc = flapdyn_ode_solve(1, blowup, NULL, (double[]){1}, 2, tu, Yu, &o, &st, NULL, &err);
+  assert_true(rc == FLAPDYN_ENONFINITE || rc == FLAPDYN_ESTEP);
+  assert_non_null(strstr(err.msg, "t = "));
+  assert_true(fabs(st.t - 1) < 1e-3);
+  /* the step limit */
+  o = dop_opts(1e-10, 1e-12);
+  o.max_steps = 5;
+  rc = flapdyn_ode_solve(2, harmonic, NULL, (double[]){1, 0}, 2, t2, Y2, &o, &st, NULL, &err);
+  assert_int_equal(rc, FLAPDYN_ESTEP);
+  assert_non_null(strstr(err.msg, "step limit of 5"));
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
     cmocka_unit_test(test_methods), cmocka_unit_test(test_failures),
     cmocka_unit_test(test_expm),    cmocka_unit_test(test_rot3),
     cmocka_unit_test(test_quat),    cmocka_unit_test(test_delay),
-    cmocka_unit_test(test_floquet),
+    cmocka_unit_test(test_floquet), cmocka_unit_test(test_dop853_order),
+    cmocka_unit_test(test_dop853_closed_forms),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
