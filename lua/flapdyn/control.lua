@@ -74,7 +74,9 @@ function methods.lqr(sys, spec)
   if sys._B == nil then error("lqr: the system has no inputs (B is missing)", 2) end
   local function weight(name, x, n)
     if x == nil then return core.eye(n) end
-    if type(x) == "table" and getmetatable(x) == nil and type(x[1]) == "number" then
+    -- any Lua sequence of numbers is a diagonal: plain tables and those with
+    -- a metatable alike (flapdyn.output.decode's JSON arrays carry one)
+    if type(x) == "table" and type(x[1]) == "number" then
       if #x ~= n then error(("lqr: %s has %d diagonal entries, expected %d"):format(name, #x, n), 3) end
       local M = core.zeros(n, n)
       for i = 1, n do
@@ -121,9 +123,9 @@ function methods.lqr_batch(sys, spec)
   if math.type(refine) ~= "integer" or refine < 0 or refine > 50 then
     error(("lqr_batch: refine is %s, expected an integer 0..50"):format(tostring(refine)), 2)
   end
-  local ok, K, res = pcall(core._care_batch, sys._A, sys._B, Q, R, refine, threads)
+  local ok, K, res, P = pcall(core._care_batch, sys._A, sys._B, Q, R, refine, threads)
   if not ok then riccati_error("lqr_batch", K) end
-  return setmetatable({Ks = K, residual = res, count = (Q:size()), m = sys.m, n = sys.n}, LqrBatch)
+  return setmetatable({Ks = K, Ps = P, residual = res, count = (Q:size()), m = sys.m, n = sys.n}, LqrBatch)
 end
 
 --- res:K(k) -> the m x n gain of item k
@@ -137,16 +139,29 @@ function LqrBatch.K(res, k)
   return M
 end
 
+--- res:P(k) -> the n x n Riccati solution of item k
+function LqrBatch.P(res, k)
+  if math.type(k) ~= "integer" or k < 1 or k > res.count then
+    error(("P: k is %s, expected an integer in 1..%d"):format(tostring(k), res.count), 2)
+  end
+  local M = core.zeros(res.n, res.n)
+  local row = res.Ps:row(k)
+  for i = 1, res.n do for j = 1, res.n do M[i][j] = row[(i - 1) * res.n + j] end end
+  return M
+end
+
 
 doc(StateSpace.lqr_batch, "StateSpace:lqr_batch", [=[
 sys:lqr_batch{Q = rows, R = rows [, threads = 0, refine = 4]} -> LqrBatch
   Many LQR solutions at once, in C over all cores: item k has Q = diag(Q[k])
   and R = diag(R[k]) (Q: count x n, R: count x m, Matrices or tables of rows).
-  Result: Ks (count x m*n Matrix, row k = item k's K row by row), residual
-  (count x 1), count; res:K(k) gives item k's K as an m x n Matrix.  Same
-  method and K = -R^-1 B'P convention as sys:lqr; the first failing item
+  Result: Ks (count x m*n Matrix, row k = item k's K row by row), Ps
+  (count x n*n, item k's P row by row), residual (count x 1), count;
+  res:K(k) and res:P(k) give item k's K (m x n) and P (n x n).  Same
+  method, P, K = -R^-1 B'P and residual as sys:lqr; the first failing item
   is an error that names it.]=])
 doc(LqrBatch.K, "LqrBatch:K", "res:K(k) -> the m x n gain matrix of item k of sys:lqr_batch")
+doc(LqrBatch.P, "LqrBatch:P", "res:P(k) -> the n x n Riccati solution of item k of sys:lqr_batch")
 doc(StateSpace.controllable, "StateSpace:controllable", [=[
 sys:controllable([{tol = 1e-9}]) -> bool, info
   PBH rank test: mode lambda is uncontrollable when sigma_min([A - lambda I,
@@ -164,11 +179,12 @@ doc(StateSpace.lqr, "StateSpace:lqr", [=[
 sys:lqr{Q = , R = [, refine = 4]} -> K, P, poles, residual
   Linear-quadratic regulator: P solves A'P + PA - P G P + Q = 0, G = B R^-1 B'
   (the stabilising solution: ordered QZ of the balanced and scaled pencil
-  [A 0 B; -Q -A' 0; 0 B' R], then up to `refine` Newton steps), K = -R^-1 B' P
-  for c = K x.  Q, R: matrices or diagonals (tables of numbers); default
-  identities.  residual (relative) = ||A'P + PA - PGP + Q||_F /
-  || |Q| + |A'||P| + |P||A| + (|F||P|)'(|F||P|) ||_F (G = F'F); above 1e-8
-  it is an error.]=])
+  [A 0 B; -Q -A' 0; 0 B' R], then Newton steps, the last ones with the
+  residual in long double, the best iterate kept), K = -R^-1 B' P for
+  c = K x.  Q, R: matrices or diagonals (sequences of numbers); default
+  identities.  residual: the relative residual of the P returned (long
+  double) ||A'P + PA - PGP + Q||_F / (||A'P||_F + ||PA||_F + ||PGP||_F +
+  ||Q||_F); above 1e-8 it is an error.]=])
 doc(core.lyap, "flapdyn.lyap", [=[
 flapdyn.lyap(A, C) -> X
   The solution of the Lyapunov equation A'X + XA + C = 0 (Bartels-Stewart).]=])

@@ -222,7 +222,8 @@ static int l_care(lua_State *L) {
   return 4;
 }
 
-/* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads) -> K (count x m*n), resid (count x 1) */
+/* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads) -> K (count x m*n),
+   resid (count x 1), P (count x n*n) */
 static int l_care_batch(lua_State *L) {
   lua_settop(L, 6); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A = square(L, 1, "A");
@@ -241,9 +242,12 @@ static int l_care_batch(lua_State *L) {
   luaL_argcheck(L, refine >= 0 && refine <= 50, 5, "refine steps out of range 0..50");
   int threads = lfd_optthreads(L, 6);
   size_t count = Qd->rows;
-  if (count > LFD_MAXELEMS / (m * n)) return luaL_error(L, "Riccati batch of %I items is too large", (lua_Integer)count);
+  if (count > LFD_MAXELEMS / (m * n) || count > LFD_MAXELEMS / (n * n))
+    return luaL_error(L, "Riccati batch of %I items is too large", (lua_Integer)count);
   lfd_matrix *K = lfd_newmatrix(L, count, m * n);
   int iK = lua_gettop(L);
+  lfd_matrix *P = lfd_newmatrix(L, count, n * n);
+  int iP = lua_gettop(L);
   lfd_matrix *res = lfd_newmatrix(L, count, 1);
   int iR = lua_gettop(L);
   flapdyn_progress prog;
@@ -251,12 +255,13 @@ static int l_care_batch(lua_State *L) {
   lfd_progress_init(L, &prog, &pctx, "lqr");
   flapdyn_err err;
   int st = flapdyn_care_batch(n, m, A->d, B->d, count, Qd->d, Rd->d, (int)refine, threads,
-                              K->d, res->d, &prog, &err);
+                              K->d, P->d, res->d, &prog, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
   lua_pushvalue(L, iK);
   lua_pushvalue(L, iR);
-  return 2;
+  lua_pushvalue(L, iP);
+  return 3;
 }
 
 /* lyap(A, C) -> X with A'X + XA + C = 0; dlyap(A, C): A'XA - X + C = 0 */

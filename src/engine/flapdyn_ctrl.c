@@ -135,7 +135,11 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
 
 /* ------------------------------------------------------------ Lyapunov */
 
-int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_err *err) {
+/* flapdyn_lyap; perturbed != 0 also accepts dtrsyl's "perturbed values
+   used" (info 1: lambda_i + lambda_j within eps ||T|| of 0), as the Newton
+   corrections of flapdyn_care do: their residual check judges the step. */
+static int lyap_solve(size_t n, const double *A, const double *C, double *X, int perturbed,
+                      flapdyn_err *err) {
   if (n == 0 || n > 512)
     return flapdyn_fail(err, FLAPDYN_EINVAL, "order is %zu, expected 1..512", n);
   int st;
@@ -170,7 +174,7 @@ int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_
   double scale = 1;
   info = LAPACKE_dtrsyl(LAPACK_ROW_MAJOR, 'T', 'N', 1, (lapack_int)n, (lapack_int)n, T,
                         (lapack_int)n, T, (lapack_int)n, F, (lapack_int)n, &scale);
-  if (info != 0 || flapdyn_lapack_rejected(NULL, NULL)) {
+  if ((info != 0 && !(info == 1 && perturbed)) || flapdyn_lapack_rejected(NULL, NULL)) {
     free(T);
     if (info == 1)
       return flapdyn_fail(err, FLAPDYN_ESING,
@@ -199,6 +203,10 @@ int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_
     }
   free(T);
   return FLAPDYN_OK;
+}
+
+int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_err *err) {
+  return lyap_solve(n, A, C, X, 0, err);
 }
 
 /* ------------------------------------------------------------ CARE */
@@ -389,7 +397,7 @@ static double care_newton(size_t n, size_t m, const double *A, const double *F, 
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Rr[i * n + j] = Rr[j * n + i] = 0.5 * (Rr[i * n + j] + Rr[j * n + i]);
     flapdyn_err e2;
-    if (flapdyn_lyap(n, Ac, Rr, Xn, &e2) != FLAPDYN_OK) break;
+    if (lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
     for (size_t i = 0; i < nn; i++) Xn[i] += X[i];
     double r2 = care_res(n, m, A, F, Q, Xn, V, W2, Rr);
     if (!(r2 < res)) break;
@@ -453,18 +461,28 @@ static double care_res_ld(size_t n, size_t m, const double *A, const double *B, 
 
 /* Newton steps (defect correction) on the original equation with the
    residual in long double: (A - G X)' dX + dX (A - G X) + Res(X) = 0,
-   X += dX (symmetrised), accepted only while the long double residual
-   falls.  RB = R^-1 B' (m x n).  Returns the relative residual of X. */
+   X += dX (symmetrised).  Near the accuracy floor of double (the residual
+   that rounding the solution to double leaves; far above n eps when the
+   four terms cancel) the residual of successive iterates jitters rather
+   than falls: the iteration goes on from each new iterate, keeps the best
+   one (returned in X), and stops after `steps` steps, after 3 steps in a
+   row without a new best, when the residual is 0, or when it grows 1e6
+   times past the best (divergence).  RB = R^-1 B' (m x n).  Returns the
+   relative residual of X. */
 static double care_newton_ld(size_t n, size_t m, const double *A, const double *B, const double *RB,
                              const long double *Lr, const double *Q, double *X, int steps, double *Ac,
                              double *Xn, double *V, double *Rr, long double *wl) {
   size_t nn = n * n;
-  double res = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
-  for (int it = 0; it < steps && res > 0; it++) {
+  double *Xc = malloc(sizeof(double) * nn); /* the current iterate (X holds the best) */
+  if (!Xc) return care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
+  memcpy(Xc, X, sizeof(double) * nn);
+  double best = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
+  int stale = 0;
+  for (int it = 0; it < steps && best > 0 && stale < 3; it++) {
     for (size_t k = 0; k < m; k++)
       for (size_t j = 0; j < n; j++) {
         double s = 0;
-        for (size_t i = 0; i < n; i++) s += RB[k * n + i] * X[i * n + j];
+        for (size_t i = 0; i < n; i++) s += RB[k * n + i] * Xc[i * n + j];
         V[k * n + j] = s; /* R^-1 B' X */
       }
     for (size_t i = 0; i < n; i++)
@@ -476,16 +494,22 @@ static double care_newton_ld(size_t n, size_t m, const double *A, const double *
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Rr[i * n + j] = Rr[j * n + i] = 0.5 * (Rr[i * n + j] + Rr[j * n + i]);
     flapdyn_err e2;
-    if (flapdyn_lyap(n, Ac, Rr, Xn, &e2) != FLAPDYN_OK) break;
-    for (size_t i = 0; i < nn; i++) Xn[i] += X[i];
+    if (lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
+    for (size_t i = 0; i < nn; i++) Xn[i] += Xc[i];
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Xn[i * n + j] = Xn[j * n + i] = 0.5 * (Xn[i * n + j] + Xn[j * n + i]);
-    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr);
-    if (!(r2 < res)) break;
-    memcpy(X, Xn, sizeof(double) * nn);
-    res = r2;
+    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr); /* Rr: Res(Xn), the next defect */
+    if (!(r2 <= 1e6 * best)) break;                        /* diverging (or NaN) */
+    memcpy(Xc, Xn, sizeof(double) * nn);
+    if (r2 < best) {
+      memcpy(X, Xn, sizeof(double) * nn);
+      best = r2;
+      stale = 0;
+    } else
+      stale++;
   }
-  return res;
+  free(Xc);
+  return best;
 }
 
 int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
@@ -624,7 +648,7 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
       Lr[i * m + j] = s;
     }
   care_newton(n, m, A, F, Q, P, refine, care_res(n, m, A, F, Q, P, V, W2, Rr), Ac, Pn, V, W2, Rr);
-  *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, refine > 2 ? refine : 2, Ac, Pn, V, Rr, wl);
+  *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, 2 * refine + 4, Ac, Pn, V, Rr, wl);
   /* K = -R^-1 B' P, rounded once from long double (R^-1 applied by the
      long double Cholesky factor: the Y of care_res_ld at the returned P) */
   (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr);
@@ -1189,7 +1213,7 @@ typedef struct care_job {
   size_t n, m;
   const double *A, *B, *qd, *rd;
   int refine;
-  double *K, *resid;
+  double *K, *P, *resid;
 } care_job;
 
 static int care_init(void **local, void *v, flapdyn_err *err) {
@@ -1214,8 +1238,8 @@ static int care_items(size_t k0, size_t k1, void *local, void *v, flapdyn_err *e
     for (size_t i = 0; i < n; i++) Q[i * n + i] = j->qd[k * n + i];
     for (size_t i = 0; i < m; i++) R[i * m + i] = j->rd[k * m + i];
     flapdyn_err e1;
-    int st = flapdyn_care(n, m, j->A, j->B, Q, R, j->refine, P, j->K + k * m * n, wr, wi,
-                          &j->resid[k], &e1);
+    int st = flapdyn_care(n, m, j->A, j->B, Q, R, j->refine, j->P ? j->P + k * n * n : P,
+                          j->K + k * m * n, wr, wi, &j->resid[k], &e1);
     if (st) return flapdyn_fail(err, st, "item %zu: %s", k + 1, e1.msg);
   }
   return FLAPDYN_OK;
@@ -1223,7 +1247,7 @@ static int care_items(size_t k0, size_t k1, void *local, void *v, flapdyn_err *e
 
 int flapdyn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
                        const double *qd, const double *rd, int refine, int threads, double *K,
-                       double *resid, const flapdyn_progress *progress, flapdyn_err *err) {
+                       double *P, double *resid, const flapdyn_progress *progress, flapdyn_err *err) {
   int st = checkdims(n, m, err);
   if (st) return st;
   if (count == 0) return FLAPDYN_OK;
@@ -1232,7 +1256,7 @@ int flapdyn_care_batch(size_t n, size_t m, const double *A, const double *B, siz
   if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
   if ((st = flapdyn_check_finite("Q diagonals", count, n, qd, err))) return st;
   if ((st = flapdyn_check_finite("R diagonals", count, m, rd, err))) return st;
-  care_job j = {n, m, A, B, qd, rd, refine, K, resid};
+  care_job j = {n, m, A, B, qd, rd, refine, K, P, resid};
   flapdyn_par_spec ps = {count, 1, threads, care_init, care_items, care_fini, &j, progress};
   return flapdyn_par_for(&ps, NULL, err);
 }

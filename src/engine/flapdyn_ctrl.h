@@ -40,8 +40,10 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
    steps as defect correction on the scaled equation (a Lyapunov equation
    for the correction, kept only while the residual falls), the exact
    unscaling, up to `refine` such steps on the original equation, then up to
-   max(refine, 2) Newton steps on the original equation with the residual
-   evaluated in long double (kept only while that residual falls).
+   2 refine + 4 Newton steps on the original equation with the residual
+   evaluated in long double (the best iterate kept; they stop after 3 steps
+   without a new best: near the accuracy floor of double the residual
+   jitters instead of falling).
    Outputs P (n x n, symmetric), K (m x n) = -R^-1 B' P (rounded once from
    long double; c = K x gives A + B K), wr/wi (closed-loop eigenvalues,
    sorted), and the relative (normwise backward-error) residual of the P
@@ -75,14 +77,16 @@ int flapdyn_riccati_subspace(size_t n, size_t m, const double *Hx, const double 
 
 /* Many CARE solutions of one (A, B) with diagonal weights: item k uses Q =
    diag(qd[k*n .. k*n+n-1]), R = diag(rd[k*m .. k*m+m-1]).  Outputs K (count
-   x m*n, item k's K row-major at K + k*m*n) and resid (count).  Items are
+   x m*n, item k's K row-major at K + k*m*n), P (count x n*n, item k's P
+   row-major at P + k*n*n; NULL: not wanted) and resid (count), each item
+   exactly as flapdyn_care returns it.  Items are
    spread over `threads` threads by flapdyn_par_for (0: all cores, else
    1..FLAPDYN_PAR_MAXTHREADS); progress from the calling thread; polls
    flapdyn_interrupted().  The first failing item stops the batch and is
    named in the message. */
 int flapdyn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
                        const double *qd, const double *rd, int refine, int threads, double *K,
-                       double *resid, const flapdyn_progress *progress, flapdyn_err *err);
+                       double *P, double *resid, const flapdyn_progress *progress, flapdyn_err *err);
 
 /* Lyapunov equation A' X + X A + C = 0 (C symmetric) by Bartels-Stewart
    (dgees + dtrsyl).  ESING if A has eigenvalues lambda_i + lambda_j = 0. */

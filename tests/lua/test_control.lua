@@ -891,6 +891,30 @@ test("lqr_batch: threaded items equal sys:lqr, and satisfy the Riccati equation 
   T.err("Q has 5 columns, expected 6", sys.lqr_batch, sys, {Q = {{1, 1, 1, 1, 1}}, R = {{1, 1, 1}}})
   T.err("item 2:", sys.lqr_batch, sys, {Q = {{1, 1, 1, 1, 1, 1}, {1, 1, 1, 1, 1, 1}}, R = {{1, 1, 1}, {1, -1, 1}}})
   T.err("k is 41", res.K, res, 41)
+  -- res:P(i) is the P that sys:lqr returns for the same weights, and the
+  -- one K belongs to: K = -R^-1 B'P
+  for i = 3, 40, 9 do
+    local K, P = sys:lqr {Q = Q[i], R = R[i]}
+    T.ok((res:P(i) - P):norm() <= 1e-12 * P:norm(), "P of item " .. i)
+    local Ri = fd.zeros(3)
+    for j = 1, 3 do Ri[j][j] = 1 / R[i][j] end
+    T.ok((-(Ri * B:t() * res:P(i)) - res:K(i)):norm() <= 1e-12 * K:norm(), "K = -R^-1 B'P, item " .. i)
+  end
+  T.err("k is 0", res.P, res, 0)
+end)
+
+test("lqr: diagonals as any Lua sequence of numbers, JSON-decoded ones included (closed form)", function()
+  -- double integrator, Q = diag(4, 1), R = 1: K = -[2, sqrt 5], P11 = 2 sqrt 5
+  local di = fd.ss {A = {{0, 1}, {0, 0}}, B = {{0}, {1}}}
+  local w = fd.json_decode('{"Q": [4, 1], "R": [1]}')
+  T.ok(getmetatable(w.Q) ~= nil, "decoded arrays carry a metatable")
+  for _, spec in ipairs {{Q = w.Q, R = w.R}, {Q = setmetatable({4, 1}, {}), R = {1}}, {Q = {4, 1}, R = w.R}} do
+    local K, P = di:lqr(spec)
+    T.near(K[1][1], -2, 1e-13); T.near(K[1][2], -math.sqrt(5), 1e-13)
+    T.near(P[1][1], 2 * math.sqrt(5), 1e-13)
+  end
+  T.err("lqr: Q has 3 diagonal entries, expected 2", di.lqr, di, {Q = fd.json_decode("[4, 1, 2]")})
+  T.err("lqr: Q[2] is", di.lqr, di, {Q = fd.json_decode('[4, "x"]')})
 end)
 
 test("export: csv, octave, numpy, json carry the exact matrices", function()

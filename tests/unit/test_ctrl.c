@@ -411,15 +411,25 @@ static void test_care_pitch_R_sweep(void **state) {
       fail_msg("R = 1e%d: K error %.3g, residual %.3g (solver %.3g), abscissa %g", ref[c].e, e, rr, res, wr[2]);
   }
   /* the same through the batch entry, which must use the same solver */
-  double qd[27], rd[9], Kb[27], resb[9];
+  double qd[27], rd[9], Kb[27], Pb[81], resb[9];
   for (int c = 0; c < 9; c++) {
     for (int i = 0; i < 3; i++) qd[c * 3 + i] = 1;
     rd[c] = pow(10.0, ref[c].e);
   }
   flapdyn_err err;
-  int st = flapdyn_care_batch(3, 1, A, B, 9, qd, rd, 4, 2, Kb, resb, NULL, &err);
+  int st = flapdyn_care_batch(3, 1, A, B, 9, qd, rd, 4, 2, Kb, Pb, resb, NULL, &err);
   if (st) fail_msg("batch: %s", err.msg);
-  for (int c = 0; c < 9; c++) assert_true(relerr(3, Kb + 3 * c, ref[c].K) <= 1e-10 && resb[c] <= 1e-13);
+  for (int c = 0; c < 9; c++) {
+    double R = rd[c];
+    assert_true(relerr(3, Kb + 3 * c, ref[c].K) <= 1e-10 && resb[c] <= 1e-13);
+    /* the P returned with item c is the one its K and residual belong to */
+    assert_true(riccati_relres(3, 1, A, B, Q, &R, Pb + 9 * c) <= 1e-13);
+    for (int j = 0; j < 3; j++) {
+      double kj = 0;
+      for (int i = 0; i < 3; i++) kj -= B[i] * Pb[9 * c + i * 3 + j] / R;
+      assert_true(fabs(kj - Kb[3 * c + j]) <= 1e-12 * (fabs(kj) + 1e-300) + 1e-300);
+    }
+  }
 }
 
 /* the drosophila and a hawkmoth-sized 8-state hover model, Q = I, R = I */

@@ -68,8 +68,7 @@ function run.lyap(cs, sys, t)
 end
 
 function run.lqr(cs, sys, t)
-  -- (decoded JSON arrays carry a metatable; lqr wants plain lists of diagonals)
-  local K, P, _, res = sys:lqr{Q = {table.unpack(t.Q)}, R = {table.unpack(t.R)}}
+  local K, P, _, res = sys:lqr{Q = t.Q, R = t.R} -- decoded JSON arrays as diagonals
   return {K = M(K), P = M(P), res = res}
 end
 
@@ -77,9 +76,9 @@ function run.lqr_batch(cs, sys, t)
   local r = sys:lqr_batch{Q = t.Q, R = t.R}
   local Ks = {}
   for k = 1, r.count do Ks[k] = M(r:K(k)) end
-  local res = {}
-  for k = 1, r.count do res[k] = r.residual[k][1] end
-  return {Ks = Ks, residual = res}
+  local res, Ps = {}, {}
+  for k = 1, r.count do res[k], Ps[k] = r.residual[k][1], M(r:P(k)) end
+  return {Ks = Ks, Ps = Ps, residual = res}
 end
 
 function run.place(cs, sys, t)
