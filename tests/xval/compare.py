@@ -211,6 +211,30 @@ def chk_lyap(case, fd, ref, c, refname, sep=None, nA=None):
         c.cmp("Lyapunov residual (long double)", float(np.sqrt(np.sum(res * res))), 1e2 * n * EPS * den, den)
 
 
+def care_rounding_floor(A, B, Q, Rm, P, seed, draws=8):
+    """rho_fl: the relative CARE residual that rounding P to double alone
+    leaves, ||Res(P o (1 + d)) - Res(P)|| / s with d symmetric, uniform in
+    [-eps/2, eps/2] (the relative error of rounding to nearest), in long
+    double: the median over `draws` draws.  To first order it is
+    ||L(P o d)||, L the Frechet derivative of the Riccati operator at P:
+    the sensitivity of the residual to componentwise rounding of P, far
+    above n eps when the four terms of the residual cancel."""
+    rng = np.random.default_rng(seed)
+    Rs0, _, s = R.care_residual(A, B, Q, Rm, P)
+    Pl = R.ld(P)
+    Al, Bl, Ql = R.ld(A), R.ld(B), R.ld(Q)
+    Ril = R.ld(np.diag(1 / np.diag(Rm)))
+    out = []
+    for _ in range(draws):
+        d = rng.uniform(-EPS / 2, EPS / 2, P.shape)
+        d = np.triu(d) + np.triu(d, 1).T
+        Pd = Pl * (1 + R.ld(d))
+        T1 = Al.T @ Pd
+        Rs = T1 + T1.T - Pd @ Bl @ Ril @ Bl.T @ Pd + Ql
+        out.append(float(np.sqrt(np.sum((Rs - Rs0) ** 2))) / s if s > 0 else 0.0)
+    return float(np.median(out))
+
+
 def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
     """fd: {K, P} from flapdyn or {error}; ref: a refined reference solution."""
     n = A.shape[0]
@@ -232,6 +256,10 @@ def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
         tres = max(tres, 10 * ref["res"])
     elif not ref_ok:
         c.illposed = True
+    # no double P does better than the rounding of the exact solution: 10
+    # rho_fl, evaluated at the (stabilising) reference's P, else at flapdyn's
+    Pb = mat(ref["P"]) if "error" not in ref and ref.get("stable") else P
+    tres = max(tres, 10 * care_rounding_floor(A, B, Q, Rm, Pb, int(case["id"])))
     c.cmp("%sCARE residual of P (long double, relative)" % tag, r, tres * s, s)
     ev = np.linalg.eigvals(A + B @ K)
     if not np.max(ev.real) < 0:
@@ -268,20 +296,20 @@ def chk_lqr_batch(case, fd, ref, c, refname):
         return
     Ri = ref["items"]
     for k in range(len(t["Q"])):
-        Kf = mat(fd["Ks"][k])
-        # P is not returned by lqr_batch: recover it from the reference
-        # residual of K: judge K against the refined reference, and the
-        # residual of the P that K implies, P = solution of the Lyapunov
-        # equation of the closed loop (Kleinman): Acl'P + P Acl + Q + K'RK = 0
-        Q, Rm = np.diag(t["Q"][k]), np.diag(t["R"][k])
-        Acl = A + B @ Kf
-        try:
-            import scipy.linalg as sl
-            P = sl.solve_continuous_lyapunov(Acl.T, -(Q + Kf.T @ Rm @ Kf))
-        except Exception:
-            P = np.full_like(A, np.nan)
-        care_judge(case, A, B, np.array(t["Q"][k]), np.array(t["R"][k]), {"K": Kf, "P": P}, Ri[k], c,
+        # each item's own P (the one its K and residual belong to) is judged
+        # as lqr's is; K is judged against the refined reference, and must
+        # be -R^-1 B'P of that P to rounding
+        Kf, P = mat(fd["Ks"][k]), mat(fd["Ps"][k])
+        Rd = np.array(t["R"][k])
+        RiBt = np.diag(1 / Rd) @ B.T
+        c.cmp("item %d: K = -R^-1 B'P of the P returned" % (k + 1), np.linalg.norm(Kf + RiBt @ P),
+              1e2 * n_of(A) * EPS * np.linalg.norm(RiBt) * np.linalg.norm(P), max(np.linalg.norm(Kf), 1e-300))
+        care_judge(case, A, B, np.array(t["Q"][k]), Rd, {"K": Kf, "P": P}, Ri[k], c,
                    "item %d: " % (k + 1))
+
+
+def n_of(A):
+    return A.shape[0]
 
 
 def eigvec_cond(M):
