@@ -164,8 +164,11 @@ doc(LqrBatch.K, "LqrBatch:K", "res:K(k) -> the m x n gain matrix of item k of sy
 doc(LqrBatch.P, "LqrBatch:P", "res:P(k) -> the n x n Riccati solution of item k of sys:lqr_batch")
 doc(StateSpace.controllable, "StateSpace:controllable", [=[
 sys:controllable([{tol = 1e-9}]) -> bool, info
-  PBH rank test: mode lambda is uncontrollable when sigma_min([A - lambda I,
-  B~]) <= tol ||[A, B~]||_F, B~ being B with columns scaled to ||A||_F.
+  PBH rank test on the balanced pair (D^-1 A D, D^-1 B; dgebal, powers of 2):
+  mode lambda is uncontrollable when sigma_min([A - lambda I, B~]) <= tol
+  ||[A, B~]||_F, B~ being B with columns scaled to ||A||_F.  Eigenvalues
+  closer than the sum of their error bounds 1e2 n eps ||A||_F kappa
+  (kappa: eigenvalue condition number) share one test.
   info: uncontrollable (list of {lambda, s}), stabilisable, s (relative
   sigma_min per eigenvalue), eigenvalues, margin (smallest s).]=])
 doc(StateSpace.stabilisable, "StateSpace:stabilisable", "sys:stabilisable([{tol=}]) -> bool, info: every uncontrollable mode is stable (PBH, see controllable)")

@@ -72,22 +72,55 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
     return flapdyn_fail(err, FLAPDYN_EINVAL, "tolerance is %g, expected a number in (0, 1)", tol);
   if ((st = flapdyn_check_finite("A", n, n, A, err))) return st;
   if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
-  if ((st = flapdyn_eig(n, A, wr, wi, NULL, NULL, err))) return st;
-  size_t w = n + m;
+  size_t w = n + m, nn = n * n;
   zc *M = malloc(sizeof(zc) * (n * w + 64));
-  double *Bs = malloc(sizeof(double) * (n * m + n + n));
+  double *Bs = malloc(sizeof(double) * (n * m + 2 * n + 5 * nn + 6 * n));
   if (!M || !Bs) {
     free(M);
     free(Bs);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for the PBH test");
   }
   memset(M, 0, sizeof(zc) * (n * w + 64));
-  double *sv = Bs + n * m, *superb = sv + n;
-  double nA = fro(n * n, A), tgt = nA > 0 ? nA : 1;
-  memcpy(Bs, B, sizeof(double) * n * m);
+  double *sv = Bs + n * m, *superb = sv + n, *Ab = superb + n, *ev = Ab + nn;
+  double *vl = ev + nn, *vr = vl + nn, *d = vr + nn, *xr = d + n, *xi = xr + n, *rce = xi + n;
+  double *rcv = rce + n, *kap = rcv + n; /* kap: condition numbers, then error bounds */
+  /* balance (powers of 2, no permutation): Ab = D^-1 A D, B <- D^-1 B, an
+     exact similarity that keeps (A, B)'s controllability and makes the
+     eigenvalue error bounds below those of a balanced matrix */
+  memcpy(Ab, A, sizeof(double) * nn);
+  lapack_int ilo, ihi;
+  flapdyn_lapack_reset();
+  if (LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', (lapack_int)n, Ab, (lapack_int)n, &ilo, &ihi, d) != 0) {
+    memcpy(Ab, A, sizeof(double) * nn);
+    for (size_t i = 0; i < n; i++) d[i] = 1;
+  }
+  if ((st = flapdyn_eig(n, Ab, wr, wi, NULL, NULL, err))) goto done;
+  /* eigenvalue condition numbers kappa = 1 / |y^H x| of Ab (dgeevx) */
+  memcpy(ev, Ab, sizeof(double) * nn);
+  double abnrm = 0; /* dgeevx's scale output (unused, balanc 'N') goes to kap, set below */
+  lapack_int info = LAPACKE_dgeevx(LAPACK_ROW_MAJOR, 'N', 'V', 'V', 'E', (lapack_int)n, ev, (lapack_int)n,
+                                   xr, xi, vl, (lapack_int)n, vr, (lapack_int)n, &ilo, &ihi, kap, &abnrm,
+                                   rce, rcv);
+  if ((st = flapdyn_lapack_check(err, "PBH test: eigenvalue condition numbers", "dgeevx", info))) goto done;
+  /* match each sorted eigenvalue to the nearest unused dgeevx one */
+  for (size_t j = 0; j < n; j++) ev[j] = 0; /* used flags */
+  for (size_t k = 0; k < n; k++) {
+    size_t best = 0;
+    double bd = INFINITY;
+    for (size_t j = 0; j < n; j++)
+      if (ev[j] == 0 && hypot(xr[j] - wr[k], xi[j] - wi[k]) < bd) {
+        bd = hypot(xr[j] - wr[k], xi[j] - wi[k]);
+        best = j;
+      }
+    ev[best] = 1;
+    kap[k] = rce[best] > 0 ? 1 / rce[best] : INFINITY;
+  }
+  double nA = fro(nn, Ab), tgt = nA > 0 ? nA : 1;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < m; j++) Bs[i * m + j] = B[i * m + j] / d[i];
   for (size_t j = 0; j < m; j++) {
     double c = 0;
-    for (size_t i = 0; i < n; i++) c += B[i * m + j] * B[i * m + j];
+    for (size_t i = 0; i < n; i++) c += Bs[i * m + j] * Bs[i * m + j];
     c = sqrt(c);
     if (c > 0)
       for (size_t i = 0; i < n; i++) Bs[i * m + j] *= tgt / c;
@@ -95,15 +128,21 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
   double nAB = sqrt(nA * nA + fro(n * m, Bs) * fro(n * m, Bs));
   if (nAB == 0) nAB = 1;
   /* clusters of (numerically) repeated eigenvalues share one rank test: the
-     number of small singular values is the number of uncontrollable modes */
-  double ctol = 1e-7 * (nA > 1 ? nA : 1);
+     number of small singular values is the number of uncontrollable modes.
+     Two eigenvalues are one cluster when they are closer than the sum of
+     their error bounds 1e2 n eps ||Ab||_F kappa (a defective eigenvalue's
+     computed copies are split by about that much) */
+  for (size_t k = 0; k < n; k++) {
+    double e = 1e2 * (double)n * DBL_EPSILON * nA * kap[k];
+    kap[k] = isfinite(e) ? e : INFINITY; /* kap now holds the error bound */
+  }
   for (size_t k = 0; k < n; k++) unc[k] = -1;
   for (size_t k = 0; k < n && st == FLAPDYN_OK; k++) {
     if (unc[k] != -1) continue;
     size_t members[512], nm = 0;
     double mr = 0, mi = 0;
     for (size_t j = k; j < n; j++)
-      if (unc[j] == -1 && hypot(wr[j] - wr[k], wi[j] - wi[k]) <= ctol) {
+      if (unc[j] == -1 && (j == k || hypot(wr[j] - wr[k], wi[j] - wi[k]) <= kap[j] + kap[k])) {
         members[nm++] = j;
         mr += wr[j];
         mi += wi[j];
@@ -113,21 +152,22 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
        kernel reads past the end of some matrices, which LAPACKE's row-major
        copy does not allow for */
     for (size_t i = 0; i < n; i++) {
-      for (size_t j = 0; j < n; j++) M[j * n + i] = A[i * n + j] - (i == j ? lam : 0);
+      for (size_t j = 0; j < n; j++) M[j * n + i] = Ab[i * n + j] - (i == j ? lam : 0);
       for (size_t j = 0; j < m; j++) M[(n + j) * n + i] = Bs[i * m + j];
     }
     flapdyn_lapack_reset();
-    lapack_int info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)w,
-                                     M, (lapack_int)n, sv, NULL, 1, NULL, 1, superb);
+    info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)w, M, (lapack_int)n, sv,
+                          NULL, 1, NULL, 1, superb);
     if ((st = flapdyn_lapack_check(err, "PBH test [A - lambda I, B]", "zgesvd", info))) break;
-    size_t d = 0;
-    while (d < n && sv[n - 1 - d] / nAB <= tol) d++;
+    size_t dd = 0;
+    while (dd < n && sv[n - 1 - dd] / nAB <= tol) dd++;
     for (size_t q = 0; q < nm; q++) {
       size_t j = members[q];
       s[j] = sv[n - 1 - (q < n ? q : n - 1)] / nAB;
-      unc[j] = q < d;
+      unc[j] = q < dd;
     }
   }
+done:
   free(M);
   free(Bs);
   return st;

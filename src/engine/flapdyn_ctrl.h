@@ -15,13 +15,17 @@
 
 #include "flapdyn_err.h"
 
-/* PBH test: for each eigenvalue lambda_k of A (n x n), the singular values of
-   [A - lambda_k I, B~] / ||[A, B~]||_F, where B~ is B with each column scaled
-   to the Frobenius norm of A (or 1 if A = 0), so the test does not depend on
-   input units.  Eigenvalues closer than 1e-7 max(1, ||A||_F) form one
-   cluster; if d singular values of the cluster's matrix are <= tol, the
-   first d members are uncontrollable (unc[k] = 1).  Outputs wr, wi (sorted
-   eigenvalues), s (the member's small singular value, relative) and unc. */
+/* PBH test on the balanced pair: Ab = D^-1 A D, Bb = D^-1 B, D diagonal in
+   powers of 2 (dgebal 'S': an exact similarity).  For each eigenvalue
+   lambda_k of Ab, the singular values of [Ab - lambda_k I, B~] /
+   ||[Ab, B~]||_F, where B~ is Bb with each column scaled to the Frobenius
+   norm of Ab (or 1 if Ab = 0), so the test depends neither on state nor on
+   input units.  Eigenvalues closer than the sum of their error bounds
+   1e2 n eps ||Ab||_F kappa_k (kappa_k = 1/|y_k^H x_k| by dgeevx) form one
+   cluster, tested at its mean; if d singular values of the cluster's
+   matrix are <= tol, the first d members are uncontrollable (unc[k] = 1).
+   Outputs wr, wi (sorted eigenvalues of Ab), s (the member's small
+   singular value, relative) and unc. */
 int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol, double *wr,
                 double *wi, double *s, int *unc, flapdyn_err *err);
 

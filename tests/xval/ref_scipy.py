@@ -279,24 +279,30 @@ def resp_ref(A, B, t):
     return out
 
 
-def pbh_ref(A, B):
-    """flapdyn's PBH definition, computed independently: B's columns scaled
-    to ||A||_F, s = sigma_min([A - lambda I, B~]) / ||[A, B~]||_F."""
-    n = A.shape[0]
-    nA = np.linalg.norm(A)
-    Bt = B.copy()
-    for k in range(B.shape[1]):
-        c = np.linalg.norm(B[:, k])
+def pbh_balanced(A, B):
+    """flapdyn's PBH pair: Ab = D^-1 A D, Bb = D^-1 B (LAPACK gebal, scaling
+    only: scipy matrix_balance(permute=False)), Bb's columns scaled to
+    ||Ab||_F; returns Ab, B~, ||[Ab, B~]||_F."""
+    Ab, (d, _) = sl.matrix_balance(A, permute=False, separate=True)
+    Bb = B / d[:, None]
+    nA = np.linalg.norm(Ab)
+    for k in range(Bb.shape[1]):
+        c = np.linalg.norm(Bb[:, k])
         if c > 0 and nA > 0:
-            Bt[:, k] *= nA / c
-    nAB = np.linalg.norm(np.hstack([A, Bt]))
-    w, kap, _ = eig_cond(A)
-    s = [float(sl.svdvals(np.hstack([A - z * np.eye(n), Bt]))[-1] / nAB) if nAB > 0 else 0.0 for z in w]
-    Ab, _ = sl.matrix_balance(A)
-    wb, kb, _ = eig_cond(Ab)
-    kbm = [kb[int(np.argmin(np.abs(wb - z)))] for z in w]
-    return {"eigenvalues": cl(w), "s": s, "kappa": kap, "nAB": float(nAB), "kappa_b": kbm,
-            "norm_b": float(np.linalg.norm(Ab))}
+            Bb[:, k] *= nA / c
+    nAB = np.linalg.norm(np.hstack([Ab, Bb]))
+    return Ab, Bb, float(nAB)
+
+
+def pbh_ref(A, B):
+    """flapdyn's PBH definition, computed independently: on the balanced
+    pair, s = sigma_min([Ab - lambda I, B~]) / ||[Ab, B~]||_F per
+    eigenvalue of Ab, with the eigenvalue condition numbers of Ab."""
+    n = A.shape[0]
+    Ab, Bt, nAB = pbh_balanced(A, B)
+    w, kap, _ = eig_cond(Ab)
+    s = [float(sl.svdvals(np.hstack([Ab - z * np.eye(n), Bt]))[-1] / nAB) if nAB > 0 else 0.0 for z in w]
+    return {"eigenvalues": cl(w), "s": s, "kappa": kap, "nAB": float(nAB), "norm_s": float(np.linalg.norm(Ab))}
 
 
 def place_ref(A, B, poles):
