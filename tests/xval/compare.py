@@ -28,6 +28,7 @@ EPS = np.finfo(float).eps
 # residual ||A'P + PA - PGP + Q||_F over the sum of the four terms' norms,
 # evaluated in long double.  c n eps with c = 1e3.
 CARE_C = 1e3
+CARE_FLOOR_C = 2  # P within one rounding of fl(P*): see care_rounding_floor
 # place: eigenvector conditioning no worse than scipy's YT by this factor
 PLACE_COND_FACTOR = 2.0
 # a placement whose best (YT) eigenvector matrix is worse conditioned than
@@ -211,28 +212,27 @@ def chk_lyap(case, fd, ref, c, refname, sep=None, nA=None):
         c.cmp("Lyapunov residual (long double)", float(np.sqrt(np.sum(res * res))), 1e2 * n * EPS * den, den)
 
 
-def care_rounding_floor(A, B, Q, Rm, P, seed, draws=8):
-    """rho_fl: the relative CARE residual that rounding P to double alone
-    leaves, ||Res(P o (1 + d)) - Res(P)|| / s with d symmetric, uniform in
-    [-eps/2, eps/2] (the relative error of rounding to nearest), in long
-    double: the median over `draws` draws.  To first order it is
-    ||L(P o d)||, L the Frechet derivative of the Riccati operator at P:
-    the sensitivity of the residual to componentwise rounding of P, far
-    above n eps when the four terms of the residual cancel."""
-    rng = np.random.default_rng(seed)
-    Rs0, _, s = R.care_residual(A, B, Q, Rm, P)
-    Pl = R.ld(P)
-    Al, Bl, Ql = R.ld(A), R.ld(B), R.ld(Q)
-    Ril = R.ld(np.diag(1 / np.diag(Rm)))
-    out = []
-    for _ in range(draws):
-        d = rng.uniform(-EPS / 2, EPS / 2, P.shape)
-        d = np.triu(d) + np.triu(d, 1).T
-        Pd = Pl * (1 + R.ld(d))
-        T1 = Al.T @ Pd
-        Rs = T1 + T1.T - Pd @ Bl @ Ril @ Bl.T @ Pd + Ql
-        out.append(float(np.sqrt(np.sum((Rs - Rs0) ** 2))) / s if s > 0 else 0.0)
-    return float(np.median(out))
+def care_rounding_floor(A, B, Q, Rm, P):
+    """rho_fl: a bound on the relative CARE residual of the exact solution
+    P* rounded to double, fl(P*) = P* + E with |E| <= (eps/2) |P*|
+    elementwise.  Since Res(P*) = 0 and the Riccati operator is quadratic,
+    exactly Res(P* + E) = Acl'E + E Acl - E G E (Acl = A - G P*, G =
+    B R^-1 B'), so
+      |Res(fl(P*))| <= (eps/2) (|Acl'| |P*| + |P*| |Acl|)
+                       + (eps/2)^2 |P*| |G| |P*|     (elementwise),
+    returned over s, the sum of the norms of the four terms (the
+    denominator of the relative residual).  Evaluated at the refined
+    reference's P.  When the terms of Res cancel (graded, mixed-unit
+    models) this is far above n eps: there even the correctly rounded
+    exact solution cannot reach 1e3 n eps."""
+    _, _, s = R.care_residual(A, B, Q, Rm, P)
+    if not s > 0:
+        return 0.0
+    G = B @ np.linalg.solve(Rm, B.T)
+    Acl = A - G @ P
+    aP, aA = np.abs(P), np.abs(Acl)
+    M = 0.5 * EPS * (aA.T @ aP + aP @ aA) + 0.25 * EPS * EPS * (aP @ np.abs(G) @ aP)
+    return float(np.linalg.norm(M)) / s
 
 
 def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
@@ -256,10 +256,11 @@ def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
         tres = max(tres, 10 * ref["res"])
     elif not ref_ok:
         c.illposed = True
-    # no double P does better than the rounding of the exact solution: 10
-    # rho_fl, evaluated at the (stabilising) reference's P, else at flapdyn's
+    # the correctly rounded exact solution may leave up to rho_fl; a P with
+    # |P - P*| <= eps |P*| (one rounding more) up to 2 rho_fl to first
+    # order.  rho_fl at the (stabilising) reference's P, else at flapdyn's
     Pb = mat(ref["P"]) if "error" not in ref and ref.get("stable") else P
-    tres = max(tres, 10 * care_rounding_floor(A, B, Q, Rm, Pb, int(case["id"])))
+    tres = max(tres, CARE_FLOOR_C * care_rounding_floor(A, B, Q, Rm, Pb))
     c.cmp("%sCARE residual of P (long double, relative)" % tag, r, tres * s, s)
     ev = np.linalg.eigvals(A + B @ K)
     if not np.max(ev.real) < 0:
@@ -375,39 +376,55 @@ def chk_resp(case, fd, ref, c, refname):
 
 
 def chk_controllable(case, fd, ref, c, refname):
+    """PBH on the balanced pair (ref_scipy.pbh_ref).  Eigenvalues whose
+    distance is below the sum of their error bounds e = 1e2 n eps ||Ab||
+    kappa form one cluster (flapdyn's rule); each cluster's s values are
+    the smallest singular values of [Ab - mu I, B~] at its mean mu,
+    compared with the same SVD in numpy at the reference cluster's mean.
+    Ill-posed only where the grouping itself is ambiguous (a distance
+    within 4x of the sum of the bounds)."""
     n = case["n"]
+    A, B = mat(case["A"]), mat(case["B"])
     lf, lr = cplx(fd["eigenvalues"]), cplx(ref["eigenvalues"])
-    tol = np.array(ref["kappa"]) * 1e2 * n * EPS * max(np.linalg.norm(mat(case["A"])), 1e-300)
-    if "kappa_b" in ref:
-        tol = np.minimum(tol, np.array(ref["kappa_b"]) * 1e2 * n * EPS * ref["norm_b"])
+    e = np.array(ref["kappa"]) * 1e2 * n * EPS * ref["norm_s"]
     sf, sr = np.array(fd["s"]), np.array(ref["s"])
     nab = max(ref["nAB"], 1e-300)
-    nA = np.linalg.norm(mat(case["A"]))
-    # flapdyn shares one rank test among eigenvalues within 1e-7 max(||A||_F, 1)
-    # (repeated eigenvalues); s is compared for eigenvalues isolated by that
-    # rule and by 10 times their error bound
-    ctol = 1e-7 * max(nA, 1)
-    tol_s = []
-    isolated = True
-    for i, j in match(lf, lr):
-        gap = np.min(np.abs(np.delete(lr, j) - lr[j])) if len(lr) > 1 else np.inf
-        ts = tol[j] / nab + 1e2 * n * EPS
-        tol_s.append((sr[j], ts))
-        if gap <= max(ctol, 10 * tol[j]) * 1.5:
-            isolated = False
+    pairs = match(lf, lr)
+    f_of = {j: i for i, j in pairs}
+    # the reference clusters (same rule), and whether the rule is clear-cut
+    cl_of, clusters = {}, []
+    for k in range(len(lr)):
+        for j in range(k + 1, len(lr)):
+            dist, bnd = abs(lr[j] - lr[k]), e[j] + e[k]
+            if bnd / 4 < dist <= 4 * bnd and np.isfinite(bnd):
+                c.illposed = True
+                return
+    for k in range(len(lr)):
+        if k in cl_of:
             continue
-        c.cmp("PBH s of eigenvalue %s" % lr[j], abs(sf[i] - sr[j]), ts)
-    if not isolated:
-        c.illposed = True
-        return
+        mem = [j for j in range(k, len(lr)) if j not in cl_of and (j == k or abs(lr[j] - lr[k]) <= e[j] + e[k])]
+        for j in mem:
+            cl_of[j] = len(clusters)
+        clusters.append(mem)
+    Ab, Bt, _ = R.pbh_balanced(A, B)
+    tol_s = []
+    for mem in clusters:
+        mu = np.mean(lr[mem])
+        sv = np.sort(np.linalg.svd(np.hstack([Ab - mu * np.eye(n), Bt]), compute_uv=False))[:len(mem)] / nab
+        # Weyl: the means differ by at most the largest bound of the members
+        ts = max(e[j] for j in mem) / nab + 1e2 * n * EPS
+        got = np.sort([sf[f_of[j]] for j in mem])
+        for q, j in enumerate(mem):
+            tol_s.append((sv[q], ts, j))
+            c.cmp("PBH s %d of eigenvalue %s (cluster of %d)" % (q + 1, lr[j], len(mem)), abs(got[q] - sv[q]), ts)
     # the verdict, where no s is within 100 times its tolerance of tol = 1e-9
     TOL = 1e-9
-    if all(abs(s - TOL) > 100 * ts and (s > 10 * TOL or s < TOL / 10) for s, ts in tol_s):
-        expect = all(s > TOL for s, _ in tol_s)
+    if all(abs(s - TOL) > 100 * ts and (s > 10 * TOL or s < TOL / 10) for s, ts, _ in tol_s):
+        expect = all(s > TOL for s, _, _ in tol_s)
         if bool(fd["ok"]) != expect:
-            c.bad("controllable = %s, expected %s (smallest s %.3g)" % (fd["ok"], expect, min(sr)))
-        stab = all(s > TOL or lr[j].real < 0 for (s, _), j in zip(tol_s, [j for _, j in match(lf, lr)]))
-        if bool(fd["stabilisable"]) != stab and all(abs(z.real) > tol[j] for j, z in enumerate(lr)):
+            c.bad("controllable = %s, expected %s (smallest s %.3g)" % (fd["ok"], expect, min(s for s, _, _ in tol_s)))
+        stab = all(s > TOL or lr[j].real < 0 for s, _, j in tol_s)
+        if bool(fd["stabilisable"]) != stab and all(abs(z.real) > e[j] for j, z in enumerate(lr)):
             c.bad("stabilisable = %s, expected %s" % (fd["stabilisable"], stab))
     else:
         c.illposed = True
