@@ -15,13 +15,17 @@
 
 #include "flapdyn_err.h"
 
-/* PBH test: for each eigenvalue lambda_k of A (n x n), the singular values of
-   [A - lambda_k I, B~] / ||[A, B~]||_F, where B~ is B with each column scaled
-   to the Frobenius norm of A (or 1 if A = 0), so the test does not depend on
-   input units.  Eigenvalues closer than 1e-7 max(1, ||A||_F) form one
-   cluster; if d singular values of the cluster's matrix are <= tol, the
-   first d members are uncontrollable (unc[k] = 1).  Outputs wr, wi (sorted
-   eigenvalues), s (the member's small singular value, relative) and unc. */
+/* PBH test on the balanced pair: Ab = D^-1 A D, Bb = D^-1 B, D diagonal in
+   powers of 2 (dgebal 'S': an exact similarity).  For each eigenvalue
+   lambda_k of Ab, the singular values of [Ab - lambda_k I, B~] /
+   ||[Ab, B~]||_F, where B~ is Bb with each column scaled to the Frobenius
+   norm of Ab (or 1 if Ab = 0), so the test depends neither on state nor on
+   input units.  Eigenvalues closer than the sum of their error bounds
+   1e2 n eps ||Ab||_F kappa_k (kappa_k = 1/|y_k^H x_k| by dgeevx) form one
+   cluster, tested at its mean; if d singular values of the cluster's
+   matrix are <= tol, the first d members are uncontrollable (unc[k] = 1).
+   Outputs wr, wi (sorted eigenvalues of Ab), s (the member's small
+   singular value, relative) and unc. */
 int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol, double *wr,
                 double *wi, double *s, int *unc, flapdyn_err *err);
 
@@ -40,8 +44,10 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
    steps as defect correction on the scaled equation (a Lyapunov equation
    for the correction, kept only while the residual falls), the exact
    unscaling, up to `refine` such steps on the original equation, then up to
-   max(refine, 2) Newton steps on the original equation with the residual
-   evaluated in long double (kept only while that residual falls).
+   2 refine + 4 Newton steps on the original equation with the residual
+   evaluated in long double (the best iterate kept; they stop after 3 steps
+   without a new best: near the accuracy floor of double the residual
+   jitters instead of falling).
    Outputs P (n x n, symmetric), K (m x n) = -R^-1 B' P (rounded once from
    long double; c = K x gives A + B K), wr/wi (closed-loop eigenvalues,
    sorted), and the relative (normwise backward-error) residual of the P
@@ -75,14 +81,16 @@ int flapdyn_riccati_subspace(size_t n, size_t m, const double *Hx, const double 
 
 /* Many CARE solutions of one (A, B) with diagonal weights: item k uses Q =
    diag(qd[k*n .. k*n+n-1]), R = diag(rd[k*m .. k*m+m-1]).  Outputs K (count
-   x m*n, item k's K row-major at K + k*m*n) and resid (count).  Items are
+   x m*n, item k's K row-major at K + k*m*n), P (count x n*n, item k's P
+   row-major at P + k*n*n; NULL: not wanted) and resid (count), each item
+   exactly as flapdyn_care returns it.  Items are
    spread over `threads` threads by flapdyn_par_for (0: all cores, else
    1..FLAPDYN_PAR_MAXTHREADS); progress from the calling thread; polls
    flapdyn_interrupted().  The first failing item stops the batch and is
    named in the message. */
 int flapdyn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
                        const double *qd, const double *rd, int refine, int threads, double *K,
-                       double *resid, const flapdyn_progress *progress, flapdyn_err *err);
+                       double *P, double *resid, const flapdyn_progress *progress, flapdyn_err *err);
 
 /* Lyapunov equation A' X + X A + C = 0 (C symmetric) by Bartels-Stewart
    (dgees + dtrsyl).  ESING if A has eigenvalues lambda_i + lambda_j = 0. */
