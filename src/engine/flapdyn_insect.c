@@ -391,3 +391,107 @@ int flapdyn_derivatives_batch(const flapdyn_insect *base, size_t count,
                          batch_fini, &j, prog};
   return flapdyn_par_for(&ps, NULL, err);
 }
+
+/* ------------------------------------------------------------ mass properties */
+
+int flapdyn_insect_body_mass(size_t n, const flapdyn_ellipsoid *e, double chi0,
+                             flapdyn_mass_props *mp, double *part_mass, flapdyn_err *err) {
+  if (n == 0 || e == NULL || mp == NULL)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "body has %zu ellipsoids, expected at least one", n);
+  if (!(isfinite(chi0) && fabs(chi0) <= M_PI / 2))
+    return flapdyn_fail(err, isfinite(chi0) ? FLAPDYN_EINVAL : FLAPDYN_EDOM,
+                        "field 'chi0' is %g, expected a body angle in [-pi/2, pi/2]", chi0);
+  double m = 0, ms = 0;
+  for (size_t i = 0; i < n; i++) {
+    const flapdyn_ellipsoid *p = &e[i];
+    const double ax[3] = {p->a, p->b, p->c};
+    const char *names = "abc";
+    for (int k = 0; k < 3; k++)
+      if (!(isfinite(ax[k]) && ax[k] > 0))
+        return flapdyn_fail(err, isfinite(ax[k]) ? FLAPDYN_EINVAL : FLAPDYN_EDOM,
+                            "body[%zu]: field '%c' is %g, expected a positive semi-axis in m",
+                            i + 1, names[k], ax[k]);
+    if (!isfinite(p->s))
+      return flapdyn_fail(err, FLAPDYN_EDOM, "body[%zu]: field 's' is %g, expected a position "
+                          "in m along the body axis", i + 1, p->s);
+    double mi;
+    if (p->mass != 0) {
+      if (!(isfinite(p->mass) && p->mass > 0) || p->density != 0)
+        return flapdyn_fail(err, FLAPDYN_EINVAL, "body[%zu]: field 'mass' is %g (density %g), "
+                            "expected a positive mass in kg and no density", i + 1, p->mass,
+                            p->density);
+      mi = p->mass;
+    } else {
+      if (!(isfinite(p->density) && p->density > 0))
+        return flapdyn_fail(err, FLAPDYN_EINVAL, "body[%zu]: field 'density' is %g, expected a "
+                            "positive density in kg/m^3 (or give mass)", i + 1, p->density);
+      mi = p->density * 4 / 3 * M_PI * p->a * p->b * p->c;
+    }
+    if (part_mass) part_mass[i] = mi;
+    m += mi;
+    ms += mi * p->s;
+  }
+  if (!(isfinite(m) && isfinite(ms)))
+    return flapdyn_fail(err, FLAPDYN_EDOM, "body: total mass %g kg, expected a finite one", m);
+  double sbar = ms / m, Il = 0, Ilat = 0, Iv = 0;
+  for (size_t i = 0; i < n; i++) {
+    const flapdyn_ellipsoid *p = &e[i];
+    double mi = p->mass != 0 ? p->mass : p->density * 4 / 3 * M_PI * p->a * p->b * p->c;
+    double d2 = (p->s - sbar) * (p->s - sbar);
+    Il += mi * (p->b * p->b + p->c * p->c) / 5;
+    Ilat += mi * (p->a * p->a + p->c * p->c) / 5 + mi * d2;
+    Iv += mi * (p->a * p->a + p->b * p->b) / 5 + mi * d2;
+  }
+  double c = cos(chi0), s = sin(chi0);
+  mp->mass = m;
+  mp->s_cg = sbar;
+  mp->I_long = Il;
+  mp->I_lat = Ilat;
+  mp->I_vert = Iv;
+  mp->Ixx = Il * c * c + Iv * s * s;
+  mp->Izz = Il * s * s + Iv * c * c;
+  mp->Iyy = Ilat;
+  mp->Ixz = (Iv - Il) * s * c;
+  mp->cg[0] = sbar * c;
+  mp->cg[1] = 0;
+  mp->cg[2] = sbar * s;
+  if (!(isfinite(Il) && isfinite(Ilat) && isfinite(Iv)))
+    return flapdyn_fail(err, FLAPDYN_EDOM, "body: moments of inertia %g, %g, %g kg m^2, "
+                        "expected finite ones", Il, Ilat, Iv);
+  return FLAPDYN_OK;
+}
+
+int flapdyn_insect_chord_moments(size_t n, const double *r, const double *c, double *cbar,
+                                 double *r1, double *r2, double *r3, flapdyn_err *err) {
+  if (n < 2 || r == NULL || c == NULL)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "chord: %zu points, expected at least 2", n);
+  for (size_t i = 0; i < n; i++) {
+    if (!(r[i] >= 0 && r[i] <= 1 && (i == 0 || r[i] > r[i - 1])))
+      return flapdyn_fail(err, FLAPDYN_EINVAL, "chord: r[%zu] is %g, expected strictly "
+                          "ascending fractions of R in [0, 1]", i + 1, r[i]);
+    if (!(c[i] >= 0 && isfinite(c[i])))
+      return flapdyn_fail(err, FLAPDYN_EINVAL, "chord: c[%zu] is %g, expected a chord >= 0 in m",
+                          i + 1, c[i]);
+  }
+  if (r[0] != 0 || r[n - 1] != 1)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "chord: r runs from %g to %g, expected 0 to 1",
+                        r[0], r[n - 1]);
+  double mom[4] = {0, 0, 0, 0};
+  for (size_t i = 0; i + 1 < n; i++) {
+    double b = (c[i + 1] - c[i]) / (r[i + 1] - r[i]);
+    double a = c[i] - b * r[i];
+    for (int k = 0; k <= 3; k++) {
+      double x1 = r[i + 1], x0 = r[i];
+      double F1 = a * pow(x1, k + 1) / (k + 1) + b * pow(x1, k + 2) / (k + 2);
+      double F0 = a * pow(x0, k + 1) / (k + 1) + b * pow(x0, k + 2) / (k + 2);
+      mom[k] += F1 - F0;
+    }
+  }
+  if (!(mom[0] > 0) || !isfinite(mom[0]))
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "chord: the wing has no area (all chords 0)");
+  if (cbar) *cbar = mom[0];
+  if (r1) *r1 = mom[1] / mom[0];
+  if (r2) *r2 = sqrt(mom[2] / mom[0]);
+  if (r3) *r3 = cbrt(mom[3] / mom[0]);
+  return FLAPDYN_OK;
+}

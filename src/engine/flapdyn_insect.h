@@ -107,4 +107,37 @@ int flapdyn_derivatives_batch(const flapdyn_insect *base, size_t count,
 int flapdyn_beta_chord(double r1, double r2, double *p, double *q, double *r3,
                        flapdyn_err *err);
 
+/* Mass properties of a body made of n uniform solid ellipsoids (semi-axes a
+   along the body axis, b lateral, c vertical, m; centres s m along the body
+   axis), the body axis at chi0 rad above the x axis.  Part i has mass
+   e[i].mass > 0 kg, or (mass == 0) density e[i].density > 0 kg/m^3 (mass =
+   density 4/3 pi a b c).  Principal moments about the common CG:
+   I_long = sum m (b^2 + c^2)/5, I_lat and I_vert the same with a, c and a, b
+   plus m d^2 (d = s - s_cg, parallel axes); then rotated by chi0 into body
+   axes: Ixx = I_long cos^2 + I_vert sin^2, Izz = I_long sin^2 + I_vert cos^2,
+   Iyy = I_lat, Ixz = (I_vert - I_long) sin cos (I_b[1][3] = -Ixz), cg =
+   (s_cg cos, 0, s_cg sin).  part_mass (may be NULL) receives each part's mass.
+   Return: FLAPDYN_OK; EINVAL (n == 0, a bad part: the message names body[i]
+   and its field); EDOM for a non-finite value. */
+typedef struct flapdyn_ellipsoid {
+  double mass, density; /* one of them > 0, the other 0 */
+  double a, b, c, s;
+} flapdyn_ellipsoid;
+typedef struct flapdyn_mass_props {
+  double mass, s_cg, I_long, I_lat, I_vert;
+  double Ixx, Iyy, Izz, Ixz;
+  double cg[3];
+} flapdyn_mass_props;
+int flapdyn_insect_body_mass(size_t n, const flapdyn_ellipsoid *e, double chi0,
+                             flapdyn_mass_props *mp, double *part_mass, flapdyn_err *err);
+
+/* Mean chord and the radii of the first three area moments of a wing whose
+   chord (m) is linear between n >= 2 points: r[] strictly ascending fractions
+   of R from 0 to 1, c[] >= 0.  Integrated exactly segment by segment:
+   cbar = int c dr^, r1 = int c r^ / cbar, r2 = sqrt(int c r^2 / cbar),
+   r3 = cbrt(int c r^3 / cbar).
+   Return: FLAPDYN_OK; EINVAL naming r[i] or c[i], or for a wing of no area. */
+int flapdyn_insect_chord_moments(size_t n, const double *r, const double *c, double *cbar,
+                                 double *r1, double *r2, double *r3, flapdyn_err *err);
+
 #endif

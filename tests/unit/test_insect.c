@@ -344,6 +344,82 @@ static void test_batch(void **state) {
   flapdyn_interrupt_clear();
 }
 
+/* Ellipsoid bodies against closed forms: a sphere (2/5 m a^2), the parallel-
+   axis term of two parts (m1 m2 / (m1 + m2) d^2), the invariants of the
+   rotation by chi0 (trace and determinant of the x-z block), a density. */
+static void test_body_mass(void **state) {
+  (void)state;
+  flapdyn_mass_props mp;
+  flapdyn_err err;
+  flapdyn_ellipsoid sph = {2e-6, 0, 1e-3, 1e-3, 1e-3, 0.5e-3};
+  assert_int_equal(flapdyn_insect_body_mass(1, &sph, 0.3, &mp, NULL, &err), FLAPDYN_OK);
+  double I0 = 0.4 * 2e-6 * 1e-6;
+  assert_rel(mp.mass, 2e-6, 1e-15, "mass"); assert_rel(mp.s_cg, 0.5e-3, 1e-15, "s_cg");
+  assert_rel(mp.Ixx, I0, 1e-14, "Ixx"); assert_rel(mp.Iyy, I0, 1e-14, "Iyy");
+  assert_rel(mp.Izz, I0, 1e-14, "Izz"); assert_true(fabs(mp.Ixz) < 1e-14 * I0);
+  assert_rel(mp.cg[0], 0.5e-3 * cos(0.3), 1e-15, "cg x"); assert_rel(mp.cg[2], 0.5e-3 * sin(0.3), 1e-15, "cg z");
+  /* two parts, badly scaled (mass 1e-9 and 1e-3 kg), one by density */
+  double rho = 1100, a2 = 2e-3, b2 = 0.5e-3, c2 = 0.7e-3;
+  double m2 = rho * 4.0 / 3.0 * M_PI * a2 * b2 * c2;
+  flapdyn_ellipsoid two[2] = {{1e-9, 0, 0.3e-3, 0.2e-3, 0.1e-3, 1e-3}, {0, rho, a2, b2, c2, -2e-3}};
+  double pm[2];
+  double chi = -0.9;
+  assert_int_equal(flapdyn_insect_body_mass(2, two, chi, &mp, pm, &err), FLAPDYN_OK);
+  double m1 = 1e-9, d = 3e-3, M = m1 + m2, red = m1 * m2 / M * d * d;
+  assert_rel(pm[1], m2, 1e-15, "density mass");
+  assert_rel(mp.mass, M, 1e-15, "total mass");
+  assert_rel(mp.s_cg, (m1 * 1e-3 - m2 * 2e-3) / M, 1e-13, "s_cg");
+  double Il = m1 * (0.04e-6 + 0.01e-6) / 5 + m2 * (b2 * b2 + c2 * c2) / 5;
+  double Ilat = m1 * (0.09e-6 + 0.01e-6) / 5 + m2 * (a2 * a2 + c2 * c2) / 5 + red;
+  double Iv = m1 * (0.09e-6 + 0.04e-6) / 5 + m2 * (a2 * a2 + b2 * b2) / 5 + red;
+  assert_rel(mp.I_long, Il, 1e-12, "I_long"); assert_rel(mp.I_lat, Ilat, 1e-12, "I_lat");
+  assert_rel(mp.I_vert, Iv, 1e-12, "I_vert"); assert_rel(mp.Iyy, Ilat, 1e-12, "Iyy");
+  assert_rel(mp.Ixx + mp.Izz, Il + Iv, 1e-12, "trace");
+  assert_rel(mp.Ixx * mp.Izz - mp.Ixz * mp.Ixz, Il * Iv, 1e-10, "det");
+  assert_true(mp.Ixz * sin(chi) * cos(chi) * (Iv - Il) >= 0); /* the sign of the rotation */
+  /* errors name the part and the field */
+  flapdyn_ellipsoid bad = sph;
+  bad.b = -1;
+  assert_int_equal(flapdyn_insect_body_mass(1, &bad, 0, &mp, NULL, &err), FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "body[1]: field 'b' is -1"));
+  bad = sph; bad.mass = 0;
+  assert_int_equal(flapdyn_insect_body_mass(1, &bad, 0, &mp, NULL, &err), FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "density"));
+  bad = sph; bad.s = NAN;
+  assert_int_equal(flapdyn_insect_body_mass(1, &bad, 0, &mp, NULL, &err), FLAPDYN_EDOM);
+  assert_int_equal(flapdyn_insect_body_mass(0, &sph, 0, &mp, NULL, &err), FLAPDYN_EINVAL);
+  assert_int_equal(flapdyn_insect_body_mass(1, &sph, 2, &mp, NULL, &err), FLAPDYN_EINVAL);
+  bad = sph; bad.mass = 1e308; bad.s = 1e308;
+  assert_int_equal(flapdyn_insect_body_mass(1, &bad, 0, &mp, NULL, &err), FLAPDYN_EDOM);
+}
+
+/* Chord moments against the closed forms of a rectangle (1, 1/2, sqrt(1/3),
+   cbrt(1/4)) and a triangle c0 (1 - r) (c0/2, 1/3, sqrt(1/6), cbrt(1/10)),
+   the latter also cut into uneven pieces. */
+static void test_chord_moments(void **state) {
+  (void)state;
+  double cb, r1, r2, r3;
+  flapdyn_err err;
+  const double r[2] = {0, 1}, c[2] = {0.8e-3, 0.8e-3};
+  assert_int_equal(flapdyn_insect_chord_moments(2, r, c, &cb, &r1, &r2, &r3, &err), FLAPDYN_OK);
+  assert_rel(cb, 0.8e-3, 1e-15, "cbar"); assert_rel(r1, 0.5, 1e-15, "r1");
+  assert_rel(r2, sqrt(1.0 / 3), 1e-15, "r2"); assert_rel(r3, cbrt(0.25), 1e-15, "r3");
+  const double rt[4] = {0, 0.1, 0.75, 1}, ct[4] = {2e-3, 1.8e-3, 0.5e-3, 0};
+  assert_int_equal(flapdyn_insect_chord_moments(4, rt, ct, &cb, &r1, &r2, &r3, &err), FLAPDYN_OK);
+  assert_rel(cb, 1e-3, 1e-14, "cbar"); assert_rel(r1, 1.0 / 3, 1e-14, "r1");
+  assert_rel(r2, sqrt(1.0 / 6), 1e-14, "r2"); assert_rel(r3, cbrt(0.1), 1e-14, "r3");
+  const double rb[3] = {0, 0.5, 0.4}, z[3] = {0, 0, 0};
+  assert_int_equal(flapdyn_insect_chord_moments(3, rb, ct, &cb, &r1, &r2, &r3, &err), FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "r[3] is 0.4"));
+  assert_int_equal(flapdyn_insect_chord_moments(2, r, z, &cb, &r1, &r2, &r3, &err), FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "no area"));
+  const double rh[2] = {0, 0.9};
+  assert_int_equal(flapdyn_insect_chord_moments(2, rh, c, &cb, &r1, &r2, &r3, &err), FLAPDYN_EINVAL);
+  assert_int_equal(flapdyn_insect_chord_moments(1, r, c, &cb, &r1, &r2, &r3, &err), FLAPDYN_EINVAL);
+  const double cn[2] = {NAN, 1};
+  assert_int_equal(flapdyn_insect_chord_moments(2, r, cn, &cb, &r1, &r2, &r3, &err), FLAPDYN_EINVAL);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
     cmocka_unit_test(test_factors_spec), cmocka_unit_test(test_factors_closed_forms),
@@ -351,6 +427,7 @@ int main(void) {
     cmocka_unit_test(test_check),        cmocka_unit_test(test_beta_chord),
     cmocka_unit_test(test_bem),          cmocka_unit_test(test_batch),
     cmocka_unit_test(test_bem_reference),
+    cmocka_unit_test(test_body_mass),    cmocka_unit_test(test_chord_moments),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
