@@ -520,7 +520,7 @@ end
 local INS_COLS = {"mass", "g", "Ixx", "Iyy", "Izz", "Ixz", "l1", "xh", "R", "cbar", "r1", "r2",
   "Phi", "n", "Psi_a", "rho"}
 local function ins_row(ins)
-  local p = ins._pack
+  local p = ins -- the documented fields (SI)
   local r = {}
   for i, k in ipairs(INS_COLS) do r[i] = p[k] end
   return r

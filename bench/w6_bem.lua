@@ -26,7 +26,7 @@ if mode == "sim" then
   local x0, K = {}, fd.zeros(3, 12)
   for i = 1, 12 do x0[i] = r[16 + i] end
   for i = 1, 3 do for j = 1, 12 do K[i][j] = r[28 + 12 * (i - 1) + j] end end
-  local Tb = 1 / ins._pack.n
+  local Tb = 1 / ins.n
   local ts = {}
   for k = 0, beats do ts[k + 1] = k * Tb end
   local spec = {body = ins, x0 = x0, t = ts, loads = "wingbeat", K = K, rtol = 1e-9, atol = 1e-12}

@@ -31,7 +31,7 @@ if p.quick then p.beats, p.scales, p.every = math.min(p.beats, 10), {1}, 5 end
 local base = fd.insect(p.insect)
 local ins, trim = base:trim()
 if not p.quiet then io.stderr:write(tostring(trim), "\n") end
-local n = ins._pack.n
+local n = ins.n
 local Tb = 1 / n
 local K = {k2 = p.k, k4 = p.k, k6 = p.k}
 local tend = p.beats * Tb
@@ -60,7 +60,7 @@ local der = run6 {x0 = dx0, t = times, loads = "derivatives"}
 -- the linear averaged model: the derivative model linearised at hover
 -- (12 states, the order of flapdyn.simulate6), closed loop, exact exponential
 local d = ins:derivatives()
-local m, g = ins._pack.mass, ins._pack.g
+local m, g = ins.mass, ins.g
 local I = ins:inertia():totable()
 local a, b, c = I[1], I[2], I[3]
 local det = a[1] * (b[2] * c[3] - b[3] * c[2]) - a[2] * (b[1] * c[3] - b[3] * c[1]) + a[3] * (b[1] * c[2] - b[2] * c[1])
@@ -145,11 +145,11 @@ fd.emit(p.csv and p or nil, {
 -- 2. Floquet exponents vs averaged eigenvalues ------------------------------
 local frows = {}
 for _, s in ipairs(p.scales) do
-  local insS = s == 1 and ins or ins:with {n = n * s, cbar = ins._pack.cbar / (s * s)}
+  local insS = s == 1 and ins or ins:with {n = n * s, cbar = ins.cbar / (s * s)}
   local r = s == 1 and fl or fd.floquet_wingbeat(insS)
   for i = 1, 8 do
     local e, a = r.exponents[i], r.averaged[i]
-    frows[#frows + 1] = {s = s, n = insS._pack.n, mode = i, mu_re = r.multipliers[i].re,
+    frows[#frows + 1] = {s = s, n = insS.n, mode = i, mu_re = r.multipliers[i].re,
       mu_im = r.multipliers[i].im, exp_re = e.re, exp_im = e.im, avg_re = a.re, avg_im = a.im,
       diff = (e - a):abs()}
   end

@@ -136,11 +136,11 @@ local function check_aero(a)
   return {alpha = alpha, CL = cl, CD = cd}, a.name or "table"
 end
 
-local function mass_from_body(body)
+local function mass_from_body(body, chi0)
   if type(body) ~= "table" or #body == 0 then
     fail("field 'body' is %s, expected a list of ellipsoids {mass= or density=, a=, b=, c=, s=}", showv(body))
   end
-  local parts, m, ms = {}, 0, 0
+  local parts = {}
   for i, e in ipairs(body) do
     if type(e) ~= "table" then fail("body[%d] is %s, expected a table {mass=, a=, b=, c=, s=}", i, showv(e)) end
     for k in pairs(e) do
@@ -163,27 +163,22 @@ local function mass_from_body(body)
     local b = f("b", "a positive semi-axis in m (lateral)", pos)
     local c = f("c", "a positive semi-axis in m (vertical)", pos)
     local s = f("s", "a position in m along the body axis", any, 0)
-    local mi
+    local mi, rho_b
     if e.mass ~= nil and e.density ~= nil then
       fail("body[%d]: fields 'mass' and 'density' are both given, expected one of them", i)
     elseif e.mass ~= nil then
       mi = f("mass", "a positive mass in kg", pos)
     else
-      local rho_b = f("density", "a positive density in kg/m^3 (or give mass)", pos)
-      mi = rho_b * 4 / 3 * pi * a * b * c
+      rho_b = f("density", "a positive density in kg/m^3 (or give mass)", pos)
     end
-    parts[i] = {name = e.name, mass = mi, a = a, b = b, c = c, s = s}
-    m, ms = m + mi, ms + mi * s
+    parts[i] = {name = e.name, mass = mi, density = rho_b, a = a, b = b, c = c, s = s}
   end
-  local sbar = ms / m
-  local Il, Ilat, Iv = 0, 0, 0
-  for _, p in ipairs(parts) do
-    local d2 = (p.s - sbar) ^ 2
-    Il = Il + p.mass * (p.b ^ 2 + p.c ^ 2) / 5
-    Ilat = Ilat + p.mass * (p.a ^ 2 + p.c ^ 2) / 5 + p.mass * d2
-    Iv = Iv + p.mass * (p.a ^ 2 + p.b ^ 2) / 5 + p.mass * d2
-  end
-  return {mass = m, s_cg = sbar, I_long = Il, I_lat = Ilat, I_vert = Iv, parts = parts}
+  -- the ellipsoid inertia is the engine's (flapdyn_insect_body_mass)
+  local ok, mp, pm = pcall(core._body_mass, parts, chi0)
+  if not ok then fail("%s", base.clean(mp)) end
+  for i, p in ipairs(parts) do p.mass, p.density = pm[i], nil end
+  mp.parts = parts
+  return mp
 end
 
 -- copy a table (deep: nested tables too; cycles are kept as cycles)
@@ -221,17 +216,10 @@ local function chord_moments(ch)
     end
   end
   if r[1] ~= 0 or r[#r] ~= 1 then fail("chord: r runs from %s to %s, expected 0 to 1", showv(r[1]), showv(r[#r])) end
-  local mom = {0, 0, 0, 0}
-  for i = 1, #r - 1 do
-    local b = (cc[i + 1] - cc[i]) / (r[i + 1] - r[i])
-    local a = cc[i] - b * r[i]
-    for k = 0, 3 do
-      local F = function(x) return a * x ^ (k + 1) / (k + 1) + b * x ^ (k + 2) / (k + 2) end
-      mom[k + 1] = mom[k + 1] + F(r[i + 1]) - F(r[i])
-    end
-  end
-  if not (mom[1] > 0) then fail("chord: the wing has no area (all chords 0)") end
-  return {cbar = mom[1], r1 = mom[2] / mom[1], r2 = math.sqrt(mom[3] / mom[1]), r3 = (mom[4] / mom[1]) ^ (1 / 3)}
+  -- integrated by the engine (flapdyn_insect_chord_moments)
+  local ok, cbar, r1, r2, r3 = pcall(core._chord_moments, r, cc)
+  if not ok then fail("%s", base.clean(cbar)) end
+  return {cbar = cbar, r1 = r1, r2 = r2, r3 = r3}
 end
 
 -- Validate description d; return an Insect.
@@ -253,18 +241,10 @@ local function build(d)
   local mp = {}
   if d.body ~= nil then
     if ins.chi0 == nil then fail("field 'chi0_deg' (or 'chi0') is missing, expected the body angle of the ellipsoid body") end
-    local b = mass_from_body(d.body)
-    local c, s = math.cos(ins.chi0), math.sin(ins.chi0)
-    mp.mass = b.mass
-    mp.s_cg = b.s_cg
-    mp.cg = {b.s_cg * c, 0, b.s_cg * s}
-    mp.I_long, mp.I_lat, mp.I_vert = b.I_long, b.I_lat, b.I_vert
-    mp.Ixx = b.I_long * c * c + b.I_vert * s * s
-    mp.Izz = b.I_long * s * s + b.I_vert * c * c
-    mp.Iyy = b.I_lat
-    mp.Ixz = (b.I_vert - b.I_long) * s * c
+    mp = mass_from_body(d.body, ins.chi0)
     mp.source = "ellipsoid body"
-    ins.body = b.parts
+    ins.body = mp.parts
+    mp.parts = nil
   end
   if d.mass ~= nil or mp.mass == nil then
     mp.mass = check_number(d, "mass", "a positive mass in kg (or give body)", pos)
@@ -390,18 +370,19 @@ local function build(d)
     ins.given = copy(d.given)
     ins.given_source = copy(d.given_source or {})
   end
-  ins._pack = {
+  -- the engine object, built and checked once (also validates the aero
+  -- table); every method uses it
+  local ok, e = pcall(core._insect_new, {
     rho = ins.rho, g = ins.g, mass = ins.mass, Ixx = ins.Ixx, Iyy = ins.Iyy, Izz = ins.Izz,
     Ixz = ins.Ixz, l1 = ins.l1, R = ins.R, cbar = ins.cbar, r1 = ins.r1, r2 = ins.r2,
     r3 = ins.r3, rcp = ins.rcp, Phi = ins.Phi, n = ins.n, Psi_a = ins.Psi_a, aero = pack_aero,
     xh = ins.xh,
-  }
-  -- final check by the engine (also validates the aero table)
-  local ok, e = pcall(core._insect_derivs, ins._pack)
+  })
   if not ok then
-    e = tostring(e)
+    e = base.clean(e)
     error(e:find("^insect: ") and e or "insect: " .. e, 0)
   end
+  ins._ud = e
   return setmetatable(ins, Insect)
 end
 
@@ -499,11 +480,28 @@ ins:with{field = value, ...} -> Insect
   rcp = false restores rcp = r3^3/r2^2.]])
 
 local function chk(self, m)
-  if getmetatable(self) ~= Insect or type(self._pack) ~= "table" or type(self._mp) ~= "table" then
+  if getmetatable(self) ~= Insect or type(self._ud) ~= "userdata" or type(self._mp) ~= "table" then
     error(("Insect:%s: self is not an Insect made by flapdyn.insect (use ins:%s())"):format(m, m), 3)
   end
-  return self._pack
+  if core._insect_closed(self._ud) then
+    error(("Insect:%s: the insect is closed (by ins:close() or a <close> variable)"):format(m), 3)
+  end
+  return self._ud
 end
+
+function Insect:close()
+  if getmetatable(self) ~= Insect or type(self._ud) ~= "userdata" then
+    error("Insect:close: self is not an Insect made by flapdyn.insect (use ins:close())", 2)
+  end
+  self._ud:close()
+end
+Insect.__close = function(self) Insect.close(self) end
+doc(Insect.close, "Insect:close", [[
+ins:close()
+  Release the engine object of the insect (also at the end of the scope of
+  `local ins <close> = flapdyn.insect(...)`; the garbage collector does it
+  otherwise).  Its fields stay readable; any method then raises "the insect
+  is closed".  Idempotent.]])
 
 function Insect:mass_properties()
   chk(self, "mass_properties")
@@ -519,7 +517,8 @@ ins:mass_properties() -> {mass=, cg=, Ixx=, Iyy=, Izz=, Ixz=, C1=, C2=, C3=, C4=
   chi0).]])
 
 function Insect:inertia()
-  local p = chk(self, "inertia")
+  chk(self, "inertia")
+  local p = self._mp
   return core.matrix {{p.Ixx, 0, -p.Ixz}, {0, p.Iyy, 0}, {-p.Ixz, 0, p.Izz}}
 end
 doc(Insect.inertia, "Insect:inertia", [==[
@@ -559,7 +558,7 @@ end
 
 function Insect:derivatives()
   chk(self, "derivatives")
-  local d = core._insect_derivs(self._pack)
+  local d = core._insect_derivs(self._ud)
   d.insect = self.name
   if self.given then
     d.computed = {}
@@ -594,10 +593,7 @@ function M.stroke_factors(spec)
     end
     local Phi = angle(spec, "Phi", "a stroke amplitude in (0, 360) deg", function(x) return x > 0 and x < 2 * pi end)
     local Psi = angle(spec, "Psi_a", "a rotation amplitude in [0, 90] deg", function(x) return x >= 0 and x <= pi / 2 end, rad(60))
-    local pa = check_aero(spec.aero)
-    local pack = pa and {rho = 1, g = 1, mass = 1, Ixx = 1, Iyy = 1, Izz = 1, Ixz = 0, l1 = 0, R = 1, cbar = 1,
-      r1 = 0.5, r2 = 0.55, r3 = 0.6, rcp = 0.7, Phi = Phi, n = 1, Psi_a = Psi, aero = pa} or nil
-    return core._stroke_factors(Phi, Psi, pack)
+    return core._stroke_factors(Phi, Psi, (check_aero(spec.aero)))
   end)
   if not ok then error((tostring(res):gsub("^insect: ", "flapdyn.stroke_factors: ")), 2) end
   return base.record(res, "StrokeFactors")
@@ -617,7 +613,7 @@ function M.aero(alpha, ins)
   if ins ~= nil and getmetatable(ins) ~= Insect then
     error(("flapdyn.aero: ins is %s, expected an Insect or nil (DLS99)"):format(showv(ins)), 2)
   end
-  return core._aero_eval(alpha, ins and ins._pack)
+  return core._aero_eval(alpha, ins and chk(ins, "aero"))
 end
 doc(M.aero, "flapdyn.aero", [[
 flapdyn.aero(alpha [, ins]) -> CL, CD, dCL/dalpha
@@ -649,7 +645,7 @@ end
 function Insect:loads(s)
   chk(self, "loads")
   local v, c, t = parse_state(s, "Insect:loads")
-  local F, M = core._bem_loads(self._pack, v, c, t)
+  local F, M = core._bem_loads(self._ud, v, c, t)
   return base.record({X = F[1], Y = F[2], Z = F[3], L = M[1], M = M[2], N = M[3]}, "Loads")
 end
 doc(Insect.loads, "Insect:loads", [[
@@ -691,8 +687,8 @@ end
 
 function Insect:linearise()
   chk(self, "linearise")
-  local J, E, F0 = core._bem_jacobian(self._pack)
-  local an = core._insect_derivs(self._pack)
+  local J, E, F0 = core._bem_jacobian(self._ud)
+  local an = core._insect_derivs(self._ud)
   local num_, err_, an_ = {}, {}, {}
   for k, p in pairs(JPOS) do
     num_[k] = J[p[1]][p[2]]
@@ -717,10 +713,9 @@ ins:linearise() -> {J=, abserr_J=, numeric=, abserr=, analytic=, hover=, rows=, 
   ins:linearize()).]])
 
 function Insect:hover()
-  local p = chk(self, "hover")
-  local d = core._insect_derivs(p)
+  local d = core._insect_derivs(chk(self, "hover"))
   local l = Insect.loads(self)
-  local W = p.mass * p.g
+  local W = self._mp.mass * self.g
   return base.record({weight = W, lift = d.lift, lift_bem = l.Z, ratio = d.lift / W, loads = l}, "HoverCheck")
 end
 doc(Insect.hover, "Insect:hover", [[
@@ -757,12 +752,12 @@ function Insect:trim(opts)
   if vary ~= "n" and vary ~= "Phi" then
     error(("Insect:trim: vary is %s, expected \"n\" or \"Phi\""):format(showv(vary)), 2)
   end
-  local ok, x, loads = pcall(core._bem_trim, self._pack, vary)
+  local ok, x, loads = pcall(core._bem_trim, self._ud, vary)
   if not ok then error("Insect:trim: " .. tostring(x):gsub("^trim: ", ""), 2) end
   local t = Insect.with(self, {[vary] = x})
-  local W = self._pack.mass * self._pack.g
+  local W = self._mp.mass * self.g
   local res = {X = loads[1], Y = loads[2], Z = loads[3] - W, L = loads[4], M = loads[5], N = loads[6]}
-  return t, setmetatable({insect = self.name, vary = vary, value = x, before = self._pack[vary],
+  return t, setmetatable({insect = self.name, vary = vary, value = x, before = core._insect_numbers(self._ud)[vary],
     lift = loads[3], weight = W, residual = res}, Trim)
 end
 doc(Insect.trim, "Insect:trim", [[
@@ -802,7 +797,7 @@ function M.derivatives_batch(ins0, cols)
     end
     c[kk] = v
   end
-  local ok, res = pcall(core._derivatives_batch, ins0._pack, c)
+  local ok, res = pcall(core._derivatives_batch, chk(ins0, "derivatives_batch"), c)
   if not ok then
     error("flapdyn.derivatives_batch: " .. tostring(res):gsub("^derivatives_batch: ", ""), 2)
   end
@@ -821,12 +816,13 @@ flapdyn.derivatives_batch(base, {field = array, ...}) -> {Lp = {...}, ..., n = c
 
 ---------------------------------------------------------------- printing
 function Insect.__tostring(ins)
-  if getmetatable(ins) ~= Insect or type(ins._pack) ~= "table" then
+  if getmetatable(ins) ~= Insect or type(ins._ud) ~= "userdata" then
     error("tostring: the argument is not a flapdyn.Insect made by flapdyn.insect", 2)
   end
   local deg = base.deg
-  local p = ins._pack -- the validated numbers (fields of ins are for reading only)
-  local d = core._insect_derivs(p)
+  if core._insect_closed(ins._ud) then return ("Insect '%s' (closed)"):format(tostring(ins.name)) end
+  local p = core._insect_numbers(ins._ud) -- the engine's numbers (fields of ins are for reading only)
+  local d = core._insect_derivs(ins._ud)
   local chi0 = num(ins.chi0) and (", chi0 %.4g deg"):format(deg(ins.chi0)) or ""
   return table.concat({
     ("Insect '%s'%s"):format(tostring(ins.name), ins.given and " (published derivatives)" or ""),

@@ -21,8 +21,16 @@ local UNITS12 = {x = "m", y = "m", z = "m", u = "m/s", v = "m/s", w = "m/s", p =
 M.STATES12 = STATES12
 
 local function is_insect(b)
-  local ok, r = pcall(function() return type(b) == "table" and type(b._pack) == "table" and type(b.derivatives) == "function" end)
+  local ok, r = pcall(function() return type(b) == "table" and type(b._ud) == "userdata" and type(b.derivatives) == "function" end)
   return ok and r
+end
+
+-- the engine's numbers of Insect b (raises for a closed one)
+local function insect_nums(fname, b, what)
+  if core._insect_closed(b._ud) then
+    uerror(fmt("%s: %s is a closed Insect (ins:close() was called)", fname, what or "body"))
+  end
+  return core._insect_numbers(b._ud)
 end
 
 --- 6-DOF model table for the C engine.
@@ -31,7 +39,9 @@ local function rot6_model(fname, spec)
   local bp = body_params(fname, b)
   local d = bp.derivatives
   local mass, g
-  if is_insect(b) then mass, g = b._pack.mass, b._pack.g
+  if is_insect(b) then
+    local p = insect_nums(fname, b)
+    mass, g = p.mass, p.g
   else mass, g = b and b.mass, (b and b.g) or base.defaults.g end
   if not isnum(mass) or mass <= 0 then argerr(fname, "body.mass", mass, "a mass > 0 kg", 2) end
   if not isnum(g) or g < 0 then argerr(fname, "body.g", g, "gravity >= 0 m/s^2", 2) end
@@ -42,7 +52,7 @@ local function rot6_model(fname, spec)
   local m = {mass = mass, g = g, I = bp.I, loads = loads}
   if loads ~= "derivatives" then
     if not is_insect(b) then argerr(fname, "body", b, "an Insect (flapdyn.insect) for blade-element loads", 2) end
-    m.pack = b._pack
+    m.insect = b._ud
   else
     local function get(k)
       local v = d[k]
@@ -111,7 +121,7 @@ function M.simulate6(spec)
   local ts
   if spec.per_beat then
     if not is_insect(spec.body) then argerr("simulate6", "body", spec.body, "an Insect (per_beat needs the wingbeat period)") end
-    local Tb = 1 / spec.body._pack.n
+    local Tb = 1 / insect_nums("simulate6", spec.body).n
     local T = spec.t or 1
     if not isnum(T) or T <= 0 then argerr("simulate6", "t", T, "an end time > 0 s") end
     local nb = math.floor(T / Tb + 1e-9)
@@ -137,12 +147,12 @@ function M.floquet_wingbeat(ins, opts)
   if not is_insect(ins) then argerr("floquet_wingbeat", "insect", ins, "an Insect (flapdyn.insect)") end
   opts = opts or {}
   if type(opts) ~= "table" then argerr("floquet_wingbeat", "opts", opts, "a table {rtol =, atol =}") end
-  local p = ins._pack
+  local p = insect_nums("floquet_wingbeat", ins, "insect")
   local o = ode_opts(opts)
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
   o.max_steps = o.max_steps or 1000000
   local r = call("floquet_wingbeat", core._wingbeat_floquet,
-    {mass = p.mass, g = p.g, I = ins:inertia(), pack = p}, o)
+    {mass = p.mass, g = p.g, I = ins:inertia(), insect = ins._ud}, o)
   r.n = p.n
   return setmetatable(r, FloquetResult)
 end
@@ -178,8 +188,8 @@ function M.floquet_batch(insects, opts)
   local models = {}
   for i, ins in ipairs(insects) do
     if not is_insect(ins) then argerr("floquet_batch", fmt("insects[%d]", i), ins, "an Insect (flapdyn.insect)") end
-    local p = ins._pack
-    models[i] = {mass = p.mass, g = p.g, I = ins:inertia(), pack = p}
+    local p = insect_nums("floquet_batch", ins, fmt("insects[%d]", i))
+    models[i] = {mass = p.mass, g = p.g, I = ins:inertia(), insect = ins._ud, n = p.n}
   end
   local o = ode_opts(opts)
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
@@ -187,7 +197,7 @@ function M.floquet_batch(insects, opts)
   local res, failed = call("floquet_batch", core._wingbeat_floquet_batch, models, o, th, keep)
   for i, r in ipairs(res) do
     if r then
-      r.n = insects[i]._pack.n
+      r.n = models[i].n
       setmetatable(r, FloquetResult)
     end
   end

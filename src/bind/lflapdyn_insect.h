@@ -1,13 +1,15 @@
 /*
  * lflapdyn_insect.h -- for other binding files: read an Insect from Lua.
  *
- *   flapdyn_insect *s = lfd_checkinsect(L, idx);   -- an Insect (flapdyn.insect)
+ *   flapdyn_insect *s = lfd_checkinsect(L, idx);   -- the insect
  *   flapdyn_bem *b = lfd_newbem(L, idx);           -- its blade-element model
  *
- * Both accept, at idx, an Insect object or its validated "pack" (ins._pack),
- * push a userdata that owns the struct (so nothing leaks if a later call
- * raises) and return a pointer to it; bad input raises a Lua error naming the
- * field.  With lfd_newbem and flapdyn_bem_loads_force (flapdyn_bem.h) a
+ * Both take, at idx, the engine object of an Insect (ins._ud, a
+ * flapdyn.InsectModel userdata made by core._insect_new) and raise for
+ * anything else or a closed one.  lfd_checkinsect pushes nothing; the
+ * pointer lives as long as the userdata.  lfd_newbem builds the
+ * blade-element model on first use (kept with the userdata), pushes the
+ * userdata (which keeps both alive while it is on the stack) and returns it.  With lfd_newbem and flapdyn_bem_loads_force (flapdyn_bem.h) a
  * simulation gets wingbeat-resolved loads without any Lua call per step.
  */
 #ifndef LFLAPDYN_INSECT_H

@@ -686,9 +686,9 @@ static void check_rot6(lua_State *L, int idx, flapdyn_rot6 *m) {
   }
   lua_pop(L, 1);
   if (kind > 0) {
-    if (lua_getfield(L, idx, "pack") != LUA_TTABLE)
-      luaL_error(L, "blade-element loads need the insect (model field 'pack')");
-    flapdyn_bem *b = lfd_newbem(L, -1); /* the insect's reader (hinge offset xh included); stays on the stack */
+    if (lua_getfield(L, idx, "insect") != LUA_TUSERDATA)
+      luaL_error(L, "blade-element loads need the insect (model field 'insect', ins._ud)");
+    flapdyn_bem *b = lfd_newbem(L, -1); /* built once per insect (hinge offset xh included); stays on the stack */
     m->loads = kind == 1 ? flapdyn_bem_loads_force : flapdyn_bem_loads_average;
     m->loads_ctx = b;
   }
@@ -759,14 +759,14 @@ static void floquet_models(lua_State *L, int idx, int anchor, lua_Integer k, fla
   luaL_checktype(L, idx, LUA_TTABLE);
   lua_pushstring(L, "wingbeat");
   lua_setfield(L, idx, "loads");
-  check_rot6(L, idx, mr); /* pushes the pack and the workspace */
+  check_rot6(L, idx, mr); /* pushes the insect and it again (its workspace) */
   *ma = *mr;
   ma->loads = flapdyn_bem_loads_average;
   lua_rawseti(L, anchor, k);
   lua_settop(L, top);
 }
 
-/* _wingbeat_floquet(model (with pack), opts) -> table */
+/* _wingbeat_floquet(model (with insect), opts) -> table */
 static int l_wb_floquet(lua_State *L) {
   lua_settop(L, 2);
   luaL_checktype(L, 1, LUA_TTABLE);

@@ -799,7 +799,7 @@ local function seed_objects()
   local c = "flapdyn.core."
   local E3 = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}
   local D3 = {{-1, 0, 0}, {0, -1, 0}, {0, 0, -1}}
-  local pack = function() return flapdyn.insect("paper")._pack end
+  local pack = function() return flapdyn.insect("paper")._ud end
   local B6 = function() return flapdyn.matrix {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}} end
   local rot = function() return {I = E3, D = D3, G = E3, K = flapdyn.matrix(3, 6, -0.01)} end
   local more = {
@@ -824,11 +824,20 @@ local function seed_objects()
     {c .. "_uniform", function() return 7, 5, -1, 1 end},
     {c .. "_horizon", function() return A6 end},
     {c .. "_insect_derivs", function() return pack() end},
-    {c .. "_stroke_factors", function() return 2.27, 1.05, pack() end},
+    {c .. "_stroke_factors", function() return 2.27, 1.05, {alpha = {-0.1, 0.5, 1, 1.7}, CL = {0, 1, 1.2, 0}, CD = {0.1, 1, 2, 3}} end},
     {c .. "_aero_eval", function() return 0.5, pack() end},
     {c .. "_bem_loads", function() return pack(), {0, 0, 0, 0, 0, 0}, {0, 0, 0}, 0.001 end},
     {c .. "_bem_trim", function() return pack(), "n" end},
     {c .. "_beta_chord", function() return 0.5, 0.55 end},
+    {c .. "_insect_new", function() return flapdyn.core._insect_numbers(pack()) end},
+    {c .. "_insect_numbers", function() return pack() end},
+    {c .. "_insect_closed", function() return pack() end},
+    {c .. "_bem_jacobian", function() return pack() end},
+    {c .. "_derivatives_batch", function() return pack(), {R = {2e-3, 3e-3}} end},
+    {c .. "_body_mass", function() return {{mass = 1e-6, a = 1e-3, b = 0.3e-3, c = 0.3e-3, s = 0},
+      {density = 1100, a = 0.5e-3, b = 0.4e-3, c = 0.4e-3, s = 1e-3}}, 0.7 end},
+    {c .. "_chord_moments", function() return {0, 0.3, 1}, {0.5e-3, 1e-3, 0} end},
+    {"Insect:close", function() return flapdyn.insect "paper" end},
   }
   for _, g in ipairs(more) do
     local t = target_by_name[g[1]]

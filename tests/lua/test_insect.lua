@@ -480,3 +480,59 @@ test("every public insect function is documented", function()
     T.ok(fd._docs[fd.Insect[m]], "Insect:" .. m)
   end
 end)
+
+------------------------------------------------------------------ the engine object
+test("an Insect holds one engine object; a closed one raises, never crashes", function()
+  local core = fd.core
+  local ins = fd.insect "paper"
+  T.eq(type(ins._ud), "userdata")
+  T.eq(ins._pack, nil) -- the old flat copy is gone
+  -- the engine keeps the validated numbers: changing a field does not change a result
+  local d0 = ins:derivatives()
+  local R0 = ins.R
+  ins.R = 1
+  T.eq(ins:derivatives().Lp, d0.Lp)
+  T.eq(core._insect_numbers(ins._ud).R, R0)
+  ins.R = R0
+  -- ins:with builds a new object
+  local w = ins:with {n = 250}
+  T.ok(w._ud ~= ins._ud, "with: a new engine object")
+  T.eq(core._insect_numbers(w._ud).n, 250)
+  -- close: idempotent, every method raises with a clear message
+  w:close(); w:close()
+  for _, m in ipairs {"derivatives", "loads", "linearise", "hover", "inertia", "mass_properties",
+    "hover_model", "attitude_model"} do
+    T.err("the insect is closed", w[m], w)
+  end
+  T.err("the insect is closed", w.trim, w, {vary = "n"})
+  T.err("the insect is closed", fd.aero, 0.5, w)
+  T.err("the insect is closed", fd.derivatives_batch, w, {R = {1e-3}})
+  T.err("the insect is closed", fd.simulate6, {body = w, loads = "wingbeat", t = 0.01})
+  T.err("closed Insect", fd.floquet_wingbeat, w)
+  T.ok(tostring(w):find("(closed)", 1, true), tostring(w))
+  T.eq(w.n, 250) -- fields stay readable
+  -- the raw entry points refuse a closed object and anything that is not one
+  T.err("attempt to use a closed Insect", core._insect_derivs, w._ud)
+  T.err("attempt to use a closed Insect", core._bem_loads, w._ud, {0, 0, 0, 0, 0, 0}, {0, 0, 0})
+  T.err("flapdyn.InsectModel expected", core._bem_jacobian, {})
+  T.err("flapdyn.InsectModel expected", core._insect_derivs, io.stdout)
+  -- <close>: the object is closed at the end of the scope
+  local kept
+  do
+    local c <close> = fd.insect "drosophila"
+    kept = c
+    T.ok(c:derivatives().Lp < 0, "open inside the scope")
+  end
+  T.err("the insect is closed", kept.derivatives, kept)
+  -- the original is untouched
+  T.eq(ins:derivatives().Lp, d0.Lp)
+end)
+
+test("a collected Insect leaves nothing behind (its blade-element model is freed with it)", function()
+  for i = 1, 50 do
+    local ins = fd.insect "paper"
+    ins:loads {}
+  end
+  collectgarbage(); collectgarbage()
+  T.ok(fd.insect("paper"):loads{}.Z > 0, "a new insect after collection")
+end)

@@ -477,8 +477,8 @@ local ins_ok, trimmed = pcall(function() return fd.insect("paper"):trim() end)
 test("wingbeat-resolved loads: stroke average of the lift = weight after trim", function()
   T.ok(ins_ok, "insect preset and trim: " .. tostring(trimmed))
   local ins = trimmed
-  local Tb = 1 / ins._pack.n
-  local W = ins._pack.mass * ins._pack.g
+  local Tb = 1 / ins.n
+  local W = ins.mass * ins.g
   -- adaptive integration of the instantaneous loads over one wingbeat (a
   -- second quadrature, independent of the blade-element model's own average)
   local tr = fd.ode(function(t) local L = ins:loads {t = t}; return {L.Z, L.X, L.M} end, {0, 0, 0},
@@ -499,8 +499,8 @@ test("wingbeat-resolved periodic orbit; Floquet exponents approach the averaged 
   for i, s in ipairs(fd.STATES12) do
     if i >= 4 and i <= 11 then T.near(one[s][2], r.orbit[i], 1e-7 * (i >= 7 and i <= 9 and 10 or 1), s) end
   end
-  local n = ins._pack.n
-  local r4 = fd.floquet_wingbeat(ins:with {n = 4 * n, cbar = ins._pack.cbar / 16})
+  local n = ins.n
+  local r4 = fd.floquet_wingbeat(ins:with {n = 4 * n, cbar = ins.cbar / 16})
   local d1, d4 = 0, 0
   for i = 1, 8 do
     d1 = math.max(d1, (r.exponents[i] - r.averaged[i]):abs())
@@ -513,7 +513,7 @@ end)
 test("floquet_batch: the per-insect analysis, independent of the threads; failures", function()
   T.ok(ins_ok, "insect preset and trim")
   local ins = trimmed
-  local fast = ins:with {n = 2 * ins._pack.n, cbar = ins._pack.cbar / 4}
+  local fast = ins:with {n = 2 * ins.n, cbar = ins.cbar / 4}
   local list = {ins, fast, ins}
   local r1 = fd.floquet_batch(list, {threads = 1})
   local r2 = fd.floquet_batch(list, {threads = 2})
