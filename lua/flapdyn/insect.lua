@@ -65,11 +65,22 @@ local KNOWN = {
   aero = true, given = true, given_source = true,
   Ixx = true, Iyy = true, Izz = true, Ixz = true, chord = true, hinge = true,
 }
-local function known_list()
-  local t = {}
-  for k in pairs(KNOWN) do t[#t + 1] = k end
-  table.sort(t)
-  return table.concat(t, ", ")
+local set = base.set
+local AERO_KEYS = set {"alpha", "alpha_deg", "CL", "CD", "name"}
+local BODY_KEYS = set {"mass", "density", "a", "b", "c", "s", "name"}
+local CHORD_KEYS = set {"r", "c"}
+local INERTIA_KEYS = set {"Ixx", "Iyy", "Izz", "Ixz"}
+local HINGE_KEYS = set {"s", "h"}
+local GIVEN_KEYS = set {"Lp", "Mq", "Nr", "Xu", "Yv", "Zw", "Mu", "Lv", "L_dPhi", "M_barPhi", "N_dTheta"}
+-- the one option validator (unknown keys: "did you mean"); a table with a
+-- metatable is accepted here as a description (a copy is checked)
+local function options(where, t, known, what)
+  if getmetatable(t) ~= nil then
+    local c = {}
+    for k, v in pairs(t) do c[k] = v end
+    t = c
+  end
+  return base.check_options(where, t, known, what)
 end
 
 -- Tabulate or check a user aero description; returns (pack_aero or nil, label).
@@ -81,11 +92,7 @@ local function check_aero(a)
   if type(a) ~= "table" then
     fail("field 'aero' is %s, expected \"dls99\" or a table", showv(a))
   end
-  for k in pairs(a) do
-    if k ~= "alpha" and k ~= "alpha_deg" and k ~= "CL" and k ~= "CD" and k ~= "name" then
-      fail("aero: unknown field '%s', expected alpha or alpha_deg, CL, CD, name", tostring(k))
-    end
-  end
+  options("insect: aero", a, AERO_KEYS)
   local CL, CD = a.CL, a.CD
   if CL == nil or CD == nil then
     fail("aero: field '%s' is missing, expected a function of alpha (rad) or a table", CL == nil and "CL" or "CD")
@@ -143,11 +150,7 @@ local function mass_from_body(body, chi0)
   local parts = {}
   for i, e in ipairs(body) do
     if type(e) ~= "table" then fail("body[%d] is %s, expected a table {mass=, a=, b=, c=, s=}", i, showv(e)) end
-    for k in pairs(e) do
-      if not ({mass = true, density = true, a = true, b = true, c = true, s = true, name = true})[k] then
-        fail("body[%d]: unknown field '%s', expected mass or density, a, b, c, s, name", i, tostring(k))
-      end
-    end
+    options(("insect: body[%d]"):format(i), e, BODY_KEYS)
     local function f(k, what, pred, def)
       local v = e[k]
       if v == nil then
@@ -199,9 +202,7 @@ end
 -- area moments, integrated exactly segment by segment.
 local function chord_moments(ch)
   if type(ch) ~= "table" then fail("field 'chord' is %s, expected {r = {...}, c = {...}}", showv(ch)) end
-  for k in pairs(ch) do
-    if k ~= "r" and k ~= "c" then fail("chord: unknown field '%s', expected r (fractions of R) and c (m)", tostring(k)) end
-  end
+  options("insect: chord", ch, CHORD_KEYS)
   local r, cc = ch.r, ch.c
   if type(r) ~= "table" or type(cc) ~= "table" then
     fail("chord: r is %s and c is %s, expected two tables of numbers", showv(r), showv(cc))
@@ -224,11 +225,7 @@ end
 
 -- Validate description d; return an Insect.
 local function build(d)
-  for k in pairs(d) do
-    if not KNOWN[k] then
-      fail("unknown field '%s' (a typo?), expected one of: %s", tostring(k), known_list())
-    end
-  end
+  options("insect", d, KNOWN, "description")
   local ins = {_desc = copy(d, true)}
   if d.name ~= nil and type(d.name) ~= "string" then fail("field 'name' is %s, expected a string", showv(d.name)) end
   ins.name = d.name or "insect"
@@ -258,11 +255,7 @@ local function build(d)
   if I_given ~= nil then
     local I = I_given
     if type(I) ~= "table" then fail("field 'inertia' is %s, expected {Ixx=, Iyy=, Izz=, Ixz=} in kg m^2", showv(I)) end
-    for k in pairs(I) do
-      if not ({Ixx = true, Iyy = true, Izz = true, Ixz = true})[k] then
-        fail("inertia: unknown field '%s', expected Ixx, Iyy, Izz, Ixz", tostring(k))
-      end
-    end
+    options("insect: inertia", I, INERTIA_KEYS)
     for _, k in ipairs {"Ixx", "Iyy", "Izz"} do
       local v = I[k]
       if not num(v) or v ~= v or v == math.huge or v <= 0 then
@@ -294,9 +287,7 @@ local function build(d)
     if d.l1 ~= nil then fail("fields 'l1' and 'hinge' are both given, expected one of them") end
     local h = d.hinge
     if type(h) ~= "table" then fail("field 'hinge' is %s, expected {s = m along the body axis, h = m above it}", showv(h)) end
-    for k in pairs(h) do
-      if k ~= "s" and k ~= "h" then fail("hinge: unknown field '%s', expected s (along the body axis) and h (above it)", tostring(k)) end
-    end
+    options("insect: hinge", h, HINGE_KEYS)
     local function hf(k, def)
       local v = h[k]
       if v == nil and def ~= nil then return def end
@@ -362,9 +353,8 @@ local function build(d)
   -- published values
   if d.given ~= nil and d.given ~= false then
     if type(d.given) ~= "table" then fail("field 'given' is %s, expected a table of derivatives", showv(d.given)) end
-    local ok = {Lp = 1, Mq = 1, Nr = 1, Xu = 1, Yv = 1, Zw = 1, Mu = 1, Lv = 1, L_dPhi = 1, M_barPhi = 1, N_dTheta = 1}
+    options("insect: given", d.given, GIVEN_KEYS)
     for k, v in pairs(d.given) do
-      if not ok[k] then fail("given: unknown derivative '%s'", tostring(k)) end
       if not num(v) or v ~= v or math.abs(v) == math.huge then fail("given: field '%s' is %s, expected a finite number", k, showv(v)) end
     end
     ins.given = copy(d.given)
@@ -581,16 +571,13 @@ ins:derivatives() -> table
   from and d.computed keeps the model's values.  tostring lists them with
   units.]])
 
+local SF_KEYS = set {"Phi", "Phi_deg", "Psi_a", "Psi_a_deg", "aero"}
 function M.stroke_factors(spec)
   if type(spec) ~= "table" then
     error(("flapdyn.stroke_factors: argument is %s, expected {Phi_deg=, Psi_a_deg= [, aero=]}"):format(showv(spec)), 2)
   end
   local ok, res = pcall(function()
-    for k in pairs(spec) do
-      if not ({Phi = 1, Phi_deg = 1, Psi_a = 1, Psi_a_deg = 1, aero = 1})[k] then
-        fail("unknown field '%s', expected Phi(_deg), Psi_a(_deg), aero", tostring(k))
-      end
-    end
+    options("flapdyn.stroke_factors", spec, SF_KEYS)
     local Phi = angle(spec, "Phi", "a stroke amplitude in (0, 360) deg", function(x) return x > 0 and x < 2 * pi end)
     local Psi = angle(spec, "Psi_a", "a rotation amplitude in [0, 90] deg", function(x) return x >= 0 and x <= pi / 2 end, rad(60))
     return core._stroke_factors(Phi, Psi, (check_aero(spec.aero)))
@@ -624,15 +611,13 @@ flapdyn.aero(alpha [, ins]) -> CL, CD, dCL/dalpha
 ---------------------------------------------------------------- blade elements
 local STATE = {"u", "v", "w", "p", "q", "r"}
 local CTRL = {"dPhi", "dTheta", "barPhi"}
+local STATE_KEYS = set {"u", "v", "w", "p", "q", "r", "dPhi", "dTheta", "barPhi", "t"}
 local function parse_state(s, where)
   s = s or {}
   if type(s) ~= "table" then error(("%s: argument is %s, expected a table {u=, ..., r=, dPhi=, dTheta=, barPhi=, t=}"):format(where, showv(s)), 3) end
   local v, c = {}, {}
+  options(where, s, STATE_KEYS)
   for k, x in pairs(s) do
-    local okk = k == "t"
-    for _, n in ipairs(STATE) do okk = okk or k == n end
-    for _, n in ipairs(CTRL) do okk = okk or k == n end
-    if not okk then error(("%s: unknown field '%s', expected u, v, w, p, q, r, dPhi, dTheta, barPhi, t"):format(where, tostring(k)), 3) end
     if not num(x) or x ~= x or math.abs(x) == math.huge then
       error(("%s: field '%s' is %s, expected a finite number (SI)"):format(where, k, showv(x)), 3)
     end
@@ -741,13 +726,12 @@ function Trim.__tostring(t)
   return table.concat(out, "\n")
 end
 
+local TRIM_KEYS = set {"vary"}
 function Insect:trim(opts)
   chk(self, "trim")
   opts = opts or {}
   if type(opts) ~= "table" then error(("Insect:trim: argument is %s, expected {vary = \"n\" or \"Phi\"}"):format(showv(opts)), 2) end
-  for k in pairs(opts) do
-    if k ~= "vary" then error(("Insect:trim: unknown field '%s', expected vary"):format(tostring(k)), 2) end
-  end
+  options("Insect:trim", opts, TRIM_KEYS)
   local vary = opts.vary or "n"
   if vary ~= "n" and vary ~= "Phi" then
     error(("Insect:trim: vary is %s, expected \"n\" or \"Phi\""):format(showv(vary)), 2)
@@ -768,6 +752,8 @@ ins:trim{vary = "n" | "Phi"} -> trimmed Insect, report
   that stay unbalanced (X, Y, Z - m g, L, M, N); tostring prints it.]])
 
 ---------------------------------------------------------------- batch
+local BATCH_KEYS = set {"rho", "mass", "l1", "R", "cbar", "r1", "r2", "r3", "rcp", "Phi", "Phi_deg",
+  "n", "Psi_a", "Psi_a_deg"}
 function M.derivatives_batch(ins0, cols)
   if getmetatable(ins0) ~= Insect then
     local ok, b = pcall(M.insect, ins0)
@@ -778,13 +764,10 @@ function M.derivatives_batch(ins0, cols)
     error(("flapdyn.derivatives_batch: cols is %s, expected a table of arrays {R = {...}, n = {...}, ...}"):format(showv(cols)), 2)
   end
   local c = {}
-  local OK = {rho = 1, mass = 1, l1 = 1, R = 1, cbar = 1, r1 = 1, r2 = 1, r3 = 1, rcp = 1, Phi = 1, n = 1, Psi_a = 1}
+  options("flapdyn.derivatives_batch", cols, BATCH_KEYS)
   for k, v in pairs(cols) do
     local kk = k
     if k == "Phi_deg" or k == "Psi_a_deg" then kk = k:sub(1, -5) end
-    if not OK[kk] then
-      error(("flapdyn.derivatives_batch: unknown field '%s', expected arrays of rho, mass, l1, R, cbar, r1, r2, r3, rcp, Phi(_deg), n, Psi_a(_deg)"):format(tostring(k)), 2)
-    end
     if c[kk] then error(("flapdyn.derivatives_batch: '%s' given twice (with and without _deg)"):format(kk), 2) end
     if kk ~= k then
       if type(v) ~= "table" then error(("flapdyn.derivatives_batch: field '%s' is %s, expected an array"):format(k, showv(v)), 2) end
@@ -854,17 +837,14 @@ function Insect.attitude_model(ins)
   sys.meta.insect = ins
   return sys
 end
+local HM_KEYS = set {"l1", "Lv_sign"} -- the insect's frame is flapdyn's z-up one
 function Insect.hover_model(ins, opts)
   opts = opts or {}
   local d, mp = props(ins, "hover_model")
   if type(opts) ~= "table" then
     error(("Insect:hover_model: argument is a %s, expected a table {l1 =, Lv_sign =}"):format(type(opts)), 2)
   end
-  for k in pairs(opts) do
-    if k ~= "l1" and k ~= "Lv_sign" then
-      error(("Insect:hover_model: unknown field '%s', expected l1 or Lv_sign (the insect's frame is flapdyn's z-up one)"):format(tostring(k)), 2)
-    end
-  end
+  options("Insect:hover_model", opts, HM_KEYS)
   local l1 = opts.l1 or ins.l1
   -- published (given) Mu, Lv of the insect are kept unless l1 or the sign is
   -- overridden; computed ones follow from l1 (Mu = l1 Xu, Lv = -l1 Yv), so

@@ -106,11 +106,7 @@ local function dimscale(fname, nd)
   if type(nd) ~= "table" then
     error(("%s: nondim is a %s, expected a table {rho=, U=, S=, c= [, t=]}"):format(fname, type(nd)), 3)
   end
-  for k in pairs(nd) do
-    if not nondim_known[k] then
-      error(("%s: nondim has an unknown field '%s', expected rho, U, S, c and optionally t"):format(fname, tostring(k)), 3)
-    end
-  end
+  checkspec(fname .. ": nondim", nd, nondim_known, "nondim")
   for _, k in ipairs {"rho", "U", "S", "c"} do
     if not isnum(nd[k]) or nd[k] <= 0 then
       error(("%s: nondim.%s is %s, expected a positive number (SI)"):format(fname, k, tostring(nd[k])), 3)

@@ -314,11 +314,7 @@ function M.modes(A, opts)
   if type(opts) ~= "table" then
     error(("modes: options are a %s, expected a table {threshold =, states =}"):format(type(opts)), 2)
   end
-  for k in pairs(opts) do
-    if not MODE_OPTS[k] then
-      error(("modes: unknown option '%s', expected threshold or states"):format(tostring(k)), 2)
-    end
-  end
+  base.check_options("modes", opts, MODE_OPTS, "options")
   local states, A_m = nil, A
   local sys = getmetatable(A) == StateSpace and A or nil
   if sys then states, A_m = sys.states, sys.dt and require("flapdyn")._continuous_A(sys) or sys._A end

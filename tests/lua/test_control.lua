@@ -526,7 +526,7 @@ test("nondim: reference time t, unknown keys, SI quantities untouched", function
   T.rel(A[1][1], -1 * F / 2 / 2e-6, 1e-14)                    -- Xu = Xu+ F / U
   T.eq(A[1][4], 9.7)                                           -- g stays SI
   T.rel(B[6][1], 1e-8 / 1e-12, 1e-14)                          -- control derivatives stay SI
-  T.err("nondim has an unknown field 'T'", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1,
+  T.err("nondim: unknown field 'T', did you mean 't'?", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1,
     nondim = {rho = 1, U = 1, S = 1, c = 1, T = 1}})
   T.err("nondim.t is -1, expected a positive reference time", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1,
     nondim = {rho = 1, U = 1, S = 1, c = 1, t = -1}})

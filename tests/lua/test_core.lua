@@ -188,7 +188,7 @@ end)
 
 test("option and argument checks of modes, rad/deg, doc", function()
   T.err("modes: options are a number", flapdyn.modes, f.eye(2), 4)
-  T.err("modes: unknown option 'bogus'", flapdyn.modes, f.eye(2), {bogus = 1})
+  T.err("modes: unknown field 'bogus'", flapdyn.modes, f.eye(2), {bogus = 1})
   T.err("threshold is 2, expected a number in [0, 1]", flapdyn.modes, f.eye(2), {threshold = 2})
   T.err("rad: argument is a string", f.rad, "x")
   T.err("deg: argument is a nil", f.deg)

@@ -414,7 +414,7 @@ test("validation: one clear error for each bad description", function()
   T.err("field 'cbar' is nan, expected a positive length", ins.with, ins, {cbar = 0 / 0})
   T.err("field 'rho' is inf", ins.with, ins, {rho = math.huge})
   T.err("field 'R' is 'big', expected a positive length", ins.with, ins, {R = "big"})
-  T.err("unknown field 'Rr' (a typo?)", ins.with, ins, {Rr = 1})
+  T.err("insect: unknown field 'Rr', did you mean 'R'?", ins.with, ins, {Rr = 1})
   T.err("unknown preset 'bee', expected one of: drosophila, paper", fd.insect, "bee")
   T.err("expected a preset name", fd.insect, 42)
   local d = {}
@@ -535,4 +535,26 @@ test("a collected Insect leaves nothing behind (its blade-element model is freed
   end
   collectgarbage(); collectgarbage()
   T.ok(fd.insect("paper"):loads{}.Z > 0, "a new insect after collection")
+end)
+
+test("the insect's option tables go through the one validator (did you mean)", function()
+  local ins = fd.insect "paper"
+  local d = {}
+  for k, v in pairs(ins._desc) do d[k] = v end
+  d.Phi_dge = 130
+  T.err("insect: unknown field 'Phi_dge', did you mean 'Phi_deg'?", fd.insect, d)
+  T.err("insect: unknown field 'rcpp', did you mean 'rcp'?", ins.with, ins, {rcpp = 0.7})
+  T.err("insect: hinge: unknown field 'hh', did you mean 'h'?", ins.with, ins, {hinge = {s = 1e-3, hh = 0}})
+  T.err("insect: inertia: unknown field 'Ixy'", ins.with, ins, {inertia = {Ixx = 1, Iyy = 1, Izz = 1, Ixy = 0}})
+  T.err("insect: aero: unknown field 'Cl', did you mean 'CL'?", ins.with, ins, {aero = {Cl = {}, CD = {}}})
+  T.err("insect: chord: unknown field 'cc', did you mean 'c'?", ins.with, ins, {chord = {r = {0, 1}, cc = {1, 1}}})
+  T.err("insect: given: unknown field 'Lpp', did you mean 'Lp'?", ins.with, ins, {given = {Lpp = 1}})
+  T.err("Insect:trim: unknown field 'varry', did you mean 'vary'?", ins.trim, ins, {varry = "n"})
+  T.err("Insect:hover_model: unknown field 'l11', did you mean 'l1'?", ins.hover_model, ins, {l11 = 0})
+  T.err("Insect:loads: unknown field 'ww', did you mean 'w'?", ins.loads, ins, {ww = 0})
+  T.err("flapdyn.stroke_factors: unknown field 'Phi_dg', did you mean 'Phi_deg'?", fd.stroke_factors, {Phi_dg = 130})
+  T.err("flapdyn.derivatives_batch: unknown field 'cbr', did you mean 'cbar'?", fd.derivatives_batch, ins, {cbr = {1}})
+  T.err("hover_model: nondim: unknown field 'SS', did you mean 'S'?", fd.hover_model,
+    {mass = 1, Ixx = 1, Iyy = 1, Izz = 1, nondim = {rho = 1, U = 1, S = 1, c = 1, SS = 1}})
+  T.err("modes: unknown field 'treshold', did you mean 'threshold'?", fd.modes, fd.eye(2), {treshold = 0.1})
 end)
