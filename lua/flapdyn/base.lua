@@ -60,6 +60,18 @@ function M.quiet()
   return type(f) == "table" and f.quiet
 end
 
+--- warn(msg [, once]): the one warning path of the library: "flapdyn: <msg>"
+--- on stderr, unless flapdyn.quiet is set (-q).  With once, a message
+--- already given in this process is not repeated (a loop that builds many
+--- insects warns once).  Returns true if it was written.
+local warned, nwarned = {}, 0
+function M.warn(msg, once)
+  if M.quiet() or (once and warned[msg]) then return false end
+  if once and nwarned < 1000 then warned[msg], nwarned = true, nwarned + 1 end
+  io.stderr:write("flapdyn: ", msg, "\n")
+  return true
+end
+
 ------------------------------------------------------------------ errors
 --- error(msg [, level]): error() for the library's usage errors (flapdyn._error).
 --- The position is that of the innermost frame at or above `level` that

@@ -29,6 +29,19 @@ local function showv(v)
   return tostring(v) .. " (a " .. type(v) .. ")"
 end
 
+-- copy a table (deep: nested tables too; cycles are kept as cycles)
+local function copy(t, deep, seen)
+  if type(t) ~= "table" then return t end
+  seen = seen or {}
+  if seen[t] then return seen[t] end
+  local c = {}
+  seen[t] = c
+  for k, v in pairs(t) do
+    if deep and type(v) == "table" then c[k] = copy(v, true, seen) else c[k] = v end
+  end
+  return c
+end
+
 local function check_number(d, k, what, pred, default)
   local v = d[k]
   if v == nil then
@@ -44,7 +57,9 @@ end
 local function pos(v) return v > 0 end
 local function any(v) return true end
 
--- angle field: k (rad) or k_deg (deg), not both
+-- angle field: k (rad) or k_deg (deg), not both.  what states the range
+-- in degrees; a radian value out of range that would be in range in
+-- degrees is most likely a unit slip: the error offers k_deg.
 local function angle(d, k, what, pred, default)
   local kd = k .. "_deg"
   if d[k] ~= nil and d[kd] ~= nil then
@@ -54,13 +69,115 @@ local function angle(d, k, what, pred, default)
     local v = check_number(d, kd, what .. " (degrees)", function(x) return pred(rad(x)) end)
     return rad(v)
   end
+  local v = d[k]
+  if num(v) and v == v and math.abs(v) ~= math.huge and not pred(v) and pred(rad(v)) then
+    fail("field '%s' is %s (rad), out of range for %s; did you mean %s = %s?",
+      k, showv(v), what, kd, showv(v))
+  end
   return check_number(d, k, what .. " (rad)", pred, default)
+end
+
+-- Length and mass fields in mm and mg: k_mm / k_mg (give one of k and
+-- its suffixed form); scaled to SI before anything else reads them.
+local SCALED = {
+  {k = "R", sfx = "R_mm", f = 1e-3, what = "a positive length in mm", pred = pos},
+  {k = "cbar", sfx = "cbar_mm", f = 1e-3, what = "a positive length in mm", pred = pos},
+  {k = "l1", sfx = "l1_mm", f = 1e-3, what = "the hinge height above the CG in mm", pred = any},
+  {k = "mass", sfx = "mass_mg", f = 1e-6, what = "a positive mass in mg (or give body)", pred = pos},
+}
+-- d with every suffixed field scaled into its SI field (a copy if any is
+-- given), and the set of SI fields that came from a suffixed one
+local function scaled_fields(d)
+  local via = {}
+  for _, c in ipairs(SCALED) do
+    if d[c.sfx] ~= nil then
+      if d[c.k] ~= nil then fail("fields '%s' and '%s' are both given, expected one of them", c.k, c.sfx) end
+      local v = check_number(d, c.sfx, c.what, c.pred)
+      if via[c.k] == nil and next(via) == nil then d = copy(d) end
+      d[c.k], d[c.sfx], via[c.k] = v * c.f, nil, c
+    end
+  end
+  return d, via
+end
+
+-- Unit sanity (issue 13): a value no insect has is most likely a unit slip.
+-- A warning (base.warn, once per message; silent with flapdyn.quiet, -q)
+-- names the field and the likely slip, offering the _mm / _mg field.
+-- Ranges: wing length 0.1 mm .. 0.2 m, mean chord 0.02 mm .. 0.1 m,
+-- |l1| <= 0.1 m, mass 1 ug .. 0.1 kg, frequency 1 Hz .. 2 kHz; a _deg
+-- angle that reads as radians; lift/weight 1e-3 .. 1e3 (checked when no
+-- field was flagged: a flagged field explains it).
+local SANITY = {
+  {k = "R", lo = 1e-4, hi = 0.2, unit = "m", what = "wing length"},
+  {k = "cbar", lo = 2e-5, hi = 0.1, unit = "m", what = "mean chord"},
+  {k = "l1", hi = 0.1, unit = "m", what = "hinge height", abs = true},
+  {k = "mass", lo = 1e-9, hi = 0.1, unit = "kg", what = "mass"},
+  {k = "n", lo = 1, hi = 2000, unit = "Hz", what = "wingbeat frequency"},
+}
+local SFX = {}
+for _, c in ipairs(SCALED) do SFX[c.k] = c end
+local DEG_SANITY = {
+  {k = "Phi_deg", max = 2 * pi, what = "stroke amplitude"},
+  {k = "Psi_a_deg", max = pi / 2, what = "rotation amplitude"},
+  {k = "alpha_mid_deg", max = pi / 2, what = "mid-stroke angle of attack"},
+}
+M._sanity_ranges = SANITY
+local function sanity(raw, via, ins, lift)
+  local g = function(x) return ("%.6g"):format(x) end
+  local who = ('insect "%s"'):format(tostring(ins.name))
+  local flagged = false
+  local function warn(fmt, ...)
+    flagged = true
+    base.warn(who .. ": " .. fmt:format(...), true)
+  end
+  for _, c in ipairs(SANITY) do
+    local v = ins[c.k]
+    local av = c.abs and math.abs(v) or v
+    local sc = via[c.k] -- given as k_mm / k_mg
+    local shown = sc and ("%s = %s (%s = %s %s)"):format(sc.sfx, g(raw[sc.sfx]), c.k, g(v), c.unit)
+      or ("%s = %s %s"):format(c.k, g(v), c.unit)
+    local range = c.lo and ("%s .. %s %s"):format(g(c.lo), g(c.hi), c.unit) or ("|%s| <= %s %s"):format(c.k, g(c.hi), c.unit)
+    local sx = SFX[c.k]
+    if av > c.hi then
+      local hint
+      if c.k == "mass" and raw.mass == nil and raw.mass_mg == nil then
+        hint = "the mass comes from the ellipsoid body: are its a, b, c and masses in m and kg?"
+      elseif c.k == "n" then
+        hint = ("is it an angular frequency? %s rad/s is n = %s Hz"):format(g(v), g(v / (2 * pi)))
+      elseif sc then
+        hint = ("check its unit (%s is in %s)"):format(sc.sfx, sc.sfx:match("_(%a+)$"))
+      elseif raw[c.k] == nil then
+        hint = "it is computed from other fields (chord, hinge): are their lengths in m?"
+      elseif sx then
+        hint = ("did you mean %s = %s?"):format(sx.sfx, g(raw[c.k]))
+      else
+        hint = "check its unit"
+      end
+      warn("%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
+    elseif c.lo and av < c.lo then
+      local hint = sc and ("did you mean %s = %s (%s)?"):format(c.k, g(raw[sc.sfx]), c.unit) or "check its unit"
+      warn("%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
+    end
+  end
+  for _, c in ipairs(DEG_SANITY) do
+    local v = raw[c.k]
+    if num(v) and v > 0 and v <= c.max then
+      warn("%s = %s deg is implausible for an insect's %s; did you mean %s = %s (rad)?",
+        c.k, g(v), c.what, c.k:sub(1, -5), g(v))
+    end
+  end
+  local ratio = lift / (ins.mass * ins.g)
+  if not flagged and not (ratio >= 1e-3 and ratio <= 1e3) then
+    warn("lift/weight = %s is implausible for a hovering insect (expected 1e-3 .. 1e3): "
+      .. "check the units of R, cbar (m or _mm), mass (kg or _mg) and n (Hz)", g(ratio))
+  end
 end
 
 local KNOWN = {
   name = true, source = true, notes = true, rho = true, g = true, mass = true,
   body = true, inertia = true, chi0 = true, chi0_deg = true, l1 = true, R = true,
   cbar = true, r1 = true, r2 = true, r3 = true, rcp = true, Phi = true, Phi_deg = true,
+  R_mm = true, cbar_mm = true, l1_mm = true, mass_mg = true,
   n = true, Psi_a = true, Psi_a_deg = true, alpha_mid = true, alpha_mid_deg = true,
   aero = true, given = true, given_source = true,
   Ixx = true, Iyy = true, Izz = true, Ixz = true, chord = true, hinge = true,
@@ -184,19 +301,6 @@ local function mass_from_body(body, chi0)
   return mp
 end
 
--- copy a table (deep: nested tables too; cycles are kept as cycles)
-local function copy(t, deep, seen)
-  if type(t) ~= "table" then return t end
-  seen = seen or {}
-  if seen[t] then return seen[t] end
-  local c = {}
-  seen[t] = c
-  for k, v in pairs(t) do
-    if deep and type(v) == "table" then c[k] = copy(v, true, seen) else c[k] = v end
-  end
-  return c
-end
-
 -- Chord distribution {r = {fractions of R, 0..1 ascending}, c = {chord in m}},
 -- linear between the points: mean chord and the radii of the first three
 -- area moments, integrated exactly segment by segment.
@@ -227,6 +331,8 @@ end
 local function build(d)
   options("insect", d, KNOWN, "description")
   local ins = {_desc = copy(d, true)}
+  local raw, via = d, nil
+  d, via = scaled_fields(d)
   if d.name ~= nil and type(d.name) ~= "string" then fail("field 'name' is %s, expected a string", showv(d.name)) end
   ins.name = d.name or "insect"
   ins.source = d.source
@@ -373,6 +479,7 @@ local function build(d)
     error(e:find("^insect: ") and e or "insect: " .. e, 0)
   end
   ins._ud = e
+  sanity(raw, via, ins, core._insect_derivs(e).lift)
   return setmetatable(ins, Insect)
 end
 
@@ -414,8 +521,12 @@ flapdyn.insect(name | description) -> Insect
   or a description table (flapdyn-species(5)): rho, g, mass and/or body
   (ellipsoids), inertia (or Ixx, Iyy, Izz, Ixz), chi0_deg, l1 or hinge, R,
   cbar, r1 [, r2, r3] or chord, rcp, Phi_deg, n, Psi_a_deg (or
-  alpha_mid_deg), aero.  Validated once: an error names the field, its value
-  and what was expected; unknown fields are errors.
+  alpha_mid_deg), aero; R_mm, cbar_mm, l1_mm, mass_mg in mm and mg.
+  Validated once: an error names the field, its value and what was
+  expected; unknown fields are errors.  An implausible value (R > 0.2 m,
+  mass > 0.1 kg, n > 2 kHz, lift/weight outside 1e-3..1e3 ...) warns on
+  stderr with the likely unit slip ("did you mean R_mm = 13.2?"); not with
+  flapdyn.quiet (-q).
   Fields of the result (SI, for reading; change with ins:with): name, rho,
   g, mass, l1, xh, R, cbar, r1, r2, r3, rcp, Phi, n, Psi_a, Ixx, Iyy, Izz,
   Ixz.]])
@@ -430,12 +541,15 @@ function Insect:with(changes)
   end
   local d = copy(self._desc, true)
   local alias = {
-    chord = {"cbar", "r1", "r2", "r3"}, l1 = {"hinge"}, hinge = {"l1"},
+    chord = {"cbar", "cbar_mm", "r1", "r2", "r3"}, l1 = {"hinge", "l1_mm"}, hinge = {"l1", "l1_mm"},
+    l1_mm = {"l1", "hinge"}, R = {"R_mm"}, R_mm = {"R"}, cbar = {"cbar_mm"}, cbar_mm = {"cbar"},
+    mass = {"mass_mg"}, mass_mg = {"mass"},
     Phi = {"Phi_deg"}, Phi_deg = {"Phi"}, chi0 = {"chi0_deg"}, chi0_deg = {"chi0"},
     Psi_a = {"Psi_a_deg", "alpha_mid", "alpha_mid_deg"}, Psi_a_deg = {"Psi_a", "alpha_mid", "alpha_mid_deg"},
     alpha_mid = {"Psi_a", "Psi_a_deg", "alpha_mid_deg"}, alpha_mid_deg = {"Psi_a", "Psi_a_deg", "alpha_mid"},
   }
-  if d.chord ~= nil and (changes.cbar ~= nil or changes.r1 ~= nil or changes.r2 ~= nil or changes.r3 ~= nil)
+  if d.chord ~= nil and (changes.cbar ~= nil or changes.cbar_mm ~= nil or changes.r1 ~= nil
+    or changes.r2 ~= nil or changes.r3 ~= nil)
     and changes.chord == nil then
     -- a changed moment replaces the chord table by its moments
     local ok, m = pcall(chord_moments, d.chord)

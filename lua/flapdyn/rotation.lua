@@ -259,11 +259,9 @@ local function batch_impl(fname, spec)
   -- rows, one warning; stop_on_error = true raises at the first instead
   if #res.failed > 0 then
     for _, f in ipairs(res.failed) do f.x0 = M0:row(f.index) end
-    if not base.quiet() then
-      local f1 = res.failed[1]
-      io.stderr:write(fmt("flapdyn: %s: %d of %d runs failed (first: run %d, %s); their rows are NaN, see result.failed\n",
-        fname, #res.failed, #res.settle, f1.index, f1.error))
-    end
+    local f1 = res.failed[1]
+    base.warn(fmt("%s: %d of %d runs failed (first: run %d, %s); their rows are NaN, see result.failed",
+      fname, #res.failed, #res.settle, f1.index, f1.error))
   end
   local N = #res.settle
   local pmax = {}

@@ -170,9 +170,9 @@ local function batch_threads(fname, spec)
 end
 
 local function warn_failed(fname, failed, n, what)
-  if #failed > 0 and not base.quiet() then
+  if #failed > 0 then
     local f1 = failed[1]
-    io.stderr:write(fmt("flapdyn: %s: %d of %d %s failed (first: %s %d, %s); see result.failed\n",
+    base.warn(fmt("%s: %d of %d %s failed (first: %s %d, %s); see result.failed",
       fname, #failed, n, what, what:sub(1, -2), f1.index, f1.error))
   end
 end

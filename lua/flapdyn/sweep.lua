@@ -275,12 +275,10 @@ function methods.sweep(sys, spec)
   -- rows in the result, one warning (stop_on_error = true raises instead)
   if #res.failed > 0 then
     for _, f in ipairs(res.failed) do f.params = res:point(f.index) end
-    if not base.quiet() then
-      local first, parts = res.failed[1], {}
-      for _, k in ipairs(names) do parts[#parts + 1] = ("%s=%.6g"):format(k, first.params[k]) end
-      io.stderr:write(("flapdyn: sweep: %d of %d points failed (first: point %d, %s: %s); their eigenvalues are NaN, see result.failed\n")
-        :format(#res.failed, res.npoints, first.index, table.concat(parts, " "), first.error))
-    end
+    local first, parts = res.failed[1], {}
+    for _, k in ipairs(names) do parts[#parts + 1] = ("%s=%.6g"):format(k, first.params[k]) end
+    base.warn(("sweep: %d of %d points failed (first: point %d, %s: %s); their eigenvalues are NaN, see result.failed")
+      :format(#res.failed, res.npoints, first.index, table.concat(parts, " "), first.error))
   end
   return res
 end

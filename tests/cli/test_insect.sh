@@ -61,4 +61,17 @@ check_err "NaN named" "field 'n' is nan"
 run "$FD" -e 'print(flapdyn.insect("drosophila"))'
 check_status "tostring" 0
 check_out "summary with units" "Phi 130 deg, n 212 Hz"
+# unit sanity (issue 13): a warning on stderr (never stdout), status 0; -q silences it
+run "$FD" -e 'print(flapdyn.insect("drosophila"):with{R = 13.2}.R)'
+check_status "unit warning" 0
+check_out "unit warning: the value on stdout" "13.2"
+check_no_out "unit warning: not on stdout" "implausible"
+check_err "unit warning names R_mm" "R = 13.2 m is implausible for an insect's wing length (expected 0.0001 .. 0.2 m); did you mean R_mm = 13.2?"
+run "$FD" -q -e 'print(flapdyn.insect("drosophila"):with{R = 13.2}.R)'
+check_status "unit warning -q" 0
+check_no_err "unit warning -q" "implausible"
+run "$FD" -e 'flapdyn.insect("drosophila"):with{Phi = 116}'
+check_status "Phi in degrees" 1
+check_err "Phi in degrees" "did you mean Phi_deg = 116?"
+
 finish insect

@@ -558,3 +558,94 @@ test("the insect's option tables go through the one validator (did you mean)", f
     {mass = 1, Ixx = 1, Iyy = 1, Izz = 1, nondim = {rho = 1, U = 1, S = 1, c = 1, SS = 1}})
   T.err("modes: unknown field 'treshold', did you mean 'threshold'?", fd.modes, fd.eye(2), {treshold = 0.1})
 end)
+
+------------------------------------------------------------------ unit sanity (issue 13)
+-- the warnings written by base.warn while f runs (flapdyn.quiet off, or as given)
+local function warnings(f, quiet)
+  local got, saved, q = {}, io.stderr, fd.quiet
+  io.stderr = {write = function(_, ...) got[#got + 1] = table.concat({...}) end}
+  fd.quiet = quiet or false
+  local ok, err = pcall(f)
+  io.stderr, fd.quiet = saved, q
+  if not ok then error(err, 0) end
+  return table.concat(got)
+end
+local function has(text, s) T.ok(text:find(s, 1, true), ("'%s' in '%s'"):format(s, text)) end
+
+test("unit sanity: the presets give no warning", function()
+  for _, p in ipairs(fd.presets) do T.eq(warnings(function() fd.insect(p) end), "", p) end
+end)
+
+test("unit sanity: a wing length in mm given as m warns and offers R_mm", function()
+  local w = warnings(function() drosophila():with{R = 13.2, name = "us-R"} end)
+  has(w, 'flapdyn: insect "us-R": R = 13.2 m is implausible for an insect\'s wing length')
+  has(w, "did you mean R_mm = 13.2?")
+  T.ok(not w:find("lift/weight", 1, true), "the field explains lift/weight: " .. w)
+  -- and the other way round: metres in R_mm
+  w = warnings(function() drosophila():with{R_mm = 0.0025, name = "us-Rmm"} end)
+  has(w, "R_mm = 0.0025 (R = 2.5e-06 m) is implausible"); has(w, "did you mean R = 0.0025 (m)?")
+  w = warnings(function() drosophila():with{cbar = 0.8, name = "us-c"} end)
+  has(w, "cbar = 0.8 m is implausible for an insect's mean chord"); has(w, "did you mean cbar_mm = 0.8?")
+  w = warnings(function() drosophila():with{l1 = -0.3, name = "us-l1"} end)
+  has(w, "l1 = -0.3 m is implausible"); has(w, "did you mean l1_mm = -0.3?")
+end)
+
+test("unit sanity: a mass in mg given as kg warns and offers mass_mg", function()
+  local w = warnings(function() drosophila():with{mass = 175, name = "us-m"} end)
+  has(w, "mass = 175 kg is implausible for an insect's mass (expected 1e-09 .. 0.1 kg); did you mean mass_mg = 175?")
+end)
+
+test("unit sanity: a frequency over 2 kHz warns (rad/s for Hz)", function()
+  local w = warnings(function() drosophila():with{n = 1332, name = "us-n0"} end)
+  T.eq(w, "", "1332 Hz is a plausible frequency")
+  w = warnings(function() drosophila():with{n = 2 * pi * 400, name = "us-n"} end)
+  has(w, "n = 2513.27 Hz is implausible for an insect's wingbeat frequency (expected 1 .. 2000 Hz)")
+  has(w, "2513.27 rad/s is n = 400 Hz")
+end)
+
+test("unit sanity: lift/weight outside 1e-3 .. 1e3 warns when every field is plausible", function()
+  -- the stroke-mean lift rho R^3 cbar r2^2 Phi^2 n^2 G_M/4 goes as n^2 (closed form)
+  local w = warnings(function() drosophila():with{n = 2, name = "us-lw"} end)
+  has(w, 'insect "us-lw": lift/weight = ')
+  has(w, "is implausible for a hovering insect (expected 1e-3 .. 1e3)")
+  local r = tonumber(w:match("lift/weight = (%S+) is"))
+  T.rel(r, drosophila():hover().ratio * (2 / 212) ^ 2, 1e-4, "lift ~ n^2")
+end)
+
+test("unit sanity: a _deg angle that reads as radians warns; a radian angle out of range offers _deg", function()
+  local w = warnings(function() drosophila():with{Phi_deg = 2.2, name = "us-P"} end)
+  has(w, "Phi_deg = 2.2 deg is implausible for an insect's stroke amplitude; did you mean Phi = 2.2 (rad)?")
+  w = warnings(function() drosophila():with{alpha_mid_deg = 0.7, name = "us-a"} end)
+  has(w, "did you mean alpha_mid = 0.7 (rad)?")
+  T.err("insect: field 'Phi' is 116 (rad), out of range for a stroke amplitude in (0, 360) deg; did you mean Phi_deg = 116?",
+    fd.insect, {R = 2.5e-3, cbar = 0.8e-3, r1 = 0.5, mass = 1e-6, Ixx = 1e-13, Iyy = 1e-13, Izz = 1e-13,
+      l1 = 0, n = 200, Phi = 116})
+  local ins = drosophila()
+  T.err("did you mean Psi_a_deg = 60?", ins.with, ins, {Psi_a = 60})
+  T.err("did you mean chi0_deg = 45?", ins.with, ins, {Ixx = false, Iyy = false, Izz = false, Ixz = false,
+    inertia = false, chi0 = 45, body = {{mass = 1e-6, a = 1e-3, b = 0.5e-3, c = 0.5e-3}}})
+  -- a value out of range in both units is the plain range error
+  T.err("field 'Phi' is 400, expected a stroke amplitude in (0, 360) deg (rad)", ins.with, ins, {Phi = 400})
+end)
+
+test("unit sanity: R_mm, cbar_mm, l1_mm and mass_mg are the SI fields times 1e-3 / 1e-6", function()
+  local a = drosophila()
+  local b = a:with{R_mm = a.R * 1e3, cbar_mm = a.cbar * 1e3, l1_mm = a.l1 * 1e3, mass_mg = a.mass * 1e6}
+  for _, k in ipairs {"R", "cbar", "l1", "mass"} do T.rel(b[k], a[k], 1e-15, k) end
+  T.rel(b:derivatives().Lp, a:derivatives().Lp, 1e-12, "Lp")
+  T.err("insect: fields 'R' and 'R_mm' are both given, expected one of them", fd.insect,
+    {R = 1e-3, R_mm = 1, cbar = 1e-3, r1 = 0.5, mass = 1e-6, Ixx = 1, Iyy = 1, Izz = 1, l1 = 0, n = 1, Phi = 2})
+  T.err("insect: field 'mass_mg' is -1, expected a positive mass in mg", a.with, a, {mass_mg = -1})
+  -- with: the suffixed field replaces the SI one and back
+  T.rel(b:with{R = 3e-3}.R, 3e-3, 0, "R replaces R_mm")
+  T.rel(a:with{R_mm = 3}:with{R_mm = 4}.R, 4e-3, 1e-15, "R_mm replaces R_mm")
+end)
+
+test("unit sanity: warnings once per message, silent with flapdyn.quiet", function()
+  T.eq(warnings(function() drosophila():with{R = 13.2, name = "us-q"} end, true), "", "quiet")
+  local w = warnings(function()
+    for _ = 1, 3 do drosophila():with{R = 13.3, name = "us-once"} end
+  end)
+  local _, count = w:gsub("R = 13.3 m", "")
+  T.eq(count, 1, "once: " .. w)
+end)
