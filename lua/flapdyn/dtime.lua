@@ -143,8 +143,10 @@ local function weight(fname, name, x, n)
   return W
 end
 
-local function refine_arg(fname, r)
-  r = r or 4
+-- the DARE's default is 8 Newton steps per phase (standard, then Joseph
+-- form, each with a line search), the CARE's 4
+local function refine_arg(fname, r, default)
+  r = r or default or 4
   if math.type(r) ~= "integer" or r < 0 or r > 50 then
     error(("%s: refine is %s, expected an integer 0..50"):format(fname, show(r)), 3)
   end
@@ -172,7 +174,7 @@ function flapdyn.dlqr(a, b, spec)
   local _, m = B:size()
   local Q = weight("dlqr", "Q", spec.Q, n)
   local R = weight("dlqr", "R", spec.R, m)
-  local P, K, poles, res = call("dlqr", core._dare, A, B, Q, R, refine_arg("dlqr", spec.refine))
+  local P, K, poles, res = call("dlqr", core._dare, A, B, Q, R, refine_arg("dlqr", spec.refine, 8))
   return K, P, poles, res
 end
 function StateSpace.dlqr(sys, spec)
@@ -206,7 +208,7 @@ function StateSpace.lqe(sys, spec)
   local RN = weight("lqe", "RN", spec.RN, p)
   local Qd = G * QN * G:t()
   for i = 1, n do for j = i + 1, n do local v = 0.5 * (Qd[i][j] + Qd[j][i]); Qd[i][j] = v; Qd[j][i] = v end end
-  local refine = refine_arg("lqe", spec.refine)
+  local refine = refine_arg("lqe", spec.refine, sys.dt and 8 or 4)
   local P, K, poles, res
   if sys.dt then
     P, K, poles, res = call("lqe", core._dare, sys._A:t(), sys._C:t(), Qd, RN, refine)
@@ -330,7 +332,7 @@ sys:d2c([method] [, {prewarp = w0}]) -> continuous StateSpace
   prewarp) default to those the system was made with (else "zoh").  A pole
   on the negative real axis (z <= 0) has no zoh counterpart: an error.]=])
 doc(flapdyn.dlqr, "flapdyn.dlqr", [=[
-flapdyn.dlqr(sys, {Q =, R = [, refine = 4]}) or flapdyn.dlqr(A, B, {...}) -> K, P, poles, residual
+flapdyn.dlqr(sys, {Q =, R = [, refine = 8]}) or flapdyn.dlqr(A, B, {...}) -> K, P, poles, residual
   Discrete LQR: P solves the DARE A'PA - P - A'PB (R + B'PB)^-1 B'PA + Q = 0
   (stabilising solution: ordered QZ of the extended symplectic pencil
   [A 0 B; -Q I 0; 0 0 R] - z [I 0 0; 0 A' 0; 0 -B' 0], then up to `refine`

@@ -90,7 +90,7 @@ static int l_dare(lua_State *L) {
   size_t m = B->cols;
   const double *Q = optm(L, 3, "Q", n, n), *R = optm(L, 4, "R", m, m);
   if (!Q || !R) return luaL_error(L, "Q and R are required");
-  lua_Integer refine = luaL_optinteger(L, 5, 4);
+  lua_Integer refine = luaL_optinteger(L, 5, 8);
   luaL_argcheck(L, refine >= 0 && refine <= 50, 5, "refine steps out of range 0..50");
   lfd_matrix *P = lfd_newmatrix(L, n, n);
   int iP = lua_gettop(L);

@@ -40,12 +40,6 @@ static double norm1(size_t n, const double *a) {
   return best;
 }
 
-static double frob(size_t k, const double *x) {
-  double s = 0;
-  for (size_t i = 0; i < k; i++) s += x[i] * x[i];
-  return sqrt(s);
-}
-
 /* LU of the n x n a in place (ipiv n); 0, or the LAPACK info (> 0: singular;
    -1 also when LAPACK rejected an argument: entries that overflow) */
 static lapack_int lu(size_t n, double *a, lapack_int *ipiv) {
@@ -479,51 +473,333 @@ done:
   return st;
 }
 
-/* DARE residual for P: K = -S^-1 B'PA (out), Res (out), relative size.
-   Scratch: PA n*n, BPA m*n, S m*m (S^-1 on return), W n*n, ipiv m.
-   *ok = 0 if S = R + B'PB is singular. */
-static double dare_res(size_t n, size_t m, const double *A, const double *B, const double *Q,
-                       const double *R, const double *P, double *K, double *Res, double *PA,
-                       double *BPA, double *S, double *W, lapack_int *ipiv, int *ok) {
-  mmul(n, n, n, P, A, PA);
-  transpose(n, m, B, W); /* B' (m x n) in W */
-  mmul(m, n, n, W, PA, BPA);
-  mmul(n, n, m, P, B, Res); /* P B (n x m) in Res as scratch */
-  mmul(m, n, m, W, Res, S);
-  for (size_t i = 0; i < m * m; i++) S[i] += R[i];
-  *ok = inv(m, S, ipiv) == 0;
-  if (!*ok) return INFINITY;
-  mmul(m, m, n, S, BPA, K);
-  for (size_t i = 0; i < m * n; i++) K[i] = -K[i];
-  double nr = 0, nd = 0;
+/* The DARE residual of P in the user's coordinates, evaluated in long
+   double as the equation is stated:
+     Res = A'PA - P - (A'PB) S^-1 (B'PA) + Q,  S = R + B'PB
+   (S^-1 applied by a long double Cholesky factor), stored rounded to
+   double and symmetrised; K = -S^-1 B'PA rounded once.  Returns the
+   normwise backward error ||Res||_F / (||A'PA||_F + ||P||_F + ||G||_F +
+   ||Q||_F), G the middle term (0/0 = 0), or INFINITY (*ok = 0) if S is not
+   positive definite; *rj the same in the Joseph form (below), which steers
+   the Newton steps and the choice between pencil scalings.  Double evaluation would bury the residual under its
+   own rounding error when the terms cancel (large P, graded models).
+   wl: 2 n*n + 3 n*m + m*m long doubles. */
+static double dare_res_ld(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                          const double *R, const double *P, long double *wl, double *Res, double *ResJ,
+                          double *K, double *rj, int *ok) {
+  long double *PA = wl, *T1 = PA + n * n, *PB = T1 + n * n, *BPA = PB + n * m, *Y = BPA + n * m;
+  long double *S = Y + n * m;
+  for (size_t i = 0; i < n; i++) {
+    for (size_t j = 0; j < n; j++) {
+      long double s = 0;
+      for (size_t q = 0; q < n; q++) s += (long double)P[i * n + q] * A[q * n + j];
+      PA[i * n + j] = s;
+    }
+    for (size_t k = 0; k < m; k++) {
+      long double s = 0;
+      for (size_t q = 0; q < n; q++) s += (long double)P[i * n + q] * B[q * m + k];
+      PB[i * m + k] = s;
+    }
+  }
+  for (size_t k = 0; k < m; k++) {
+    for (size_t j = 0; j < n; j++) {
+      long double s = 0;
+      for (size_t q = 0; q < n; q++) s += (long double)B[q * m + k] * PA[q * n + j];
+      BPA[k * n + j] = s;
+    }
+    for (size_t l = 0; l < m; l++) {
+      long double s = R[k * m + l];
+      for (size_t q = 0; q < n; q++) s += (long double)B[q * m + k] * PB[q * m + l];
+      S[k * m + l] = s;
+    }
+  }
+  /* Cholesky S = L L' in place (lower), symmetrised first */
+  for (size_t k = 0; k < m; k++)
+    for (size_t l = 0; l < k; l++) S[k * m + l] = S[l * m + k] = 0.5L * (S[k * m + l] + S[l * m + k]);
+  *ok = 1;
+  for (size_t j = 0; j < m; j++) {
+    long double d = S[j * m + j];
+    for (size_t q = 0; q < j; q++) d -= S[j * m + q] * S[j * m + q];
+    if (!(d > 0)) {
+      *ok = 0;
+      return INFINITY;
+    }
+    S[j * m + j] = sqrtl(d);
+    for (size_t i = j + 1; i < m; i++) {
+      long double s = S[i * m + j];
+      for (size_t q = 0; q < j; q++) s -= S[i * m + q] * S[j * m + q];
+      S[i * m + j] = s / S[j * m + j];
+    }
+  }
+  /* Y = S^-1 BPA column by column */
+  for (size_t j = 0; j < n; j++) {
+    for (size_t k = 0; k < m; k++) {
+      long double s = BPA[k * n + j];
+      for (size_t q = 0; q < k; q++) s -= S[k * m + q] * Y[q * n + j];
+      Y[k * n + j] = s / S[k * m + k];
+    }
+    for (size_t k = m; k-- > 0;) {
+      long double s = Y[k * n + j];
+      for (size_t q = k + 1; q < m; q++) s -= S[q * m + k] * Y[q * n + j];
+      Y[k * n + j] = s / S[k * m + k];
+    }
+  }
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) {
-      double s = 0, g = 0, ga = 0;
-      for (size_t k = 0; k < n; k++) s += A[k * n + i] * PA[k * n + j];
-      for (size_t k = 0; k < m; k++) g += BPA[k * n + i] * K[k * n + j];
-      for (size_t k = 0; k < m; k++)
-        for (size_t l = 0; l < m; l++) ga += fabs(BPA[k * n + i]) * fabs(S[k * m + l]) * fabs(BPA[l * n + j]);
-      double r = s - P[i * n + j] + g + Q[i * n + j];
-      Res[i * n + j] = r;
+      long double s = 0;
+      for (size_t q = 0; q < n; q++) s += (long double)A[q * n + i] * PA[q * n + j];
+      T1[i * n + j] = s; /* A'PA */
+    }
+  long double n1 = 0, np = 0, ng = 0, nq = 0, nr = 0;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      long double g = 0;
+      for (size_t k = 0; k < m; k++) g += BPA[k * n + i] * Y[k * n + j];
+      long double r = T1[i * n + j] - P[i * n + j] - g + Q[i * n + j];
+      Res[i * n + j] = (double)r;
+      n1 += T1[i * n + j] * T1[i * n + j];
+      np += (long double)P[i * n + j] * P[i * n + j];
+      ng += g * g;
+      nq += (long double)Q[i * n + j] * Q[i * n + j];
       nr += r * r;
-      W[i * n + j] = ga + fabs(P[i * n + j]) + fabs(Q[i * n + j]);
     }
-  /* + |A'||P||A| */
+  long double den = sqrtl(n1) + sqrtl(np) + sqrtl(ng) + sqrtl(nq);
+  double rs = den > 0 ? (double)(sqrtl(nr) / den) : (double)sqrtl(nr);
+  /* the Joseph form Res = Ak'P Ak + K'RK - P + Q, Ak = A + BK, K = -Y: the
+     same matrix in exact arithmetic, stationary in K, and free of the
+     cancellation of A'PA against G when both are huge (|A| >> 1): its
+     terms are the size of P.  ResJ is Res in this form.  PA <- Ak,
+     T1 <- P Ak, PB <- R K (m x n in BPA's place: BPA is no longer used) */
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) {
-      double s = 0;
-      for (size_t k = 0; k < n; k++) {
-        double t = 0;
-        for (size_t l = 0; l < n; l++) t += fabs(P[k * n + l]) * fabs(A[l * n + j]);
-        s += fabs(A[k * n + i]) * t;
-      }
-      double d = W[i * n + j] + s;
-      nd += d * d;
+      long double s = A[i * n + j];
+      for (size_t k = 0; k < m; k++) s -= (long double)B[i * m + k] * Y[k * n + j];
+      PA[i * n + j] = s;
     }
-  /* symmetrise Res (rounding) */
   for (size_t i = 0; i < n; i++)
-    for (size_t j = i + 1; j < n; j++) Res[i * n + j] = Res[j * n + i] = 0.5 * (Res[i * n + j] + Res[j * n + i]);
-  return nd > 0 ? sqrt(nr / nd) : sqrt(nr);
+    for (size_t j = 0; j < n; j++) {
+      long double s = 0;
+      for (size_t q = 0; q < n; q++) s += (long double)P[i * n + q] * PA[q * n + j];
+      T1[i * n + j] = s;
+    }
+  for (size_t k = 0; k < m; k++)
+    for (size_t j = 0; j < n; j++) {
+      long double s = 0;
+      for (size_t l = 0; l < m; l++) s -= (long double)R[k * m + l] * Y[l * n + j];
+      BPA[k * n + j] = s; /* R K */
+    }
+  long double nj = 0, na = 0, nk = 0;
+  nr = 0;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      long double a = 0, k2 = 0;
+      for (size_t q = 0; q < n; q++) a += PA[q * n + i] * T1[q * n + j];
+      for (size_t k = 0; k < m; k++) k2 -= Y[k * n + i] * BPA[k * n + j];
+      long double r = a + k2 - P[i * n + j] + Q[i * n + j];
+      ResJ[i * n + j] = (double)r;
+      na += a * a;
+      nk += k2 * k2;
+      nr += r * r;
+    }
+  nj = sqrtl(na) + sqrtl(nk) + sqrtl(np) + sqrtl(nq);
+  *rj = nj > 0 ? (double)(sqrtl(nr) / nj) : (double)sqrtl(nr);
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = i + 1; j < n; j++) {
+      Res[i * n + j] = Res[j * n + i] = 0.5 * (Res[i * n + j] + Res[j * n + i]);
+      ResJ[i * n + j] = ResJ[j * n + i] = 0.5 * (ResJ[i * n + j] + ResJ[j * n + i]);
+    }
+  for (size_t i = 0; i < m * n; i++) K[i] = -(double)Y[i];
+  return rs;
+}
+
+/* The Stein equation Ab' X Ab - X + C = 0 of a small order (n <= 16) by
+   its Kronecker form, (Ab' (x) Ab' - I) vec X = -vec C, LU with partial
+   pivoting (dgesv): backward stable in the n^2 unknowns, where the Cayley
+   transform of flapdyn_dlyap loses accuracy on strongly non-normal closed
+   loops (graded models).  0, or the LAPACK info (singular). */
+#define DARE_KRON_MAXN 16
+static lapack_int stein_kron(size_t n, const double *Ab, const double *C, double *X, double *M,
+                             lapack_int *ipiv) {
+  size_t N = n * n;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++)
+      for (size_t k = 0; k < n; k++)
+        for (size_t l = 0; l < n; l++)
+          M[(i * n + j) * N + k * n + l] = Ab[k * n + i] * Ab[l * n + j] - (i == k && j == l);
+  for (size_t i = 0; i < N; i++) X[i] = -C[i];
+  return LAPACKE_dgesv(LAPACK_ROW_MAJOR, (lapack_int)N, 1, M, (lapack_int)N, ipiv, X, 1);
+}
+
+/* DARE work space: the residual's long doubles, the current iterate (P,
+   K, its residuals in both forms and their sizes) and the Newton arrays */
+typedef struct dare_ws {
+  size_t n, m;
+  const double *A, *B, *Q, *R;
+  long double *wl;
+  double *P, *K, *Res, *ResJ, rs, rj;
+  double *Ak, *Pn, *Kn, *Rn, *RnJ, *t, *D;
+  double *M;        /* n^4 (Kronecker Stein form) when n <= DARE_KRON_MAXN, else NULL */
+  lapack_int *ipiv; /* n^2 */
+} dare_ws;
+
+/* the residuals of w->P (and K); 0 if S = R + B'PB is not positive definite */
+static int dare_eval(dare_ws *w) {
+  int ok = 1;
+  w->rs = dare_res_ld(w->n, w->m, w->A, w->B, w->Q, w->R, w->P, w->wl, w->Res, w->ResJ, w->K, &w->rj, &ok);
+  return ok && isfinite(w->rs) && isfinite(w->rj);
+}
+
+/* Pn = P + t D, its residuals into Rn, RnJ, Kn; 0 if S is not positive definite */
+static int dare_try(dare_ws *w, double t, double *rs, double *rj) {
+  size_t n = w->n, nn = n * n;
+  for (size_t i = 0; i < nn; i++) w->Pn[i] = w->P[i] + t * w->D[i];
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = i + 1; j < n; j++)
+      w->Pn[i * n + j] = w->Pn[j * n + i] = 0.5 * (w->Pn[i * n + j] + w->Pn[j * n + i]);
+  int ok = 1;
+  *rs = dare_res_ld(n, w->m, w->A, w->B, w->Q, w->R, w->Pn, w->wl, w->Rn, w->RnJ, w->Kn, rj, &ok);
+  return ok && isfinite(*rs) && isfinite(*rj);
+}
+
+/* Up to `steps` Newton (Hewer) steps as defect correction on the original
+   equation: (A + BK)' D (A + BK) - D + Res(P) = 0, then P += t D with a
+   line search: t = 1 when it halves the residual, else the best of t in
+   {1, 1.5, 0.75, 0.5, 0.25, 0.125, 1/16} (ill-conditioned equations, where
+   the full step overshoots; cf. Benner & Byers 1998 for the CARE).  A step
+   is kept only if it reduces the residual that steers: joseph = 0 the
+   standard form (what is reported), joseph = 1 the Joseph form, whose
+   evaluation error is the size of P rather than of A'PA (it corrects P
+   where the standard form is already at its rounding level); a Joseph step
+   also only if the standard backward error stays below max(rs_cap, its
+   current value). */
+static void dare_newton(dare_ws *w, int steps, int joseph, double rs_cap) {
+  static const double ts[] = {1, 1.5, 0.75, 0.5, 0.25, 0.125, 0.0625};
+  size_t n = w->n, m = w->m, nn = n * n;
+  for (int it = 0; it < steps; it++) {
+    /* in the coordinates that balance Ak = A + BK (graded closed loops):
+       Ak = T Ab T^-1, Ab' X Ab - X + T Res T = 0, D = T^-1 X T^-1 */
+    const double *Res = joseph ? w->ResJ : w->Res;
+    mmul(n, m, n, w->B, w->K, w->Ak);
+    for (size_t i = 0; i < nn; i++) w->Ak[i] += w->A[i];
+    balance_scale(n, w->Ak, w->Pn, w->t);
+    for (size_t i = 0; i < n; i++)
+      for (size_t j = 0; j < n; j++) {
+        w->Ak[i * n + j] *= w->t[j] / w->t[i];
+        w->Rn[i * n + j] = Res[i * n + j] * w->t[i] * w->t[j];
+      }
+    flapdyn_err e2;
+    if (w->M ? stein_kron(n, w->Ak, w->Rn, w->D, w->M, w->ipiv) != 0
+             : flapdyn_dlyap(n, w->Ak, w->Rn, w->D, &e2) != FLAPDYN_OK)
+      break;
+    for (size_t i = 0; i < nn; i++) w->D[i] /= w->t[i / n] * w->t[i % n];
+    double cur = joseph ? w->rj : w->rs, bt = 0, bv = cur, rs, rj;
+    size_t last = 0;
+    for (size_t k = 0; k < sizeof ts / sizeof ts[0]; k++) {
+      last = k + 1;
+      if (!dare_try(w, ts[k], &rs, &rj)) continue;
+      double v = joseph ? rj : rs;
+      if (joseph && !(rs <= fmax(rs_cap, w->rs))) continue;
+      if (v < bv) bv = v, bt = ts[k];
+      if (k == 0 && v <= 0.5 * cur) break;
+    }
+    if (bt == 0) break;
+    if (ts[last - 1] != bt && !dare_try(w, bt, &rs, &rj)) break;
+    memcpy(w->P, w->Pn, sizeof(double) * nn);
+    memcpy(w->Res, w->Rn, sizeof(double) * nn);
+    memcpy(w->ResJ, w->RnJ, sizeof(double) * nn);
+    memcpy(w->K, w->Kn, sizeof(double) * m * n);
+    w->rs = rs, w->rj = rj;
+  }
+}
+
+/* spectral radius of A + B K (wr, wi: the eigenvalues, sorted); -1 if the
+   eigenvalue routine fails */
+static double dare_rho(size_t n, size_t m, const double *A, const double *B, const double *K,
+                       double *Ak, double *wr, double *wi) {
+  mmul(n, m, n, B, K, Ak);
+  for (size_t i = 0; i < n * n; i++) Ak[i] += A[i];
+  flapdyn_err e2;
+  if (flapdyn_eig(n, Ak, wr, wi, NULL, NULL, &e2) != FLAPDYN_OK) return -1;
+  double rmax = 0;
+  for (size_t i = 0; i < n; i++) rmax = fmax(rmax, hypot(wr[i], wi[i]));
+  return rmax;
+}
+
+/* The extended symplectic pencil of (A, B, Q / beta, R / beta), scaled by
+   the diagonal D (powers of 2, exact): H <- D H D^-1, J <- D J D^-1, and
+   its solution X = U21 U11^-1 mapped back to P = beta T^-1 X T^-1.
+   scaling 0: dgebal on |H| + |J| without the diagonal gives d; the states
+   get its symplectic part, D = diag(1/t, t, d_inputs) with t_i =
+   2^-round((log2 d_{n+i} - log2 d_i) / 2) (Benner 1997; scipy's
+   solve_discrete_are balances so); scaling 1: t = D of dgebal on A, states
+   only; scaling 2: none.  beta = 4^round(log4 sqrt(||Q~|| / (||B~||^2 /
+   ||R||))) in the scaled coordinates.  Hx, Jx, Ws: N3 x N3, t: n, dsc: N3. */
+static int dare_pencil(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                       const double *R, int scaling, double *Hx, double *Jx, double *Ws, double *t,
+                       double *dsc, double *P, flapdyn_err *err) {
+  size_t N2 = 2 * n, N3 = N2 + m;
+  memset(Hx, 0, sizeof(double) * N3 * N3);
+  memset(Jx, 0, sizeof(double) * N3 * N3);
+  for (size_t i = 0; i < n; i++) {
+    for (size_t j = 0; j < n; j++) {
+      Hx[i * N3 + j] = A[i * n + j];
+      Hx[(n + i) * N3 + j] = -Q[i * n + j];
+      Jx[(n + i) * N3 + n + j] = A[j * n + i];
+    }
+    Hx[(n + i) * N3 + n + i] = 1;
+    Jx[i * N3 + i] = 1;
+    for (size_t k = 0; k < m; k++) {
+      Hx[i * N3 + N2 + k] = B[i * m + k];
+      Jx[(N2 + k) * N3 + n + i] = -B[i * m + k];
+    }
+  }
+  for (size_t k = 0; k < m; k++)
+    for (size_t l = 0; l < m; l++) Hx[(N2 + k) * N3 + N2 + l] = R[k * m + l];
+  for (size_t i = 0; i < N3; i++) dsc[i] = 1;
+  if (scaling == 0) {
+    for (size_t i = 0; i < N3; i++)
+      for (size_t j = 0; j < N3; j++) Ws[i * N3 + j] = i == j ? 0 : fabs(Hx[i * N3 + j]) + fabs(Jx[i * N3 + j]);
+    lapack_int ilo, ihi;
+    if (LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', (lapack_int)N3, Ws, (lapack_int)N3, &ilo, &ihi, dsc) != 0)
+      for (size_t i = 0; i < N3; i++) dsc[i] = 1;
+    for (size_t i = 0; i < N3; i++)
+      if (!(dsc[i] > 0) || !isfinite(dsc[i])) dsc[i] = 1;
+    for (size_t i = 0; i < n; i++) t[i] = ldexp(1.0, -(int)lround(0.5 * (log2(dsc[n + i]) - log2(dsc[i]))));
+  } else if (scaling == 1) {
+    balance_scale(n, A, Ws, t); /* x = t x~, A~ = T^-1 A T balanced */
+  } else {
+    for (size_t i = 0; i < n; i++) t[i] = 1;
+  }
+  /* D = diag(1/t, t, d_inputs): A~ = T^-1 A T, P = T^-1 X T^-1 */
+  for (size_t i = 0; i < n; i++) {
+    dsc[i] = 1 / t[i];
+    dsc[n + i] = t[i];
+  }
+  for (size_t k = 0; k < m; k++) dsc[N2 + k] = scaling == 0 ? 1 / dsc[N2 + k] : 1;
+  for (size_t i = 0; i < N3; i++)
+    for (size_t j = 0; j < N3; j++) {
+      Hx[i * N3 + j] *= dsc[i] / dsc[j];
+      Jx[i * N3 + j] *= dsc[i] / dsc[j];
+    }
+  /* beta from the scaled blocks: Q~ = Hx rows n.., cols ..n; B~ cols 2n.. */
+  double beta = 1.0, nB = 0, nQ = 0, nR = 0;
+  for (size_t i = 0; i < n; i++) {
+    for (size_t k = 0; k < m; k++) nB += Hx[i * N3 + N2 + k] * Hx[i * N3 + N2 + k];
+    for (size_t j = 0; j < n; j++) nQ += Hx[(n + i) * N3 + j] * Hx[(n + i) * N3 + j];
+  }
+  for (size_t k = 0; k < m; k++)
+    for (size_t l = 0; l < m; l++) nR += Hx[(N2 + k) * N3 + N2 + l] * Hx[(N2 + k) * N3 + N2 + l];
+  nQ = sqrt(nQ), nR = sqrt(nR);
+  if (nB > 0 && nQ > 0 && nR > 0) beta = ldexp(1.0, 2 * (int)lround(0.125 * (log2(nQ) - log2(nB / nR))));
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) Hx[(n + i) * N3 + j] /= beta;
+  for (size_t k = 0; k < m; k++)
+    for (size_t l = 0; l < m; l++) Hx[(N2 + k) * N3 + N2 + l] /= beta;
+  int st = flapdyn_riccati_subspace(n, m, Hx, Jx, 1, Ws, err);
+  if (st) return st;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) P[i * n + j] = Ws[i * n + j] * beta / (t[i] * t[j]);
+  return FLAPDYN_OK;
 }
 
 int flapdyn_dare(size_t n, size_t m, const double *A, const double *B, const double *Q,
@@ -534,112 +810,87 @@ int flapdyn_dare(size_t n, size_t m, const double *A, const double *B, const dou
                         FLAPDYN_DTIME_MAXN);
   int st = flapdyn_riccati_check(n, m, A, B, Q, R, err);
   if (st) return st;
-  size_t N2 = 2 * n, N3 = N2 + m, nn = n * n;
-  size_t nm = n * (n + m); /* Res and W also hold n x m and m x n scratch */
-  size_t need = 2 * N3 * N3 + 2 * m * m + 3 * nn + 3 * nm + 2 * m * n;
+  size_t N3 = 2 * n + m, nn = n * n;
+  size_t need = 3 * N3 * N3 + N3 + 2 * n + 9 * nn + 2 * m * n;
   double *w = malloc(sizeof(double) * need);
-  lapack_int *ipiv = malloc(sizeof(lapack_int) * (m > n ? m : n));
-  if (!w || !ipiv) {
+  long double *wl = malloc(sizeof(long double) * (2 * nn + 3 * n * m + m * m));
+  int kron = n <= DARE_KRON_MAXN;
+  double *M = kron ? malloc(sizeof(double) * nn * nn) : NULL;
+  lapack_int *kp = kron ? malloc(sizeof(lapack_int) * nn) : NULL;
+  if (!w || !wl || (kron && (!M || !kp))) {
     free(w);
-    free(ipiv);
+    free(wl);
+    free(M);
+    free(kp);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
   }
-  double *Hx = w, *Jx = Hx + N3 * N3, *Rc = Jx + N3 * N3, *X = Rc + m * m, *Res = X + nn;
-  double *PA = Res + nm, *W = PA + nn, *Ak = W + nm, *Pn = Ak + nm, *BPA = Pn + nn, *Kn = BPA + m * n;
-  double *S = Kn + m * n;
-  memcpy(Rc, R, sizeof(double) * m * m);
-  if (LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'L', (lapack_int)m, Rc, (lapack_int)m) != 0) {
+  double *Hx = w, *Jx = Hx + N3 * N3, *Ws = Jx + N3 * N3, *dsc = Ws + N3 * N3, *t = dsc + N3;
+  double *Pt = t + n, *Kt = Pt + nn, *Z = Kt + m * n;
+  dare_ws ws = {n, m, A, B, Q, R, wl, Pt, Kt, Z, Z + nn, 0, 0,
+                Z + 2 * nn, Z + 3 * nn, Z + 4 * nn, Z + 4 * nn + m * n, Z + 5 * nn + m * n,
+                Z + 6 * nn + m * n, Z + 6 * nn + m * n + n, M, kp};
+  /* R positive definite (the pencil's solution needs it) */
+  memcpy(Ws, R, sizeof(double) * m * m);
+  if (LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'L', (lapack_int)m, Ws, (lapack_int)m) != 0) {
     st = flapdyn_fail(err, FLAPDYN_EINVAL, "R is not positive definite, expected a symmetric positive definite R");
     goto done;
   }
-  /* the states balanced first: x = D x~ with D from dgebal on A (powers of
-     2, exact), A~ = D^-1 A D, B~ = D^-1 B, Q~ = D Q D, P = D^-1 P~ D^-1 (as
-     CARE's symplectic scaling; graded and mixed-unit models need it).  Hx
-     holds D (n) until it is filled, Jx the scratch of dgebal. */
-  double *dsc = malloc(sizeof(double) * n);
-  if (!dsc) {
-    st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
-    goto done;
-  }
-  balance_scale(n, A, Jx, dsc);
-  /* (Q~, R) / beta, beta = 4^round(log4 sqrt(||Q~|| / (||B~||^2 / ||R||))): P~/beta */
-  double beta = 1.0;
-  {
-    double nB = 0, nQ = 0, nR = frob(m * m, R);
-    for (size_t i = 0; i < n; i++) {
-      for (size_t k = 0; k < m; k++) nB += (B[i * m + k] / dsc[i]) * (B[i * m + k] / dsc[i]);
-      for (size_t j = 0; j < n; j++) {
-        double q = Q[i * n + j] * dsc[i] * dsc[j];
-        nQ += q * q;
+  /* Each scaling of the pencil in turn (see dare_pencil), each solution
+     refined by Newton steps with the residual in long double; the first
+     stabilising one with a backward error of at most 1e3 n eps is taken,
+     else the stabilising one with the smallest. */
+  const double target = 1e3 * (double)n * DBL_EPSILON;
+  double best = INFINITY;
+  int have = 0;
+  flapdyn_err e0;
+  int st0 = FLAPDYN_ENOCONV;
+  e0.msg[0] = 0;
+  for (int sc = 0; sc < 3 && !(have && best <= target); sc++) {
+    flapdyn_err e1;
+    int s1 = dare_pencil(n, m, A, B, Q, R, sc, Hx, Jx, Ws, t, dsc, Pt, &e1);
+    if (s1) {
+      if (sc == 0) st0 = s1, e0 = e1;
+      if (s1 == FLAPDYN_ENOMEM) {
+        st = flapdyn_fail(err, s1, "%s", e1.msg);
+        goto done;
       }
+      continue;
     }
-    nQ = sqrt(nQ);
-    double nG = nB / nR;
-    if (nG > 0 && nQ > 0) beta = ldexp(1.0, 2 * (int)lround(0.125 * (log2(nQ) - log2(nG))));
+    if (!dare_eval(&ws)) continue;
+    dare_newton(&ws, refine, 0, 0);
+    dare_newton(&ws, refine, 1, target);
+    double r = ws.rs;
+    double rho = dare_rho(n, m, A, B, Kt, ws.Ak, wr, wi);
+    if (!(rho >= 0 && rho < 1)) {
+      if (sc == 0 && st0 == FLAPDYN_ENOCONV && !e0.msg[0])
+        flapdyn_fail(&e0, FLAPDYN_ENOCONV,
+                     "no stabilising Riccati solution found (closed-loop eigenvalue of modulus %g, "
+                     "relative residual %.3g): (A, B) may not be stabilisable or (A, Q) not detectable",
+                     rho, r);
+      continue;
+    }
+    if (!have || r < best) {
+      memcpy(P, Pt, sizeof(double) * nn);
+      memcpy(K, Kt, sizeof(double) * m * n);
+      best = r;
+      *resid = r;
+      have = 1;
+    }
   }
-  memset(Hx, 0, sizeof(double) * 2 * N3 * N3);
-  for (size_t i = 0; i < n; i++) {
-    for (size_t j = 0; j < n; j++) {
-      Hx[i * N3 + j] = A[i * n + j] * dsc[j] / dsc[i];
-      Hx[(n + i) * N3 + j] = -Q[i * n + j] * dsc[i] * dsc[j] / beta;
-      Jx[(n + i) * N3 + n + j] = A[j * n + i] * dsc[i] / dsc[j];
-    }
-    Hx[(n + i) * N3 + n + i] = 1;
-    Jx[i * N3 + i] = 1;
-    for (size_t k = 0; k < m; k++) {
-      Hx[i * N3 + N2 + k] = B[i * m + k] / dsc[i];
-      Jx[(N2 + k) * N3 + n + i] = -B[i * m + k] / dsc[i];
-    }
-  }
-  for (size_t k = 0; k < m; k++)
-    for (size_t l = 0; l < m; l++) Hx[(N2 + k) * N3 + N2 + l] = R[k * m + l] / beta;
-  st = flapdyn_riccati_subspace(n, m, Hx, Jx, 1, X, err);
-  if (st) {
-    free(dsc);
+  if (!have) {
+    st = flapdyn_fail(err, st0, "%s", e0.msg[0] ? e0.msg : "no stabilising Riccati solution found");
     goto done;
   }
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) P[i * n + j] = X[i * n + j] * beta / (dsc[i] * dsc[j]);
-  free(dsc);
-  int ok = 1;
-  double res = dare_res(n, m, A, B, Q, R, P, K, Res, PA, BPA, S, W, ipiv, &ok);
-  if (!ok) {
-    st = flapdyn_fail(err, FLAPDYN_ENOCONV, "no stabilising Riccati solution: R + B'PB is singular");
-    goto done;
-  }
-  for (int it = 0; it < refine && res > 4 * DBL_EPSILON; it++) {
-    /* Ak = A + B K; Ak' dP Ak - dP + Res = 0 */
-    mmul(n, m, n, B, K, Ak);
-    for (size_t i = 0; i < nn; i++) Ak[i] += A[i];
-    flapdyn_err e2;
-    if (flapdyn_dlyap(n, Ak, Res, Pn, &e2) != FLAPDYN_OK) break;
-    for (size_t i = 0; i < nn; i++) Pn[i] += P[i];
-    double r2 = dare_res(n, m, A, B, Q, R, Pn, Kn, Ak, PA, BPA, S, W, ipiv, &ok);
-    if (!ok || !(r2 < res)) break;
-    memcpy(P, Pn, sizeof(double) * nn);
-    memcpy(Res, Ak, sizeof(double) * nn);
-    memcpy(K, Kn, sizeof(double) * m * n);
-    res = r2;
-  }
-  *resid = res;
-  mmul(n, m, n, B, K, Ak);
-  for (size_t i = 0; i < nn; i++) Ak[i] += A[i];
-  st = flapdyn_eig(n, Ak, wr, wi, NULL, NULL, err);
-  if (st) goto done;
-  double rmax = 0;
-  for (size_t i = 0; i < n; i++) rmax = fmax(rmax, hypot(wr[i], wi[i]));
-  if (!(rmax < 1))
-    st = flapdyn_fail(err, FLAPDYN_ENOCONV,
-                      "no stabilising Riccati solution found (closed-loop eigenvalue of modulus %g, "
-                      "relative residual %.3g): (A, B) may not be stabilisable or (A, Q) not "
-                      "detectable", rmax, res);
-  else if (!(res <= FLAPDYN_DARE_RESID_TOL))
+  (void)dare_rho(n, m, A, B, K, ws.Ak, wr, wi);
+  if (!(*resid <= FLAPDYN_DARE_RESID_TOL))
     st = flapdyn_fail(err, FLAPDYN_ENOCONV,
                       "Riccati solution inaccurate: relative residual %.3g, expected <= %g (the "
-                      "problem is too ill-conditioned)", res, FLAPDYN_DARE_RESID_TOL);
+                      "problem is too ill-conditioned)", *resid, FLAPDYN_DARE_RESID_TOL);
 done:
   free(w);
-  free(ipiv);
+  free(wl);
+  free(M);
+  free(kp);
   return st;
 }
 

@@ -71,14 +71,21 @@ int flapdyn_dlyap(size_t n, const double *A, const double *C, double *X, flapdyn
    subspace inside the unit circle of the extended symplectic pencil
      [A 0 B; -Q I 0; 0 0 R] - z [I 0 0; 0 A' 0; 0 -B' 0]
    (as scipy.linalg.solve_discrete_are), by flapdyn_riccati_subspace (QR
-   compression, ordered QZ, dgesvx), with (Q, R) scaled by a power of 4 as
-   flapdyn_care; then up to `refine` Newton (Hewer) steps, each a Stein
-   equation (A + BK)' dP (A + BK) - dP + Res(P) = 0, kept while the residual
-   falls.  *resid = ||Res||_F / || |Q| + |P| + |A'||P||A| + |A'PB| |S^-1|
-   |B'PA| ||_F, S = R + B'PB.  Outputs P (n x n), K (m x n), wr/wi (closed-
-   loop eigenvalues, sorted), *resid.  Errors: EINVAL (Q not symmetric, R not
-   symmetric positive definite), ENOCONV (no stabilising solution, or *resid
-   > FLAPDYN_DARE_RESID_TOL: outputs still filled in). */
+   compression, ordered QZ, dgesvx), the pencil scaled by powers of 2 and
+   (Q, R) by a power of 4; three scalings in turn (the symplectic part of
+   dgebal on |H| + |J|, as scipy; dgebal on A; none) until one gives a
+   stabilising P with a backward error <= 1e3 n eps, else the best.  Each P
+   is refined by up to `refine` Newton (Hewer) steps on the residual in the
+   standard form and then up to `refine` on the Joseph form (Ak'PAk + K'RK
+   - P + Q, accurate where A'PA and the middle term cancel), each a Stein
+   equation (A + BK)' D (A + BK) - D + Res(P) = 0 (Kronecker form for n <=
+   16, else flapdyn_dlyap, in coordinates balancing A + BK) with a line
+   search, kept while the residual falls; residuals in long double.
+   *resid = ||Res||_F / (||A'PA|| + ||P|| + ||G|| + ||Q||), the normwise
+   backward error (G the middle term).  Outputs P (n x n), K (m x n),
+   wr/wi (closed-loop eigenvalues, sorted), *resid.  Errors: EINVAL (Q not
+   symmetric, R not symmetric positive definite), ENOCONV (no stabilising
+   solution, or *resid > FLAPDYN_DARE_RESID_TOL: outputs still filled in). */
 int flapdyn_dare(size_t n, size_t m, const double *A, const double *B, const double *Q,
                  const double *R, int refine, double *P, double *K, double *wr, double *wi,
                  double *resid, flapdyn_err *err);

@@ -544,44 +544,49 @@ def chk_gram(case, fd, ref, c, refname):
         c.cmp(k, np.linalg.norm(W - Wr), 1e2 * n * EPS * kappa * nw, nw)
 
 
-def dare_residual(Ad, Bd, P):
-    """||A'PA - P - A'PB (I + B'PB)^-1 B'PA + I|| (long double) over the sum
-    of the terms' norms (Q = I, R = I)."""
-    A, B, X = R.ld(Ad), R.ld(Bd), R.ld(P)
-    n, m = Ad.shape[0], Bd.shape[1]
-    S = np.eye(m, dtype=A.dtype) + B.T @ X @ B
-    G = (A.T @ X @ B) @ np.linalg.inv(S.astype(float)).astype(A.dtype) @ (B.T @ X @ A)
-    T1 = A.T @ X @ A
-    res = T1 - X - G + np.eye(n, dtype=A.dtype)
-    f = lambda M: float(np.sqrt(np.sum(np.asarray(M, dtype=A.dtype) ** 2)))
-    return f(res), f(T1) + f(X) + f(G) + math.sqrt(n)
-
-
 def chk_dlqr(case, fd, ref, c, refname):
-    """dlqr{} (Q = I, R = I) of the zoh discretisation: flapdyn's DARE
-    backward error (long double) <= 1e3 n eps, closed loop inside the unit
-    circle; P against scipy's solve_discrete_are where scipy's own backward
-    error is as small (relative 1e-6: scipy's DARE is not refined)."""
+    """dlqr{} (Q = I, R = I) of the zoh discretisation.  The reference is
+    scipy's solve_discrete_are refined by Newton steps on flapdyn's own Ad,
+    Bd (the same equation; residuals in long double, or mpmath when S = R +
+    B'PB is ill-conditioned).  Backward error <= 1e3 n eps, closed loop
+    inside the unit circle; P within the a-posteriori first-order bound
+    4 (||Res(P)|| + ||Res(P_ref)||) / sep(Acl) + 1e2 n eps ||P_ref||, sep the
+    smallest singular value of the Stein operator E -> Acl' E Acl - E, and
+    K within ||S^-1 B'|| ||A|| tolP + ||S^-1 B'A|| ||B|| tolP + 1e2 n eps ||K||
+    (first order in dP)."""
     n = case["n"]
+    tres = 1e3 * n * EPS
+    rr = None
+    if not fd_error(fd):
+        Ad, Bd = mat(fd["Ad"]), mat(fd["Bd"])
+        I, Im = np.eye(n), np.eye(Bd.shape[1])
+    if "P" in ref and not fd_error(fd):
+        try:
+            rr = R.dare_ref(Ad, Bd, I, Im, mat(ref["P"]))
+        except Exception:
+            rr = None
     if fd_error(fd):
-        if ref.get("rho", 2) < 1 - 1e-8:
-            c.bad("flapdyn raised (%s), scipy found a stabilising solution" % fd["error"][:160])
+        if ref.get("rho", 2) < 1 - 1e-8 and ref.get("res", 1) <= tres:
+            c.bad("flapdyn raised (%s), scipy found a stabilising solution (backward error %.2g)"
+                  % (fd["error"][:160], ref["res"]))
         else:
             c.illposed = True
         return
-    Ad, Bd = mat(fd["Ad"]), mat(fd["Bd"])
-    P = mat(fd["P"])
-    r, s = dare_residual(Ad, Bd, P)
-    c.cmp("DARE backward error (long double)", r, 1e3 * n * EPS * s, s)
-    K = mat(fd["K"])
+    P, K = mat(fd["P"]), mat(fd["K"])
+    _, r, s = R.dare_residual(Ad, Bd, I, Im, P)
+    c.cmp("DARE backward error (long double)", r, tres * s, s)
     rho = float(np.max(np.abs(np.linalg.eigvals(Ad + Bd @ K))))
     if not rho < 1:
         c.bad("closed loop |z|max = %.17g, expected < 1" % rho)
-    Pr = mat(ref["P"])
-    rr, sr = dare_residual(Ad, Bd, Pr)
-    if rr <= 1e3 * n * EPS * sr:
-        npr = np.linalg.norm(Pr)
-        c.cmp("P vs scipy", np.linalg.norm(P - Pr), 1e-6 * npr, npr)
+    if rr is None or not (rr["rho"] < 1 and rr["res"] <= tres):
+        return
+    Pr, Kr = mat(rr["P"]), mat(rr["K"])
+    npr, nk = np.linalg.norm(Pr), np.linalg.norm(Kr)
+    tolP = 4 * (r + rr["resabs"]) / rr["sep"] + 1e2 * n * EPS * npr
+    c.cmp("P vs refined scipy", np.linalg.norm(P - Pr), tolP, max(npr, 1e-300))
+    tolK = (rr["SiBt"] * np.linalg.norm(Ad, 2) + rr["BPA"] * np.linalg.norm(Bd, 2)) * tolP \
+        + 1e2 * n * EPS * nk
+    c.cmp("K vs refined scipy", np.linalg.norm(K - Kr), tolK, max(nk, 1e-300))
 
 
 def chk_freq(case, fd, ref, c, refname):
@@ -699,7 +704,7 @@ def main(argv):
                         if isinstance(oc[name], dict) and "error" in oc[name]:
                             continue
                         ref = octave_ref(case, name, oc, sc)
-                    if ref is None or (isinstance(ref, dict) and "error" in ref and name not in ("lqr", "place")):
+                    if ref is None or (isinstance(ref, dict) and "error" in ref and name not in ("lqr", "place", "dlqr")):
                         continue
                     if f is None:
                         c.bad("no flapdyn result")

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Cross-validation corpus generator (seeded, deterministic).
 
-    gen.py OUT.json [--n N] [--seed S] [--only ID,ID,...]
+    gen.py OUT.json [--n N] [--seed S] [--only ID,ID,...|ROUTINE,...]
 
 Writes N generated systems (default 1050) as JSON: every case has an id, a
 family, A (n x n, n in 1..12), usually B (n x m), and the inputs of each
@@ -322,7 +322,7 @@ def gen_case(seed, cid, fam, exact=None):
 
 def main(argv):
     out = argv[1]
-    total, seed, only = 1050, 1, None
+    total, seed, only, routines = 1050, 1, None, None
     i = 2
     while i < len(argv):
         if argv[i] == "--n":
@@ -330,7 +330,13 @@ def main(argv):
         elif argv[i] == "--seed":
             seed = int(argv[i + 1]); i += 2
         elif argv[i] == "--only":
-            only = {int(x) for x in argv[i + 1].split(",")}; i += 2
+            # case ids, or routine names (every case, only those tasks)
+            for x in argv[i + 1].split(","):
+                if x.strip().isdigit():
+                    only = (only or set()) | {int(x)}
+                elif x.strip():
+                    routines = (routines or set()) | {x.strip()}
+            i += 2
         else:
             raise SystemExit("gen.py: unknown argument %s" % argv[i])
     weights = np.array([w for _, w in FAMILIES], float)
@@ -341,7 +347,10 @@ def main(argv):
         for k in range(c):
             if only is None or cid in only:
                 ex = c - 1 - k if fam == "hover" and c - 1 - k < len(EXACT) else None
-                cases.append(gen_case(seed, cid, fam, None if ex is None else len(EXACT) - 1 - ex))
+                cs = gen_case(seed, cid, fam, None if ex is None else len(EXACT) - 1 - ex)
+                if routines is not None:
+                    cs["tasks"] = {k: v for k, v in cs["tasks"].items() if k in routines}
+                cases.append(cs)
             cid += 1
     with open(out + ".tmp", "w") as f:
         json.dump({"seed": seed, "total": total, "cases": cases}, f)

@@ -92,6 +92,90 @@ def care_residual(A, B, Q, R, P):
     return Rs, f(Rs), f(T1) + f(T2) + f(T3) + f(Ql)
 
 
+def dare_residual(A, B, Q, R, P):
+    """Res = A'PA - P - (A'PB) S^-1 (B'PA) + Q, S = R + B'PB, evaluated in
+    long double (S^-1 by a long double Cholesky factor), or with mpmath at
+    40 digits when S is ill-conditioned (cond > 1e6: long double's S^-1
+    would err by cond(S) 1e-19 relative).  Returns (Res as double, ||Res||_F,
+    ||A'PA|| + ||P|| + ||G|| + ||Q||)."""
+    n, m = A.shape[0], B.shape[1]
+    S0 = R + B.T @ P @ B
+    if not np.all(np.isfinite(S0)) or np.linalg.cond(S0) > 1e6:
+        import mpmath as mp
+        mp.mp.dps = 40
+        Am, Bm, Qm, Rm, Pm = (mp.matrix(np.asarray(X, float).tolist()) for X in (A, B, Q, R, P))
+        PA, PB = Pm * Am, Pm * Bm
+        S = Rm + Bm.T * PB
+        V = Bm.T * PA
+        try:
+            Y = mp.inverse(S) * V
+        except ZeroDivisionError:
+            return np.full((n, n), np.inf), math.inf, 1.0
+        T1, G = Am.T * PA, V.T * Y
+        Rs = T1 - Pm - G + Qm
+        f = lambda X: float(mp.mnorm(X, "f"))
+        out = np.array([[float(Rs[i, j]) for j in range(n)] for i in range(n)])
+        return out, f(Rs), f(T1) + f(Pm) + f(G) + f(Qm)
+    Al, Bl, Ql, Rl, Pl = ld(A), ld(B), ld(Q), ld(R), ld(P)
+    PA = Pl @ Al
+    S = Rl + Bl.T @ Pl @ Bl
+    V = Bl.T @ PA
+    L = np.zeros((m, m), dtype=np.longdouble)
+    for j in range(m):
+        d = S[j, j] - np.sum(L[j, :j] ** 2)
+        if not d > 0:
+            return np.full((n, n), np.inf), math.inf, 1.0
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, m):
+            L[i, j] = (S[i, j] - np.sum(L[i, :j] * L[j, :j])) / L[j, j]
+    Z = np.zeros_like(V)
+    for k in range(m):
+        Z[k] = (V[k] - L[k, :k] @ Z[:k]) / L[k, k]
+    Y = np.zeros_like(V)
+    for k in reversed(range(m)):
+        Y[k] = (Z[k] - L[k + 1:, k] @ Y[k + 1:]) / L[k, k]
+    T1, G = Al.T @ PA, V.T @ Y
+    Rs = T1 - Pl - G + Ql
+    f = lambda X: float(np.sqrt(np.sum(X * X)))
+    return np.asarray(Rs, float), f(Rs), f(T1) + f(Pl) + f(G) + f(Ql)
+
+
+def sep_stein(Acl):
+    """sigma_min of the Stein operator E -> Acl' E Acl - E (Kronecker form)."""
+    n = Acl.shape[0]
+    return float(sl.svdvals(np.kron(Acl.T, Acl.T) - np.eye(n * n))[-1])
+
+
+def dare_ref(A, B, Q, R, P0=None):
+    """scipy's solve_discrete_are (or P0), refined by Newton (Hewer) steps
+    whose residual is evaluated by dare_residual; with its backward error,
+    the Stein separation of the closed loop and ||S^-1 B'|| (the K bound)."""
+    if P0 is None:
+        P0 = sl.solve_discrete_are(A, B, Q, R)
+    best = (P0 + P0.T) / 2
+    Rs, r, s = dare_residual(A, B, Q, R, best)
+    r0 = r / s
+    for _ in range(4):
+        K = -np.linalg.solve(R + B.T @ best @ B, B.T @ best @ A)
+        Acl = A + B @ K
+        try:
+            dP = sl.solve_discrete_lyapunov(Acl.T, Rs)
+        except Exception:
+            break
+        Pn = best + (dP + dP.T) / 2
+        Rn, rn, sn = dare_residual(A, B, Q, R, Pn)
+        if not rn < r:
+            break
+        best, Rs, r, s = Pn, Rn, rn, sn
+    S = R + B.T @ best @ B
+    K = -np.linalg.solve(S, B.T @ best @ A)
+    Acl = A + B @ K
+    return {"P": ml(best), "K": ml(K), "rho": float(np.max(np.abs(np.linalg.eigvals(Acl)))),
+            "res": r / s, "resabs": r, "res_raw": r0, "sep": sep_stein(Acl),
+            "SiBt": float(np.linalg.norm(np.linalg.solve(S, B.T), 2)),
+            "BPA": float(np.linalg.norm(np.linalg.solve(S, B.T @ A), 2))}
+
+
 def refine_care(A, B, Q, R, P, steps=4):
     """Newton refinement of a CARE solution: residual in long double,
     correction from Acl' dP + dP Acl = -Res (scipy Lyapunov)."""
@@ -405,9 +489,7 @@ def one(case):
         def dlqrf():
             m = B.shape[1]
             Ad, Bd, _, _, _ = ss.cont2discrete((A, B, np.eye(n), np.zeros((n, m))), T["dlqr"]["dt"])
-            P = sl.solve_discrete_are(Ad, Bd, np.eye(n), np.eye(m))
-            K = -np.linalg.solve(np.eye(m) + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
-            return {"P": ml(P), "K": ml(K), "rho": float(np.max(np.abs(np.linalg.eigvals(Ad + Bd @ K))))}
+            return dare_ref(Ad, Bd, np.eye(n), np.eye(m))
         guard("dlqr", dlqrf)
     if "gram" in T and B is not None:
         guard("gram", lambda: {"Wc": ml(sl.solve_continuous_lyapunov(A, -B @ B.T)),
