@@ -76,7 +76,7 @@ DEB_PKGS = gcc make pkg-config lua5.4 liblua5.4-dev libreadline-dev \
 CLUSTER_PKGS = slurm-wlm munge
 # The cross-validation suite (make check-xval, part of make check) compares
 # with scipy and GNU Octave's control package.
-XVAL_PKGS = python3 python3-numpy python3-scipy octave octave-control
+XVAL_PKGS = python3 python3-numpy python3-scipy python3-mpmath octave octave-control
 BENCH_PKGS = python3 python3-numpy python3-scipy python3-threadpoolctl octave octave-control hyperfine
 
 .PHONY: all deps bench-deps demo check test test-unit test-lua test-cli test-repl \

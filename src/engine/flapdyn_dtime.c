@@ -802,6 +802,53 @@ static int dare_pencil(size_t n, size_t m, const double *A, const double *B, con
   return FLAPDYN_OK;
 }
 
+/* Hewer's iteration from a stabilising gain (Hewer 1971, IEEE TAC 16):
+   the fallback when no scaling of the pencil gives a stabilising P, which
+   happens when closed-loop eigenvalues lie so close to the unit circle
+   (within about the pencil's eigenvalue error) that the pencil's pair z,
+   1/z cannot be told apart by the ordered QZ.  K0 is the gain of the DARE
+   of (A / rho, B / rho), rho = 1 - 2^-20: its closed loop A + B K0 has every
+   eigenvalue inside |z| < rho, far enough from the circle to be ordered.
+   P1 solves the Stein equation (A + B K0)' P1 (A + B K0) - P1 + Q + K0' R K0
+   = 0 (the cost of K0); from there each Newton step is Hewer's step, whose
+   gains stay stabilising while P decreases monotonically to the stabilising
+   solution.  As, Bs: n x n and n x m work.  1 if w->P (K, residuals) holds
+   the result, 0 if a step failed. */
+static int dare_hewer(dare_ws *w, int steps, double target, double *Hx, double *Jx, double *Ws,
+                      double *t, double *dsc, double *As, double *Bs) {
+  size_t n = w->n, m = w->m, nn = n * n;
+  const double rho = 1 - ldexp(1.0, -20);
+  const double *A = w->A, *B = w->B;
+  for (size_t i = 0; i < nn; i++) As[i] = A[i] / rho;
+  for (size_t i = 0; i < n * m; i++) Bs[i] = B[i] / rho;
+  flapdyn_err e1;
+  if (dare_pencil(n, m, As, Bs, w->Q, w->R, 0, Hx, Jx, Ws, t, dsc, w->P, &e1) != FLAPDYN_OK) return 0;
+  w->A = As, w->B = Bs;
+  int ok = dare_eval(w); /* w->K: the shifted problem's gain K0 */
+  w->A = A, w->B = B;
+  if (!ok) return 0;
+  /* Ak = A + B K0; C = Q + K0' R K0 (in Rn) */
+  mmul(n, m, n, B, w->K, w->Ak);
+  for (size_t i = 0; i < nn; i++) w->Ak[i] += A[i];
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double s = w->Q[i * n + j];
+      for (size_t k = 0; k < m; k++)
+        for (size_t l = 0; l < m; l++) s += w->K[k * n + i] * w->R[k * m + l] * w->K[l * n + j];
+      w->Rn[i * n + j] = s;
+    }
+  flapdyn_err e2;
+  if (w->M ? stein_kron(n, w->Ak, w->Rn, w->D, w->M, w->ipiv) != 0
+           : flapdyn_dlyap(n, w->Ak, w->Rn, w->D, &e2) != FLAPDYN_OK)
+    return 0;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) w->P[i * n + j] = 0.5 * (w->D[i * n + j] + w->D[j * n + i]);
+  if (!dare_eval(w)) return 0;
+  dare_newton(w, steps, 0, 0);
+  dare_newton(w, steps, 1, target);
+  return 1;
+}
+
 int flapdyn_dare(size_t n, size_t m, const double *A, const double *B, const double *Q,
                  const double *R, int refine, double *P, double *K, double *wr, double *wi,
                  double *resid, flapdyn_err *err) {
@@ -811,7 +858,7 @@ int flapdyn_dare(size_t n, size_t m, const double *A, const double *B, const dou
   int st = flapdyn_riccati_check(n, m, A, B, Q, R, err);
   if (st) return st;
   size_t N3 = 2 * n + m, nn = n * n;
-  size_t need = 3 * N3 * N3 + N3 + 2 * n + 9 * nn + 2 * m * n;
+  size_t need = 3 * N3 * N3 + N3 + 2 * n + 10 * nn + 3 * m * n;
   double *w = malloc(sizeof(double) * need);
   long double *wl = malloc(sizeof(long double) * (2 * nn + 3 * n * m + m * m));
   int kron = n <= DARE_KRON_MAXN;
@@ -875,6 +922,19 @@ int flapdyn_dare(size_t n, size_t m, const double *A, const double *B, const dou
       best = r;
       *resid = r;
       have = 1;
+    }
+  }
+  if (!have && st0 == FLAPDYN_ENOCONV) {
+    /* closed-loop eigenvalues too near the unit circle for the pencil */
+    double *As = Z + 6 * nn + m * n + n + nn, *Bs = As + nn;
+    if (dare_hewer(&ws, 64 + refine, target, Hx, Jx, Ws, t, dsc, As, Bs)) {
+      double rho = dare_rho(n, m, A, B, Kt, ws.Ak, wr, wi);
+      if (rho >= 0 && rho < 1) {
+        memcpy(P, Pt, sizeof(double) * nn);
+        memcpy(K, Kt, sizeof(double) * m * n);
+        *resid = ws.rs;
+        have = 1;
+      }
     }
   }
   if (!have) {

@@ -80,7 +80,10 @@ int flapdyn_dlyap(size_t n, const double *A, const double *C, double *X, flapdyn
    - P + Q, accurate where A'PA and the middle term cancel), each a Stein
    equation (A + BK)' D (A + BK) - D + Res(P) = 0 (Kronecker form for n <=
    16, else flapdyn_dlyap, in coordinates balancing A + BK) with a line
-   search, kept while the residual falls; residuals in long double.
+   search, kept while the residual falls; residuals in long double.  If no
+   scaling gives a stabilising P (closed-loop eigenvalues within the
+   pencil's error of the unit circle), Hewer's iteration from the gain of
+   the DARE of (A, B) / (1 - 2^-20), which stabilises with a margin.
    *resid = ||Res||_F / (||A'PA|| + ||P|| + ||G|| + ||Q||), the normwise
    backward error (G the middle term).  Outputs P (n x n), K (m x n),
    wr/wi (closed-loop eigenvalues, sorted), *resid.  Errors: EINVAL (Q not

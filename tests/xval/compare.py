@@ -566,10 +566,23 @@ def chk_dlqr(case, fd, ref, c, refname):
         except Exception:
             rr = None
     if fd_error(fd):
-        if ref.get("rho", 2) < 1 - 1e-8 and ref.get("res", 1) <= tres:
+        # judged on flapdyn's own Ad, Bd (the same equation; scipy's c2d
+        # differs by rounding, which moves the closed loop of the
+        # strongly graded cases across the unit circle)
+        if "Ad" in fd:
+            try:
+                A1, B1 = mat(fd["Ad"]), mat(fd["Bd"])
+                ref = R.dare_ref(A1, B1, np.eye(n), np.eye(B1.shape[1]))
+            except Exception as e:
+                ref = {"error": str(e)}
+        if ref.get("rho", 2) < 1 - 1e-8 and ref.get("res", 1) <= tres and ref.get("condS", 1) * EPS < 1:
             c.bad("flapdyn raised (%s), scipy found a stabilising solution (backward error %.2g)"
                   % (fd["error"][:160], ref["res"]))
         else:
+            # no stabilising solution, or not well posed: S = R + B'PB so ill
+            # conditioned (cond(S) eps >= 1) that its rounding error eps
+            # ||B'PB|| exceeds lambda_min(S): K = -S^-1 B'PA has no correct
+            # digit in double precision
             c.illposed = True
         return
     P, K = mat(fd["P"]), mat(fd["K"])

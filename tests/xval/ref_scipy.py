@@ -92,15 +92,22 @@ def care_residual(A, B, Q, R, P):
     return Rs, f(Rs), f(T1) + f(T2) + f(T3) + f(Ql)
 
 
-def dare_residual(A, B, Q, R, P):
+# unit roundoff of the long double residual (x87 extended: 64-bit mantissa)
+EPS_LD = float(np.finfo(np.longdouble).eps) / 2
+
+
+def dare_residual(A, B, Q, R, P, _mp=False):
     """Res = A'PA - P - (A'PB) S^-1 (B'PA) + Q, S = R + B'PB, evaluated in
     long double (S^-1 by a long double Cholesky factor), or with mpmath at
     40 digits when S is ill-conditioned (cond > 1e6: long double's S^-1
-    would err by cond(S) 1e-19 relative).  Returns (Res as double, ||Res||_F,
+    would err by cond(S) 1e-19 relative) or when the long double value is
+    below its own rounding-error level n u (||A'PA|| + ||P|| + ||G|| +
+    ||Q||), u = 2^-64 (a residual that small is rounding noise: Newton steps
+    on it would wander, case 191).  Returns (Res as double, ||Res||_F,
     ||A'PA|| + ||P|| + ||G|| + ||Q||)."""
     n, m = A.shape[0], B.shape[1]
     S0 = R + B.T @ P @ B
-    if not np.all(np.isfinite(S0)) or np.linalg.cond(S0) > 1e6:
+    if _mp or not np.all(np.isfinite(S0)) or np.linalg.cond(S0) > 1e6:
         import mpmath as mp
         mp.mp.dps = 40
         Am, Bm, Qm, Rm, Pm = (mp.matrix(np.asarray(X, float).tolist()) for X in (A, B, Q, R, P))
@@ -137,7 +144,10 @@ def dare_residual(A, B, Q, R, P):
     T1, G = Al.T @ PA, V.T @ Y
     Rs = T1 - Pl - G + Ql
     f = lambda X: float(np.sqrt(np.sum(X * X)))
-    return np.asarray(Rs, float), f(Rs), f(T1) + f(Pl) + f(G) + f(Ql)
+    r, s = f(Rs), f(T1) + f(Pl) + f(G) + f(Ql)
+    if r <= n * EPS_LD * s:
+        return dare_residual(A, B, Q, R, P, _mp=True)
+    return np.asarray(Rs, float), r, s
 
 
 def sep_stein(Acl):
@@ -172,6 +182,7 @@ def dare_ref(A, B, Q, R, P0=None):
     Acl = A + B @ K
     return {"P": ml(best), "K": ml(K), "rho": float(np.max(np.abs(np.linalg.eigvals(Acl)))),
             "res": r / s, "resabs": r, "res_raw": r0, "sep": sep_stein(Acl),
+            "condS": float(np.linalg.cond(S)),
             "SiBt": float(np.linalg.norm(np.linalg.solve(S, B.T), 2)),
             "BPA": float(np.linalg.norm(np.linalg.solve(S, B.T @ A), 2))}
 

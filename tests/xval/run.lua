@@ -158,7 +158,9 @@ end
 
 function run.dlqr(cs, sys, t)
   local d = sys:c2d(t.dt)
-  local K, P, _, res = d:dlqr {}
+  -- a refusal keeps Ad, Bd: the comparer judges it on flapdyn's own equation
+  local ok, K, P, _, res = pcall(d.dlqr, d, {})
+  if not ok then return {error = tostring(K), Ad = M(d:A()), Bd = M(d:B())} end
   return {K = M(K), P = M(P), res = res, Ad = M(d:A()), Bd = M(d:B())}
 end
 
