@@ -54,15 +54,18 @@ if tau > 0 and tau < math.huge then
   end
 end
 
-fd.emit(p.csv and p or nil, {
+-- --csv/--json on standard output hold one result (flapdyn(1) OUTPUT): the
+-- other results only as text or in files (-o DIR)
+local one = (p.csv or p.json) and not p.out
+fd.emit(p, {
   name = "delay_margin",
   title = ("Largest stable sensing delay of the attitude loop (k = %g, kr = %g): tau* = %.6g ms at omega = %.6g rad/s")
     :format(p.k, p.kr, tau * 1e3, omega or 0 / 0),
   columns = {"tau", "root", "re", "im"}, units = {tau = "s", re = "1/s", im = "rad/s"}, rows = rows,
   meta = {tau_crit = tau, omega = omega, k = p.k, kr = p.kr, insect = p.insect},
 })
-if #runs > 0 then
-  fd.emit(p.csv and p or nil, {
+if #runs > 0 and not one then
+  fd.emit(p, {
     name = "delay_runs",
     title = "Nonlinear 3-DOF runs with delayed feedback (omega0 = (1, 1, 1) rad/s): peak |rate| early vs late",
     columns = {"delay_factor", "delay", "peak_first", "peak_last"},

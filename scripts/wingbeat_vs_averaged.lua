@@ -116,9 +116,12 @@ end
 local units = {t = "s", u = "m/s", w = "m/s", v = "m/s", q = "rad/s", p = "rad/s", r = "rad/s",
   theta = "rad", phi = "rad", theta_avg = "rad", theta_der = "rad", phi_avg = "rad", phi_der = "rad"}
 local cols = {"beat", "t", "u", "w", "q", "theta", "v", "p", "r", "phi", "theta_avg", "theta_der", "phi_avg", "phi_der"}
-fd.emit(p.csv and p or nil, {
+-- --csv/--json on standard output hold one result (flapdyn(1) OUTPUT): the
+-- other results only as text or in files (-o DIR)
+local one = (p.csv or p.json) and not p.out
+fd.emit(p, {
   name = "wingbeat_response", columns = cols, units = units,
-  rows = p.csv and rows or (function()
+  rows = (p.csv or p.json) and rows or (function()
     local sub = {}
     for i, r in ipairs(rows) do if (i - 1) % p.every == 0 or i == #rows then sub[#sub + 1] = r end end
     return sub
@@ -134,13 +137,14 @@ for _, s in ipairs(show) do
   diff[#diff + 1] = {state = s, unit = units[s], bem_average = maxd.bem_average[s],
     derivatives = maxd.derivatives[s], linear = maxd.linear[s]}
 end
-fd.emit(p.csv and p or nil, {
+if not one then fd.emit(p, {
   name = "wingbeat_difference", columns = {"state", "unit", "bem_average", "derivatives", "linear"},
   rows = diff,
   title = ("Largest |resolved - averaged| over %d wingbeats (per-beat samples): bem_average = nonlinear "
     .. "stroke-averaged blade-element loads, derivatives = the derivative model (nonlinear body), "
     .. "linear = its linearisation at hover (exact exponential)"):format(p.beats),
 })
+end
 
 -- 2. Floquet exponents vs averaged eigenvalues ------------------------------
 local frows = {}
@@ -154,7 +158,7 @@ for _, s in ipairs(p.scales) do
       diff = (e - a):abs()}
   end
 end
-fd.emit(p.csv and p or nil, {
+if not one then fd.emit(p, {
   name = "floquet_vs_averaged",
   columns = {"s", "n", "mode", "mu_re", "mu_im", "exp_re", "exp_im", "avg_re", "avg_im", "diff"},
   units = {n = "Hz", exp_re = "1/s", exp_im = "1/s", avg_re = "1/s", avg_im = "1/s", diff = "1/s"},
@@ -162,3 +166,4 @@ fd.emit(p.csv and p or nil, {
   title = "Floquet exponents of the resolved model vs eigenvalues of the stroke-averaged model "
     .. "(frequency x s, chord / s^2: mean forces fixed)",
 })
+end

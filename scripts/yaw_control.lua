@@ -68,7 +68,7 @@ local final = psi_deg[#psi_deg]
 local rows = {{kp = p.kp, kd = p.kd, tau = p.tau, gm = mg.gm, gm_db = mg.gm_db, wpc = mg.wpc,
   pm_deg = mg.pm_deg, wgc = mg.wgc, dm = mg.dm, tau_crit = tau_roots, stable = mg.stable and 1 or 0,
   psi_peak_deg = peak, psi_final_deg = final}}
-fd.emit(p.csv and p or nil, {
+fd.emit(p, {
   name = "yaw_control",
   title = ("Delayed PD yaw loop (kp = %g, kd = %g, tau = %g ms): GM %.2f dB at %.4g rad/s, PM %.2f deg at %.4g rad/s, "
     .. "delay margin %.4g ms more (delay_margin: tau* = %.4g ms)")

@@ -279,6 +279,16 @@ function M.emit(p, t)
     return names
   end
   local text
+  if p and (p.csv or p.json) then
+    -- a CSV or JSON stream holds one result, so that numpy, Octave, csv and
+    -- json load it (flapdyn(1) OUTPUT); further results need files
+    if si.stdout_result then
+      error(("flapdyn.emit: result '%s' would be the second on standard output after '%s': "
+        .. "--%s on standard output holds one result; write each result to its own file with -o DIR")
+        :format(tostring(r.name), si.stdout_result, p.csv and "csv" or "json"), 2)
+    end
+    si.stdout_result = tostring(r.name)
+  end
   if p and p.csv then text = render_csv(r, shard)
   elseif p and p.json then text = render_json(r, shard)
   elseif type(r.text) == "function" then

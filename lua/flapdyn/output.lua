@@ -19,8 +19,10 @@ local function fmtnum(x, nonfinite)
     return x ~= x and "nan" or (x > 0 and "inf" or "-inf")
   end
   local s
-  for _, f in ipairs {"%.15g", "%.16g", "%.17g"} do
-    s = f:format(x)
+  -- 15 digits at least for a normal double (then %g's stripped zeros give
+  -- the shortest); a subnormal carries fewer bits: from 1 digit up (5e-324)
+  for p = (x ~= 0 and math.abs(x) < 2.2250738585072014e-308) and 1 or 15, 17 do
+    s = ("%." .. p .. "g"):format(x)
     if tonumber(s) == x then break end
   end
   if not s:find("[%.eEn]") then s = s .. ".0" end

@@ -238,8 +238,9 @@ doc(Tmeth.final, "Trajectory:final", "traj:final() -> the last row {t=, p=, ...,
 doc(Tmeth.series, "Trajectory:series", "traj:series(name) -> the column of a state or input (also traj.name), or traj.t")
 doc(Tmeth.csv, "Trajectory:csv", [=[
 traj:csv([path] [, {deg = true}]) -> CSV text or path
-  Header t,<states>,<inputs> after a '# units:' line; %.17g numbers.  With
-  a path the file is written to path.tmp-XXXX and renamed (no half files).]=])
+  Header t,<states>,<inputs>, then a '# units:' line, then the rows;
+  shortest round-trip numbers (flapdyn(1) OUTPUT).  With a path the file
+  is written to path.tmp-XXXX and renamed (no half files).]=])
 doc(Tmeth.json, "Trajectory:json", [=[
 traj:json([path]) -> JSON text or path
   {"t": [...], "columns": {"<name>": [...]}, "units": {...}, "states": [...],

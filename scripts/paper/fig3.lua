@@ -63,7 +63,7 @@ for _, c in ipairs(cases) do
   end
   panels[#panels + 1] = {series = series, title = c[1] .. ") " .. c[2], xlabel = "t (s)",
     ylabel = "angle (deg)", key = "outside right"}
-  if p.csv then
+  if p.out then -- the time series: files (stdout holds one result)
     local ts_rows = {}
     for i = 1, #nl.t do
       local r = {t = nl.t[i]}
@@ -86,7 +86,7 @@ for _, c in ipairs(cases) do
   end
 end
 
-fd.emit(p.csv and p or nil, {
+fd.emit(p, {
   name = "fig3_final", title = ("Fig. 3: attitude at t = %g s after the disturbance (deg)"):format(p.t),
   columns = {"case", "angle", "nonlinear_deg", "linear_deg", "closed_form_deg"},
   units = {nonlinear_deg = "deg", linear_deg = "deg", closed_form_deg = "deg"},

@@ -6,6 +6,7 @@
  *   core._render_rows(rows, ncol, "csv" | "json") -> text of the rows
  *   core._sha256(s) -> lowercase hex digest (FIPS 180-4, by GNU Nettle)
  */
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -18,7 +19,7 @@
 
 /* ------------------------------------------------------------ numbers */
 
-/* The fewest significant digits (15..17) that read back as exactly x; a
+/* The fewest significant digits (1..17) that read back as exactly x; a
    float always carries '.', 'e', "inf" or "nan".  Returns the length. */
 static int fmt_double(char *buf, size_t n, double x) {
   if (isnan(x)) return snprintf(buf, n, "nan");
@@ -27,6 +28,16 @@ static int fmt_double(char *buf, size_t n, double x) {
      if 15 digits round-trip so do 16, and if 16 fail so do 15 -- except at
      a power of two, whose rounding interval is narrower below, so there 15
      is tried as well.  Two conversions for almost every number. */
+  if (x != 0 && fabs(x) < DBL_MIN) {
+    /* a subnormal carries fewer bits, so fewer than 15 digits may do
+       (5e-324): the first precision from 1 up that round-trips */
+    int len = 0;
+    for (int prec = 1; prec <= 17; prec++) {
+      len = snprintf(buf, n, "%.*g", prec, x);
+      if (strtod(buf, NULL) == x) break;
+    }
+    return len;
+  }
   char b15[40];
   int len = snprintf(buf, n, "%.16g", x);
   int ok16 = strtod(buf, NULL) == x, e;

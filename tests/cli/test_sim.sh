@@ -32,7 +32,12 @@ check_err "fig3 bad rate message" "rate"
 run "$FD" "$ROOT/scripts/delay_margin.lua" --quick --csv -q
 check_status "delay_margin" 0
 check_out "delay_margin table" "tau,root,re,im"
-check_out "delay_margin runs" "delay_factor,delay,peak_first,peak_last"
+# standard output holds one result (one CSV table); -o DIR writes each
+check_no_out "delay_margin --csv holds one table" "delay_factor,delay,peak_first,peak_last"
+run "$FD" "$ROOT/scripts/delay_margin.lua" --quick --csv -q -o "$TMP/dm"
+check_status "delay_margin -o" 0
+if head -1 "$TMP/dm/delay_runs.csv" 2>/dev/null | grep -qx "delay_factor,delay,peak_first,peak_last"; then ok
+else bad "delay_margin -o: delay_runs.csv"; fi
 
 # wingbeat-resolved vs averaged (quick: 10 wingbeats, Floquet at s = 1)
 run "$FD" "$ROOT/scripts/wingbeat_vs_averaged.lua" --quick -q
