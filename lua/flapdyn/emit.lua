@@ -213,8 +213,9 @@ local function param_values(p, si)
   return params
 end
 
--- the manifest's text; committing marks a set not yet in place (output.commit_set)
-local function manifest(p, si, r, files, texts, committing)
+-- the manifest's text; pending (the temporaries of output.commit_set)
+-- marks a set not yet in place
+local function manifest(p, si, r, files, texts, pending)
   local params = param_values(p, si)
   local outs = setmetatable({}, ARRAY)
   for i, f in ipairs(files) do outs[i] = f:match("[^/]*$") end
@@ -226,7 +227,7 @@ local function manifest(p, si, r, files, texts, committing)
     outputs = outs, rows = #r.rows, columns = r.columns, units = r.units,
     created = os.date("!%Y-%m-%dT%H:%M:%SZ"),
     script_sha256 = script_text(si) and sha256(script_text(si)) or nil,
-    state = committing and "committing" or nil,
+    state = pending and "committing" or nil, pending = pending,
   }
   local sums = {}
   for i, f in ipairs(files) do sums[f:match("[^/]*$")] = sha256(texts[i]) end
@@ -269,8 +270,8 @@ function M.emit(p, t)
     local names, texts = {}, {}
     for _, f in ipairs(files) do names[#names + 1] = f[1]; texts[#texts + 1] = f[2] end
     -- the outputs and their manifest as one set (output.commit_set)
-    local ok, err = output.commit_set(files, stem .. ".manifest.json", function(committing)
-      return manifest(p, si, r, names, texts, committing)
+    local ok, err = output.commit_set(files, stem .. ".manifest.json", function(pending)
+      return manifest(p, si, r, names, texts, pending)
     end)
     if not ok then error(("flapdyn.emit: cannot write %s"):format(tostring(err)), 2) end
     if not (p.quiet or base.quiet()) then
@@ -323,6 +324,9 @@ local csv_cells, csv_value = output.csv_cells, output.csv_value
 
 function M.read_result(path)
   base.checkpath("flapdyn.read_result", path, "path")
+  -- a set left half renamed by a kill is finished first (output.recover)
+  local rok, rerr = output.recover(path)
+  if not rok then error("flapdyn.read_result: " .. rerr, 2) end
   local f, ferr = io.open(path, "rb")
   if not f then error(("flapdyn.read_result: cannot open '%s': %s"):format(path, tostring(ferr)), 2) end
   local text = f:read("a")

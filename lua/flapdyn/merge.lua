@@ -213,6 +213,9 @@ local function merge(paths, opts)
   local slow = opts.slow
   local shards, manifests = {}, {}
   for _, path in ipairs(paths) do
+    -- a shard set left half renamed by a kill is finished first
+    local rok, rerr = output.recover(path)
+    if not rok then return nil, rerr end
     local text, err = read_file(path)
     if not text then return nil, tostring(err) end
     local s, perr, final
@@ -307,7 +310,7 @@ M.merge = merge
 
 -- the merged result's manifest: the shards' run (from their first
 -- manifest, --shard and -o left out of its command) and the merge
-local function merged_manifest(out, text, manifests, shards, committing)
+local function merged_manifest(out, text, manifests, shards, pending)
   local m = manifests[1] or {flapdyn = base.version}
   local args = setmetatable({}, ARRAY)
   local k = 1
@@ -334,7 +337,7 @@ local function merged_manifest(out, text, manifests, shards, committing)
   m.verified = #manifests == #shards and "every shard against its manifest" or "unverified shards (--no-manifest)"
   m.sha256 = {[out:match("[^/]*$")] = sha256(text)}
   m.created = os.date("!%Y-%m-%dT%H:%M:%SZ")
-  m.state = committing and "committing" or nil
+  m.state, m.pending = pending and "committing" or nil, pending
   return encode(m, "  ") .. "\n"
 end
 
@@ -388,8 +391,8 @@ function M.merge_main(argv)
       return 2
     end
     -- the result and its own manifest, FILE.manifest.json, as one set
-    local ok, werr = output.commit_set({{out, text}}, out .. ".manifest.json", function(committing)
-      return merged_manifest(out, text, manifests, shards, committing)
+    local ok, werr = output.commit_set({{out, text}}, out .. ".manifest.json", function(pending)
+      return merged_manifest(out, text, manifests, shards, pending)
     end)
     if not ok then
       io.stderr:write(("flapdyn merge: cannot write %s\n"):format(tostring(werr)))

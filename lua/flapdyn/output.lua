@@ -417,15 +417,18 @@ function M.write_atomic(path, text)
 end
 
 -- ------------------------------------------------------------ sets of files
--- A test hook: FLAPDYN_TEST_KILL_AT=k sends SIGKILL to this process at
--- step k of commit_set (tests/cli/test_merge.sh kills at every step).
+-- A test hook: FLAPDYN_TEST_KILL_AT=k sends FLAPDYN_TEST_KILL_SIG (default
+-- KILL) to this process at step k of commit_set: 1 with the temporaries
+-- written, 2 with the manifest marked committing, 2 + i with file i renamed
+-- (tests/cli/test_merge.sh stops a run at every step).
 local function test_kill(step)
   local k = os.getenv("FLAPDYN_TEST_KILL_AT")
   if k == nil or tonumber(k) ~= step then return end
   local f = io.open("/proc/self/stat")
   local pid = f and f:read("a"):match("^(%d+)")
   if f then f:close() end
-  if pid then os.execute("kill -KILL " .. pid); while true do end end
+  local sig = (os.getenv("FLAPDYN_TEST_KILL_SIG") or "KILL"):match("^%u+$") or "KILL"
+  if pid then os.execute("kill -" .. sig .. " " .. pid); while true do end end
 end
 
 --- manifest_path(path) -> the manifest that describes path, nil when none
@@ -439,22 +442,92 @@ function M.manifest_path(path)
   return nil
 end
 
+local function slurp(path)
+  local f = io.open(path, "rb")
+  if not f then return nil end
+  local t = f:read("a")
+  f:close()
+  return t
+end
+
+local function dir_of(path) return path:match("^(.*/)") or "" end
+
+-- the renames that finish a set whose manifest mpath is marked committing:
+-- pending = {name = temporary, ...} (names beside mpath), the manifest's
+-- own entry last; each temporary checked against sums first.  Renames
+-- already done are skipped (their file must have its new SHA-256).
+local function roll_forward(mpath, pending, sums)
+  local dir, mname = dir_of(mpath), mpath:match("[^/]*$")
+  local names = {}
+  for name in pairs(pending) do if name ~= mname then names[#names + 1] = name end end
+  table.sort(names)
+  names[#names + 1] = mname
+  for _, name in ipairs(names) do
+    local tmp, target = dir .. tostring(pending[name]), dir .. name
+    local text = slurp(tmp)
+    if text then
+      if name ~= mname and sums[name] ~= M.sha256(text) then
+        return nil, ("'%s': its SHA-256 differs from the manifest's (damaged)"):format(tmp)
+      end
+      local ok, err = os.rename(tmp, target)
+      if not ok then return nil, ("'%s': %s"):format(target, tostring(err)) end
+    elseif name == mname then
+      return nil, ("'%s': the final manifest '%s' is gone"):format(mpath, tmp)
+    else
+      local have = slurp(target)
+      if not have or M.sha256(have) ~= sums[name] then
+        return nil, ("'%s' is neither the new file nor is its temporary '%s' there"):format(target, tmp)
+      end
+    end
+  end
+  return true
+end
+
+--- recover(path) -> true | nil, message: when the manifest beside path is
+--- marked committing (an -o run or merge -o stopped by SIGKILL or a power
+--- cut while it renamed its files), finish that set: every file still
+--- under its temporary name (listed in the manifest, checked against its
+--- SHA-256) is renamed into place and the final manifest last, so that the
+--- reader sees the new set.  true when there is nothing to do.
+function M.recover(path)
+  local mpath = M.manifest_path(path)
+  local mt = mpath and slurp(mpath)
+  if not mt or not mt:find('"committing"', 1, true) then return true end
+  local ok, m = pcall(M.decode, mt)
+  if not ok or type(m) ~= "table" or m.state ~= "committing" then return true end
+  if type(m.pending) ~= "table" or type(m.sha256) ~= "table" then
+    return nil, ("%s: its manifest '%s' is marked committing and lists no pending files"):format(path, mpath)
+  end
+  local rok, err = roll_forward(mpath, m.pending, m.sha256)
+  if not rok then return nil, ("%s: cannot finish the interrupted set of '%s': %s"):format(path, mpath, err) end
+  return true
+end
+
 --- commit_set(files, mpath, mtext) -> true | nil, message: write the
---- files ({{path, text}, ...}) and their manifest mpath as one set.  Every
---- text goes to a temporary first; then the manifest is replaced by the
---- new one marked "state": "committing", the files are renamed into place
---- and the manifest is rewritten without the mark -- its last step.  A run
---- killed at any point leaves the old set with its manifest, the new set
---- with its manifest, or a manifest marked committing, which every reader
---- (merge, read_result, check_manifest) refuses: never a mix that passes.
---- mtext(committing) returns the manifest's text.  On an error (Ctrl-C
---- included) the temporaries are removed.
+--- files ({{path, text}, ...}, all beside mpath) and their manifest mpath
+--- as one set.  Every text goes to a temporary first, the final manifest's
+--- too; then the manifest is replaced by one marked "state": "committing"
+--- that lists the temporaries ("pending"); then the files are renamed into
+--- place and the final manifest last.  Stopped before the mark, the old
+--- set stands (with its manifest); after it, the new set is finished --
+--- in this process on an error or signal (SIGINT, SIGTERM, SIGHUP), or by
+--- the next reader (recover) after a SIGKILL.  mtext(pending) returns the
+--- manifest's text: pending nil for the final one.  On an error before the
+--- mark the temporaries are removed.
 function M.commit_set(files, mpath, mtext)
-  local tmps = {}
+  local dir = dir_of(mpath)
+  local tmps, pending, sums, marked = {}, {}, {}, false
+  local mtmp
+  local function finish()
+    local ok, err = roll_forward(mpath, pending, sums)
+    if ok then tmps, mtmp = {}, nil end
+    return ok, err
+  end
   local ok, res, err = pcall(function()
     for i, f in ipairs(files) do
       local bad = base.badpath(f[1])
       if bad then return nil, ("'%s': file name %s"):format(tostring(f[1]), bad) end
+      if dir_of(f[1]) ~= dir then return nil, ("'%s' is not beside its manifest '%s'"):format(f[1], mpath) end
       local t = tmpname(f[1])
       tmps[i] = t
       local h, oerr = io.open(t, "wb")
@@ -462,22 +535,39 @@ function M.commit_set(files, mpath, mtext)
       local wok, werr = h:write(f[2])
       local cok, cerr = h:close()
       if not (wok and cok) then return nil, ("'%s': %s"):format(f[1], tostring(werr or cerr)) end
+      pending[f[1]:match("[^/]*$")] = t:match("[^/]*$")
+      sums[f[1]:match("[^/]*$")] = M.sha256(f[2])
     end
+    mtmp = tmpname(mpath)
+    local h, oerr = io.open(mtmp, "wb")
+    if not h then return nil, ("'%s': %s"):format(mpath, tostring(oerr)) end
+    local wok, werr = h:write(mtext(nil))
+    local cok, cerr = h:close()
+    if not (wok and cok) then return nil, ("'%s': %s"):format(mpath, tostring(werr or cerr)) end
+    pending[mpath:match("[^/]*$")] = mtmp:match("[^/]*$")
     test_kill(1)
-    local wok, werr = M.write_atomic(mpath, mtext(true))
-    if not wok then return nil, ("'%s': %s"):format(mpath, tostring(werr)) end
+    local aok, aerr = M.write_atomic(mpath, mtext(pending))
+    if not aok then return nil, ("'%s': %s"):format(mpath, tostring(aerr)) end
+    marked = true
+    test_kill(2)
     for i, f in ipairs(files) do
-      test_kill(i + 1)
       local rok, rerr = os.rename(tmps[i], f[1])
       if not rok then return nil, ("'%s': %s"):format(f[1], tostring(rerr)) end
       tmps[i] = false
+      test_kill(2 + i)
     end
-    test_kill(#files + 2)
-    wok, werr = M.write_atomic(mpath, mtext(false))
-    if not wok then return nil, ("'%s': %s"):format(mpath, tostring(werr)) end
-    return true
+    return finish()
   end)
-  for _, t in ipairs(tmps) do if t then os.remove(t) end end
+  if marked and (not ok or not res) then
+    -- past the mark: the new set is finished, whatever stopped us (an
+    -- interrupt is raised again after it); a failure leaves the committing
+    -- manifest and its temporaries, which readers refuse (or recover)
+    local fok, ferr = finish()
+    if not fok and ok then return nil, err .. "; " .. ferr end
+  elseif not marked then
+    for _, t in ipairs(tmps) do if t then os.remove(t) end end
+    if mtmp then os.remove(mtmp) end
+  end
   if not ok then error(res, 0) end
   if not res then return nil, err end
   return true
