@@ -46,6 +46,18 @@ run "$FD" merge --no-manifest p1.csv junk.csv p3.csv
 check_status "unquoted text cell refused" 1
 check_err "unquoted text cell named" "junk.csv: row 7 (record 10), column 1 (item): 'abc' is not a number, quoted string, true/false or empty"
 
+# the same in JSON shards: a row of 5 of 6 fields, a file cut short
+for i in 1 2 3; do "$FD" "$SW" n=60 --json --shard $i/3 > j$i.json; done
+sed '12s/, true\]/]/' j2.json > jfew.json
+run "$FD" merge --no-manifest j1.json jfew.json j3.json
+check_status "JSON row with 5 of 6 fields refused" 1
+check_err "JSON row named" "jfew.json: row 5 has 5 fields, expected 6"
+head -c 3000 j2.json > jcut.json
+run "$FD" merge --no-manifest j1.json jcut.json j3.json
+check_status "JSON shard cut short refused" 1; check_err "JSON cut short named" "jcut.json: flapdyn.json_decode: expected"
+run "$FD" merge --no-manifest j1.json j2.json j3.json
+check_status "intact JSON shards merge" 0
+
 # ---- 4. each shard against its manifest: SHA-256, rows, shard index
 cp -r sh digit; f=digit/sweep.shard-3-of-3.csv
 sed '20s/1/2/' $f > x && mv x $f

@@ -470,3 +470,29 @@ test("read_result: what emit writes reads back exactly (CSV and JSON)", function
   T.err("row 1 (record 2) has 3 fields, expected 2: an extra cell in column 3 ('3')", flapdyn.read_result, d .. "/bad.csv")
   os.execute("rm -rf " .. d)
 end)
+
+-- issue 13 item 8: string cells that look like values stay strings; a cell
+-- beyond the columns is refused, not dropped
+test("emit/read_result: string cells \"1\", \"nan\", \"true\", \"\" stay strings", function()
+  local d = tmpdir()
+  local rows = {{"1", 1}, {"nan", 0 / 0}, {"true", true}, {"", nil}, {"-inf", -1 / 0}, {"false", false}}
+  local res = {name = "s", columns = {"s", "v"}, rows = rows}
+  local s = capture(flapdyn.emit, parse {"--csv"}, res)
+  T.eq(s, 's,v\n"1",1\n"nan",nan\n"true",true\n"",\n"-inf",-inf\n"false",false\n')
+  for _, fmt in ipairs {"--csv", "--json"} do
+    local p = parse {fmt, "-o", d, "-q"}
+    flapdyn.emit(p, res)
+    local r = flapdyn.read_result(d .. "/s." .. fmt:sub(3))
+    for i, row in ipairs(rows) do
+      T.eq(type(r.rows[i][1]), "string", fmt .. " row " .. i)
+      T.eq(r.rows[i][1], row[1], fmt .. " row " .. i)
+    end
+    T.eq(math.type(r.rows[1][2]), "integer"); T.eq(r.rows[3][2], true); T.eq(r.rows[4][2], nil)
+    T.eq(r.rows[6][2], false)
+  end
+  T.err("rows[1][3] is an extra cell (3): the result has 2 columns", flapdyn.emit, parse {"--csv"},
+    {name = "x", columns = {"a", "b"}, rows = {{1, 2, 3}}})
+  T.err("rows[2].c names no column (columns: a, b)", flapdyn.emit, parse {"--csv"},
+    {name = "x", columns = {"a", "b"}, rows = {{1, 2}, {a = 1, c = 3}}})
+  os.execute("rm -rf " .. d)
+end)
