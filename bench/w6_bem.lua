@@ -38,9 +38,11 @@ if mode == "sim" then
     for i = 4, 11 do s = s + math.abs(tr[fd.STATES12[i]][k]) end
     return s
   end
-  -- rk8pd: 13 evaluations per trial step
+  -- simulate6's default dop853: 12 evaluations per accepted step (the 13th
+  -- is the next step's first), 11 per rejected one, 3 more in a step that
+  -- holds an output time (at most one per wingbeat here)
   B.result(beats, t, ck(beats + 1), {["sub" .. S] = ("%.17g"):format(ck(S + 1)),
-    nfev = ("%.1f"):format(13 * (tr.steps + tr.rejected) / beats), api = "simulate6"})
+    nfev = ("%.1f"):format((12 * tr.steps + 11 * tr.rejected + 3 * beats) / beats), api = "simulate6"})
 elseif mode == "floquet" then
   local S = math.tointeger(tonumber(arg[3]))
   local how = arg[4] or "0"

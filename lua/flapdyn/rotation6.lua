@@ -10,7 +10,16 @@ local response = require "flapdyn.response"
 local rotation = require "flapdyn.rotation"
 local doc, isnum, argerr, uerror, call, clean = base.doc, base.isnum, base.argerr, base.uerror, base.call, base.clean
 local fmt, matrix, new_traj = string.format, core.matrix, trajectory._new_trajectory
-local ode_opts, time_grid = response._ode_opts, response._time_grid
+local time_grid = response._time_grid
+-- 6-DOF runs integrate by default with dop853: its dense output gives the
+-- output times without stepping to them (a 1001-point grid or one point per
+-- wingbeat costs no steps), and it needs fewer right-hand sides than rk8pd
+-- across the blade-element loads' switches (one home for this default)
+local function ode_opts(spec)
+  local o = response._ode_opts(spec)
+  o.method = o.method or "dop853"
+  return o
+end
 local CONTROLS, CTRL_UNITS = trajectory._CONTROLS, trajectory._CTRL_UNITS
 local body_params, check_keys, saturation, tomat, vec3 = rotation._body_params, rotation._check_keys, rotation._saturation, rotation._tomat, rotation._vec3
 
@@ -138,7 +147,7 @@ function M.floquet_wingbeat(ins, opts)
   opts = opts or {}
   if type(opts) ~= "table" then argerr("floquet_wingbeat", "opts", opts, "a table {rtol =, atol =}") end
   local p = ins._pack
-  local o = ode_opts(opts)
+  local o = response._ode_opts(opts) -- rk8pd (the shooting's nt = 2 has nothing to interpolate)
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
   o.max_steps = o.max_steps or 1000000
   local r = call("floquet_wingbeat", core._wingbeat_floquet,
@@ -181,7 +190,7 @@ function M.floquet_batch(insects, opts)
     local p = ins._pack
     models[i] = {mass = p.mass, g = p.g, I = ins:inertia(), pack = p}
   end
-  local o = ode_opts(opts)
+  local o = response._ode_opts(opts) -- rk8pd, as floquet_wingbeat
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
   o.max_steps = o.max_steps or 1000000
   local res, failed = call("floquet_batch", core._wingbeat_floquet_batch, models, o, th, keep)
@@ -259,7 +268,8 @@ flapdyn.simulate6{body =, x0 = {12} | position0=, velocity0=, omega0=, angles0=,
   "bem_average" (stroke-averaged blade-element loads) or "wingbeat"
   (instantaneous blade-element loads; per_beat = true samples once per
   wingbeat).  K: 3x12 matrix or attitude gains {k1..k6}; c0, saturation,
-  method, rtol, atol, h, hmax as flapdyn.simulate.]=])
+  method, rtol, atol, h, hmax as flapdyn.simulate, but method defaults to
+  "dop853" (output times by its dense output).]=])
 doc(M.floquet_batch, "flapdyn.floquet_batch", [=[
 flapdyn.floquet_batch({ins, ...} [, {threads = 0, rtol = 1e-11, atol = 1e-14, stop_on_error = false}]) -> {result, ...}
   flapdyn.floquet_wingbeat for a list of Insects, in C over all cores

@@ -104,10 +104,20 @@ static void cheb_fit(const flapdyn_aero *a, int which, double *c) {
    evaluated for all 2 x STRIPS strips together (the loop vectorises); the
    forces sum per wing to F = Ft e_t + Fn e_n and the moments to
    M = H x F + side (Rt e_n - Rn e_t), R. = sum of r dF. */
+/* cos and sin of the stroke-plane tilts tau = +-dTheta of the two wings
+   (the same at every phase: the average computes them once) */
+static void tilts(const double ctrl[3], double ct[2], double st[2]) {
+  double tau = ctrl[FLAPDYN_DTHETA];
+  ct[0] = ct[1] = tau == 0 ? 1.0 : cos(tau);
+  st[0] = tau == 0 ? 0.0 : sin(tau);
+  st[1] = -st[0];
+}
+
 /* at the phase with sin sn and cos cs, the plate at cos(alpha_g) = ca,
-   sin(alpha_g) = sa */
+   sin(alpha_g) = sa, the tilts by tilts() */
 static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, double sa,
-                    const double vel[6], const double ctrl[3], double F[3], double M[3]) {
+                    const double vel[6], const double ctrl[3], const double ctw[2],
+                    const double stw[2], double F[3], double M[3]) {
   const flapdyn_insect *s = &b->ins;
   flapdyn_bem_lanes z;
   z.r = b->lr;
@@ -123,8 +133,7 @@ static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, doubl
     double Phi_i = s->Phi + side * ctrl[FLAPDYN_DPHI];
     double phi = 0.5 * Phi_i * sn + ctrl[FLAPDYN_BARPHI];
     double phidot = 0.5 * Phi_i * 2 * M_PI * s->n * cs;
-    double tau = side * ctrl[FLAPDYN_DTHETA];
-    double ct = tau == 0 ? 1.0 : cos(tau), st = tau == 0 ? 0.0 : sin(tau);
+    double ct = ctw[w], st = stw[w];
     double sp = sin(phi), cp = cos(phi);
     /* untilted span (-sin phi, side cos phi, 0), tangent d/dphi (-cos phi, -side sin phi, 0);
        tilt: v -> (cos tau vx - sin tau vz, vy, sin tau vx + cos tau vz) */
@@ -172,8 +181,9 @@ static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, doubl
 static void pair(const flapdyn_bem *b, double th, const double vel[6], const double ctrl[3],
                  double F[3], double M[3]) {
   double sn = sin(th), cs = cos(th);
-  double ag = M_PI / 2 - fabs(b->ins.Psi_a * cs);
-  pair_at(b, sn, cs, cos(ag), sin(ag), vel, ctrl, F, M);
+  double ag = M_PI / 2 - fabs(b->ins.Psi_a * cs), ct[2], st[2];
+  tilts(ctrl, ct, st);
+  pair_at(b, sn, cs, cos(ag), sin(ag), vel, ctrl, ct, st, F, M);
 }
 
 static int check_inputs(const double vel[6], const double ctrl[3], flapdyn_err *err) {
@@ -209,11 +219,13 @@ int flapdyn_bem_force(const flapdyn_bem *b, double t, const double vel[6],
 static void average(const flapdyn_bem *b, const double vel[6], const double ctrl[3],
                     double F[3], double M[3]) {
   F[0] = F[1] = F[2] = M[0] = M[1] = M[2] = 0;
+  double ct[2], st[2];
+  tilts(ctrl, ct, st);
   for (int h = 0; h < 2; h++) {          /* half strokes [1/4, 3/4], [3/4, 5/4] */
     for (int i = 0; i < FLAPDYN_BEM_TPTS; i++) {
       const double *nk = b->tk[h * FLAPDYN_BEM_TPTS + i];
       double f[3], m[3];
-      pair_at(b, nk[0], nk[1], nk[2], nk[3], vel, ctrl, f, m);
+      pair_at(b, nk[0], nk[1], nk[2], nk[3], vel, ctrl, ct, st, f, m);
       for (int k = 0; k < 3; k++) {
         F[k] += b->tw[i] * f[k];
         M[k] += b->tw[i] * m[k];

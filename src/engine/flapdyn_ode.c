@@ -195,6 +195,23 @@ static int fail_f(flapdyn_ode *w, double t, flapdyn_err *err) {
                       flapdyn_strerror(st));
 }
 
+/* dst = y + h sum_j a[j] K[j] over the non-zero a[j], j < s, vectorised
+   along the state (the K rows are contiguous; GCC's default -O2 cost
+   model leaves loops of unknown length scalar); y NULL: 0 */
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("vect-cost-model=dynamic")))
+#endif
+static void dp_combine(size_t n, int s, const double *a, double h, double *const *K,
+                       const double *y, double *dst) {
+  if (y != NULL) memcpy(dst, y, sizeof(double) * n);
+  else memset(dst, 0, sizeof(double) * n);
+  for (int j = 0; j < s; j++) {
+    if (a[j] == 0) continue;
+    const double c = h * a[j], *kj = K[j];
+    for (size_t i = 0; i < n; i++) dst[i] += c * kj[i];
+  }
+}
+
 /* flapdyn_ode_run's loop for dop853: free steps, the output times by the
    dense output, the breakpoints and the last time stepped to. */
 static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
@@ -252,26 +269,29 @@ static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
     }
     /* stages 1..11 and the 8th-order solution */
     for (int s = 1; s <= 12; s++) {
-      double *dst = s < 12 ? yt : yn;
-      for (size_t i = 0; i < n; i++) {
-        double acc = 0;
-        for (int j = 0; j < s; j++) acc += dp_a[s][j] * K[j][i];
-        dst[i] = y[i] + hs * acc;
-      }
+      dp_combine(n, s, dp_a[s], hs, K, y, s < 12 ? yt : yn);
       if (s < 12 && (st = w->f(tc + dp_c[s] * hs, yt, K[s], ctx))) {
         w->status = st;
         stats->t = tc;
         return fail_f(w, tc, err);
       }
     }
-    /* error: Hairer's 5th/3rd-order combination, per component */
+    /* error: Hairer's 5th/3rd-order combination, per component (the
+       estimates in the first two dense-output rows, free until the step is
+       accepted) */
+    double *E5 = F, *E3 = F + n;
+    memset(E5, 0, sizeof(double) * 2 * n);
+    for (int j = 0; j < 12; j++) {
+      if (dp_e5[j] == 0 && dp_e3[j] == 0) continue;
+      const double c5 = dp_e5[j], c3 = dp_e3[j], *kj = K[j];
+      for (size_t i = 0; i < n; i++) {
+        E5[i] += c5 * kj[i];
+        E3[i] += c3 * kj[i];
+      }
+    }
     double errn = 0;
     for (size_t i = 0; i < n; i++) {
-      double e5 = 0, e3 = 0;
-      for (int j = 0; j < 12; j++) {
-        e5 += dp_e5[j] * K[j][i];
-        e3 += dp_e3[j] * K[j][i];
-      }
+      double e5 = E5[i], e3 = E3[i];
       double sc = o->atol + o->rtol * fmax(fabs(y[i]), fabs(yn[i]));
       double den = sqrt(e5 * e5 + 0.01 * e3 * e3);
       double d = den > 0 ? fabs(hs) * (e5 * e5 / den) / sc : 0;
@@ -307,11 +327,7 @@ static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
     /* output times inside the step: the dense output */
     if (t[k] < tnew) {
       for (int s = 13; s <= 15; s++) {
-        for (size_t i = 0; i < n; i++) {
-          double acc = 0;
-          for (int j = 0; j < s; j++) acc += dp_a[s][j] * K[j][i];
-          yt[i] = y[i] + hs * acc;
-        }
+        dp_combine(n, s, dp_a[s], hs, K, y, yt);
         if ((st = w->f(tc + dp_c[s] * hs, yt, K[s], ctx))) {
           w->status = st;
           stats->t = tc;
@@ -323,12 +339,8 @@ static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
         F[i] = dy;
         F[n + i] = hs * K[0][i] - dy;
         F[2 * n + i] = 2 * dy - hs * (K[12][i] + K[0][i]);
-        for (int r = 0; r < 4; r++) {
-          double acc = 0;
-          for (int j = 0; j < 16; j++) acc += dp_d[r][j] * K[j][i];
-          F[(3 + r) * n + i] = hs * acc;
-        }
       }
+      for (int r = 0; r < 4; r++) dp_combine(n, 16, dp_d[r], hs, K, NULL, F + (3 + r) * n);
       for (; k < nt && t[k] < tnew; k++) {
         double x = (t[k] - tc) / hs, x1 = 1 - x;
         double *out = Y + k * n;
