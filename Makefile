@@ -122,7 +122,7 @@ $(BUILD)/embed.o: $(BUILD)/embed.c
 
 $(BUILD)/tests/%: tests/unit/%.c $(ENGINE_OBJ)
 	@mkdir -p $(@D)
-	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) -Isrc/engine $(LAPACK_CFLAGS) -o $@ $^ \
+	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) -Isrc/engine $(LAPACK_CFLAGS) -o $@ $(filter %.c %.o,$^) \
 	  $(CMOCKA_LIBS) $(LAPACK_LIBS)
 
 $(BUILD)/man/flapdyn-lua.7: $(MAN_FRAGS)
