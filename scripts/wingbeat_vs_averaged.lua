@@ -31,7 +31,7 @@ if p.quick then p.beats, p.scales, p.every = math.min(p.beats, 10), {1}, 5 end
 local base = fd.insect(p.insect)
 local ins, trim = base:trim()
 if not p.quiet then io.stderr:write(tostring(trim), "\n") end
-local n = ins._pack.n
+local n = ins.n
 local Tb = 1 / n
 local K = {k2 = p.k, k4 = p.k, k6 = p.k}
 local tend = p.beats * Tb
@@ -60,7 +60,7 @@ local der = run6 {x0 = dx0, t = times, loads = "derivatives"}
 -- the linear averaged model: the derivative model linearised at hover
 -- (12 states, the order of flapdyn.simulate6), closed loop, exact exponential
 local d = ins:derivatives()
-local m, g = ins._pack.mass, ins._pack.g
+local m, g = ins.mass, ins.g
 local I = ins:inertia():totable()
 local a, b, c = I[1], I[2], I[3]
 local det = a[1] * (b[2] * c[3] - b[3] * c[2]) - a[2] * (b[1] * c[3] - b[3] * c[1]) + a[3] * (b[1] * c[2] - b[2] * c[1])
@@ -116,9 +116,12 @@ end
 local units = {t = "s", u = "m/s", w = "m/s", v = "m/s", q = "rad/s", p = "rad/s", r = "rad/s",
   theta = "rad", phi = "rad", theta_avg = "rad", theta_der = "rad", phi_avg = "rad", phi_der = "rad"}
 local cols = {"beat", "t", "u", "w", "q", "theta", "v", "p", "r", "phi", "theta_avg", "theta_der", "phi_avg", "phi_der"}
-fd.emit(p.csv and p or nil, {
+-- --csv/--json on standard output hold one result (flapdyn(1) OUTPUT): the
+-- other results only as text or in files (-o DIR)
+local one = (p.csv or p.json) and not p.out
+fd.emit(p, {
   name = "wingbeat_response", columns = cols, units = units,
-  rows = p.csv and rows or (function()
+  rows = (p.csv or p.json) and rows or (function()
     local sub = {}
     for i, r in ipairs(rows) do if (i - 1) % p.every == 0 or i == #rows then sub[#sub + 1] = r end end
     return sub
@@ -134,27 +137,28 @@ for _, s in ipairs(show) do
   diff[#diff + 1] = {state = s, unit = units[s], bem_average = maxd.bem_average[s],
     derivatives = maxd.derivatives[s], linear = maxd.linear[s]}
 end
-fd.emit(p.csv and p or nil, {
+if not one then fd.emit(p, {
   name = "wingbeat_difference", columns = {"state", "unit", "bem_average", "derivatives", "linear"},
   rows = diff,
   title = ("Largest |resolved - averaged| over %d wingbeats (per-beat samples): bem_average = nonlinear "
     .. "stroke-averaged blade-element loads, derivatives = the derivative model (nonlinear body), "
     .. "linear = its linearisation at hover (exact exponential)"):format(p.beats),
 })
+end
 
 -- 2. Floquet exponents vs averaged eigenvalues ------------------------------
 local frows = {}
 for _, s in ipairs(p.scales) do
-  local insS = s == 1 and ins or ins:with {n = n * s, cbar = ins._pack.cbar / (s * s)}
+  local insS = s == 1 and ins or ins:with {n = n * s, cbar = ins.cbar / (s * s)}
   local r = s == 1 and fl or fd.floquet_wingbeat(insS)
   for i = 1, 8 do
     local e, a = r.exponents[i], r.averaged[i]
-    frows[#frows + 1] = {s = s, n = insS._pack.n, mode = i, mu_re = r.multipliers[i].re,
+    frows[#frows + 1] = {s = s, n = insS.n, mode = i, mu_re = r.multipliers[i].re,
       mu_im = r.multipliers[i].im, exp_re = e.re, exp_im = e.im, avg_re = a.re, avg_im = a.im,
       diff = (e - a):abs()}
   end
 end
-fd.emit(p.csv and p or nil, {
+if not one then fd.emit(p, {
   name = "floquet_vs_averaged",
   columns = {"s", "n", "mode", "mu_re", "mu_im", "exp_re", "exp_im", "avg_re", "avg_im", "diff"},
   units = {n = "Hz", exp_re = "1/s", exp_im = "1/s", avg_re = "1/s", avg_im = "1/s", diff = "1/s"},
@@ -162,3 +166,4 @@ fd.emit(p.csv and p or nil, {
   title = "Floquet exponents of the resolved model vs eigenvalues of the stroke-averaged model "
     .. "(frequency x s, chord / s^2: mean forces fixed)",
 })
+end

@@ -11,7 +11,7 @@ local doc, matrix, isnum, set = base.doc, core.matrix, base.isnum, base.set
 local StateSpace = ss.StateSpace
 local atomic_write = output.write_file
 local G0, dimscale, lon, lat, ctl, zdown_flip = base.defaults.g, models._dimscale, models._lon, models._lat, models._ctl, models._zdown_flip
-local checkspec, checksys, num = base.check_options, ss._checksys, ss._num
+local checkspec, checksys, num = base.check_options, ss._checksys, output.fmtnum
 local methods = {}
 M.methods = methods
 
@@ -275,12 +275,10 @@ function methods.sweep(sys, spec)
   -- rows in the result, one warning (stop_on_error = true raises instead)
   if #res.failed > 0 then
     for _, f in ipairs(res.failed) do f.params = res:point(f.index) end
-    if not base.quiet() then
-      local first, parts = res.failed[1], {}
-      for _, k in ipairs(names) do parts[#parts + 1] = ("%s=%.6g"):format(k, first.params[k]) end
-      io.stderr:write(("flapdyn: sweep: %d of %d points failed (first: point %d, %s: %s); their eigenvalues are NaN, see result.failed\n")
-        :format(#res.failed, res.npoints, first.index, table.concat(parts, " "), first.error))
-    end
+    local first, parts = res.failed[1], {}
+    for _, k in ipairs(names) do parts[#parts + 1] = ("%s=%.6g"):format(k, first.params[k]) end
+    base.warn(("sweep: %d of %d points failed (first: point %d, %s: %s); their eigenvalues are NaN, see result.failed")
+      :format(#res.failed, res.npoints, first.index, table.concat(parts, " "), first.error))
   end
   return res
 end
@@ -322,7 +320,7 @@ function Sweep.csv(res, file)
     for k = 1, res.n do r[#r + 1] = rr[k]; r[#r + 1] = ii[k] end
     rows[j] = r
   end
-  local text = output.csv {header = h, rows = rows, num = output.g17}
+  local text = output.csv {header = h, rows = rows}
   if file ~= nil then atomic_write("csv", file, text) end
   return text
 end

@@ -72,22 +72,55 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
     return flapdyn_fail(err, FLAPDYN_EINVAL, "tolerance is %g, expected a number in (0, 1)", tol);
   if ((st = flapdyn_check_finite("A", n, n, A, err))) return st;
   if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
-  if ((st = flapdyn_eig(n, A, wr, wi, NULL, NULL, err))) return st;
-  size_t w = n + m;
+  size_t w = n + m, nn = n * n;
   zc *M = malloc(sizeof(zc) * (n * w + 64));
-  double *Bs = malloc(sizeof(double) * (n * m + n + n));
+  double *Bs = malloc(sizeof(double) * (n * m + 2 * n + 5 * nn + 6 * n));
   if (!M || !Bs) {
     free(M);
     free(Bs);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for the PBH test");
   }
   memset(M, 0, sizeof(zc) * (n * w + 64));
-  double *sv = Bs + n * m, *superb = sv + n;
-  double nA = fro(n * n, A), tgt = nA > 0 ? nA : 1;
-  memcpy(Bs, B, sizeof(double) * n * m);
+  double *sv = Bs + n * m, *superb = sv + n, *Ab = superb + n, *ev = Ab + nn;
+  double *vl = ev + nn, *vr = vl + nn, *d = vr + nn, *xr = d + n, *xi = xr + n, *rce = xi + n;
+  double *rcv = rce + n, *kap = rcv + n; /* kap: condition numbers, then error bounds */
+  /* balance (powers of 2, no permutation): Ab = D^-1 A D, B <- D^-1 B, an
+     exact similarity that keeps (A, B)'s controllability and makes the
+     eigenvalue error bounds below those of a balanced matrix */
+  memcpy(Ab, A, sizeof(double) * nn);
+  lapack_int ilo, ihi;
+  flapdyn_lapack_reset();
+  if (LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', (lapack_int)n, Ab, (lapack_int)n, &ilo, &ihi, d) != 0) {
+    memcpy(Ab, A, sizeof(double) * nn);
+    for (size_t i = 0; i < n; i++) d[i] = 1;
+  }
+  if ((st = flapdyn_eig(n, Ab, wr, wi, NULL, NULL, err))) goto done;
+  /* eigenvalue condition numbers kappa = 1 / |y^H x| of Ab (dgeevx) */
+  memcpy(ev, Ab, sizeof(double) * nn);
+  double abnrm = 0; /* dgeevx's scale output (unused, balanc 'N') goes to kap, set below */
+  lapack_int info = LAPACKE_dgeevx(LAPACK_ROW_MAJOR, 'N', 'V', 'V', 'E', (lapack_int)n, ev, (lapack_int)n,
+                                   xr, xi, vl, (lapack_int)n, vr, (lapack_int)n, &ilo, &ihi, kap, &abnrm,
+                                   rce, rcv);
+  if ((st = flapdyn_lapack_check(err, "PBH test: eigenvalue condition numbers", "dgeevx", info))) goto done;
+  /* match each sorted eigenvalue to the nearest unused dgeevx one */
+  for (size_t j = 0; j < n; j++) ev[j] = 0; /* used flags */
+  for (size_t k = 0; k < n; k++) {
+    size_t best = 0;
+    double bd = INFINITY;
+    for (size_t j = 0; j < n; j++)
+      if (ev[j] == 0 && hypot(xr[j] - wr[k], xi[j] - wi[k]) < bd) {
+        bd = hypot(xr[j] - wr[k], xi[j] - wi[k]);
+        best = j;
+      }
+    ev[best] = 1;
+    kap[k] = rce[best] > 0 ? 1 / rce[best] : INFINITY;
+  }
+  double nA = fro(nn, Ab), tgt = nA > 0 ? nA : 1;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < m; j++) Bs[i * m + j] = B[i * m + j] / d[i];
   for (size_t j = 0; j < m; j++) {
     double c = 0;
-    for (size_t i = 0; i < n; i++) c += B[i * m + j] * B[i * m + j];
+    for (size_t i = 0; i < n; i++) c += Bs[i * m + j] * Bs[i * m + j];
     c = sqrt(c);
     if (c > 0)
       for (size_t i = 0; i < n; i++) Bs[i * m + j] *= tgt / c;
@@ -95,15 +128,21 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
   double nAB = sqrt(nA * nA + fro(n * m, Bs) * fro(n * m, Bs));
   if (nAB == 0) nAB = 1;
   /* clusters of (numerically) repeated eigenvalues share one rank test: the
-     number of small singular values is the number of uncontrollable modes */
-  double ctol = 1e-7 * (nA > 1 ? nA : 1);
+     number of small singular values is the number of uncontrollable modes.
+     Two eigenvalues are one cluster when they are closer than the sum of
+     their error bounds 1e2 n eps ||Ab||_F kappa (a defective eigenvalue's
+     computed copies are split by about that much) */
+  for (size_t k = 0; k < n; k++) {
+    double e = 1e2 * (double)n * DBL_EPSILON * nA * kap[k];
+    kap[k] = isfinite(e) ? e : INFINITY; /* kap now holds the error bound */
+  }
   for (size_t k = 0; k < n; k++) unc[k] = -1;
   for (size_t k = 0; k < n && st == FLAPDYN_OK; k++) {
     if (unc[k] != -1) continue;
     size_t members[512], nm = 0;
     double mr = 0, mi = 0;
     for (size_t j = k; j < n; j++)
-      if (unc[j] == -1 && hypot(wr[j] - wr[k], wi[j] - wi[k]) <= ctol) {
+      if (unc[j] == -1 && (j == k || hypot(wr[j] - wr[k], wi[j] - wi[k]) <= kap[j] + kap[k])) {
         members[nm++] = j;
         mr += wr[j];
         mi += wi[j];
@@ -113,21 +152,22 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
        kernel reads past the end of some matrices, which LAPACKE's row-major
        copy does not allow for */
     for (size_t i = 0; i < n; i++) {
-      for (size_t j = 0; j < n; j++) M[j * n + i] = A[i * n + j] - (i == j ? lam : 0);
+      for (size_t j = 0; j < n; j++) M[j * n + i] = Ab[i * n + j] - (i == j ? lam : 0);
       for (size_t j = 0; j < m; j++) M[(n + j) * n + i] = Bs[i * m + j];
     }
     flapdyn_lapack_reset();
-    lapack_int info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)w,
-                                     M, (lapack_int)n, sv, NULL, 1, NULL, 1, superb);
+    info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)w, M, (lapack_int)n, sv,
+                          NULL, 1, NULL, 1, superb);
     if ((st = flapdyn_lapack_check(err, "PBH test [A - lambda I, B]", "zgesvd", info))) break;
-    size_t d = 0;
-    while (d < n && sv[n - 1 - d] / nAB <= tol) d++;
+    size_t dd = 0;
+    while (dd < n && sv[n - 1 - dd] / nAB <= tol) dd++;
     for (size_t q = 0; q < nm; q++) {
       size_t j = members[q];
       s[j] = sv[n - 1 - (q < n ? q : n - 1)] / nAB;
-      unc[j] = q < d;
+      unc[j] = q < dd;
     }
   }
+done:
   free(M);
   free(Bs);
   return st;
@@ -135,7 +175,11 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
 
 /* ------------------------------------------------------------ Lyapunov */
 
-int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_err *err) {
+/* flapdyn_lyap; perturbed != 0 also accepts dtrsyl's "perturbed values
+   used" (info 1: lambda_i + lambda_j within eps ||T|| of 0), as the Newton
+   corrections of flapdyn_care do: their residual check judges the step. */
+static int lyap_solve(size_t n, const double *A, const double *C, double *X, int perturbed,
+                      flapdyn_err *err) {
   if (n == 0 || n > 512)
     return flapdyn_fail(err, FLAPDYN_EINVAL, "order is %zu, expected 1..512", n);
   int st;
@@ -170,7 +214,7 @@ int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_
   double scale = 1;
   info = LAPACKE_dtrsyl(LAPACK_ROW_MAJOR, 'T', 'N', 1, (lapack_int)n, (lapack_int)n, T,
                         (lapack_int)n, T, (lapack_int)n, F, (lapack_int)n, &scale);
-  if (info != 0 || flapdyn_lapack_rejected(NULL, NULL)) {
+  if ((info != 0 && !(info == 1 && perturbed)) || flapdyn_lapack_rejected(NULL, NULL)) {
     free(T);
     if (info == 1)
       return flapdyn_fail(err, FLAPDYN_ESING,
@@ -199,6 +243,10 @@ int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_
     }
   free(T);
   return FLAPDYN_OK;
+}
+
+int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_err *err) {
+  return lyap_solve(n, A, C, X, 0, err);
 }
 
 /* ------------------------------------------------------------ CARE */
@@ -389,7 +437,7 @@ static double care_newton(size_t n, size_t m, const double *A, const double *F, 
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Rr[i * n + j] = Rr[j * n + i] = 0.5 * (Rr[i * n + j] + Rr[j * n + i]);
     flapdyn_err e2;
-    if (flapdyn_lyap(n, Ac, Rr, Xn, &e2) != FLAPDYN_OK) break;
+    if (lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
     for (size_t i = 0; i < nn; i++) Xn[i] += X[i];
     double r2 = care_res(n, m, A, F, Q, Xn, V, W2, Rr);
     if (!(r2 < res)) break;
@@ -453,18 +501,28 @@ static double care_res_ld(size_t n, size_t m, const double *A, const double *B, 
 
 /* Newton steps (defect correction) on the original equation with the
    residual in long double: (A - G X)' dX + dX (A - G X) + Res(X) = 0,
-   X += dX (symmetrised), accepted only while the long double residual
-   falls.  RB = R^-1 B' (m x n).  Returns the relative residual of X. */
+   X += dX (symmetrised).  Near the accuracy floor of double (the residual
+   that rounding the solution to double leaves; far above n eps when the
+   four terms cancel) the residual of successive iterates jitters rather
+   than falls: the iteration goes on from each new iterate, keeps the best
+   one (returned in X), and stops after `steps` steps, after 3 steps in a
+   row without a new best, when the residual is 0, or when it grows 1e6
+   times past the best (divergence).  RB = R^-1 B' (m x n).  Returns the
+   relative residual of X. */
 static double care_newton_ld(size_t n, size_t m, const double *A, const double *B, const double *RB,
                              const long double *Lr, const double *Q, double *X, int steps, double *Ac,
                              double *Xn, double *V, double *Rr, long double *wl) {
   size_t nn = n * n;
-  double res = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
-  for (int it = 0; it < steps && res > 0; it++) {
+  double *Xc = malloc(sizeof(double) * nn); /* the current iterate (X holds the best) */
+  if (!Xc) return care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
+  memcpy(Xc, X, sizeof(double) * nn);
+  double best = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
+  int stale = 0;
+  for (int it = 0; it < steps && best > 0 && stale < 3; it++) {
     for (size_t k = 0; k < m; k++)
       for (size_t j = 0; j < n; j++) {
         double s = 0;
-        for (size_t i = 0; i < n; i++) s += RB[k * n + i] * X[i * n + j];
+        for (size_t i = 0; i < n; i++) s += RB[k * n + i] * Xc[i * n + j];
         V[k * n + j] = s; /* R^-1 B' X */
       }
     for (size_t i = 0; i < n; i++)
@@ -476,16 +534,22 @@ static double care_newton_ld(size_t n, size_t m, const double *A, const double *
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Rr[i * n + j] = Rr[j * n + i] = 0.5 * (Rr[i * n + j] + Rr[j * n + i]);
     flapdyn_err e2;
-    if (flapdyn_lyap(n, Ac, Rr, Xn, &e2) != FLAPDYN_OK) break;
-    for (size_t i = 0; i < nn; i++) Xn[i] += X[i];
+    if (lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
+    for (size_t i = 0; i < nn; i++) Xn[i] += Xc[i];
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Xn[i * n + j] = Xn[j * n + i] = 0.5 * (Xn[i * n + j] + Xn[j * n + i]);
-    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr);
-    if (!(r2 < res)) break;
-    memcpy(X, Xn, sizeof(double) * nn);
-    res = r2;
+    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr); /* Rr: Res(Xn), the next defect */
+    if (!(r2 <= 1e6 * best)) break;                        /* diverging (or NaN) */
+    memcpy(Xc, Xn, sizeof(double) * nn);
+    if (r2 < best) {
+      memcpy(X, Xn, sizeof(double) * nn);
+      best = r2;
+      stale = 0;
+    } else
+      stale++;
   }
-  return res;
+  free(Xc);
+  return best;
 }
 
 int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
@@ -624,7 +688,7 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
       Lr[i * m + j] = s;
     }
   care_newton(n, m, A, F, Q, P, refine, care_res(n, m, A, F, Q, P, V, W2, Rr), Ac, Pn, V, W2, Rr);
-  *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, refine > 2 ? refine : 2, Ac, Pn, V, Rr, wl);
+  *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, 2 * refine + 4, Ac, Pn, V, Rr, wl);
   /* K = -R^-1 B' P, rounded once from long double (R^-1 applied by the
      long double Cholesky factor: the Y of care_res_ld at the returned P) */
   (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr);
@@ -1189,7 +1253,7 @@ typedef struct care_job {
   size_t n, m;
   const double *A, *B, *qd, *rd;
   int refine;
-  double *K, *resid;
+  double *K, *P, *resid;
 } care_job;
 
 static int care_init(void **local, flapdyn_err *err, void *v) {
@@ -1214,8 +1278,8 @@ static int care_items(size_t k0, size_t k1, void *local, flapdyn_err *err, void 
     for (size_t i = 0; i < n; i++) Q[i * n + i] = j->qd[k * n + i];
     for (size_t i = 0; i < m; i++) R[i * m + i] = j->rd[k * m + i];
     flapdyn_err e1;
-    int st = flapdyn_care(n, m, j->A, j->B, Q, R, j->refine, P, j->K + k * m * n, wr, wi,
-                          &j->resid[k], &e1);
+    int st = flapdyn_care(n, m, j->A, j->B, Q, R, j->refine, j->P ? j->P + k * n * n : P,
+                          j->K + k * m * n, wr, wi, &j->resid[k], &e1);
     if (st) return flapdyn_fail(err, st, "item %zu: %s", k + 1, e1.msg);
   }
   return FLAPDYN_OK;
@@ -1223,7 +1287,7 @@ static int care_items(size_t k0, size_t k1, void *local, flapdyn_err *err, void 
 
 int flapdyn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
                        const double *qd, const double *rd, int refine, int threads, double *K,
-                       double *resid, const flapdyn_progress *progress, flapdyn_err *err) {
+                       double *P, double *resid, const flapdyn_progress *progress, flapdyn_err *err) {
   int st = checkdims(n, m, err);
   if (st) return st;
   if (count == 0) return FLAPDYN_OK;
@@ -1232,7 +1296,7 @@ int flapdyn_care_batch(size_t n, size_t m, const double *A, const double *B, siz
   if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
   if ((st = flapdyn_check_finite("Q diagonals", count, n, qd, err))) return st;
   if ((st = flapdyn_check_finite("R diagonals", count, m, rd, err))) return st;
-  care_job j = {n, m, A, B, qd, rd, refine, K, resid};
+  care_job j = {n, m, A, B, qd, rd, refine, K, P, resid};
   flapdyn_par_spec ps = {count, 1, threads, care_init, care_items, care_fini, &j, progress};
   return flapdyn_par_for(&ps, NULL, err);
 }

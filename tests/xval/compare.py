@@ -28,6 +28,7 @@ EPS = np.finfo(float).eps
 # residual ||A'P + PA - PGP + Q||_F over the sum of the four terms' norms,
 # evaluated in long double.  c n eps with c = 1e3.
 CARE_C = 1e3
+CARE_FLOOR_C = 2  # P within one rounding of fl(P*): see care_rounding_floor
 # place: eigenvector conditioning no worse than scipy's YT by this factor
 PLACE_COND_FACTOR = 2.0
 # a placement whose best (YT) eigenvector matrix is worse conditioned than
@@ -211,6 +212,29 @@ def chk_lyap(case, fd, ref, c, refname, sep=None, nA=None):
         c.cmp("Lyapunov residual (long double)", float(np.sqrt(np.sum(res * res))), 1e2 * n * EPS * den, den)
 
 
+def care_rounding_floor(A, B, Q, Rm, P):
+    """rho_fl: a bound on the relative CARE residual of the exact solution
+    P* rounded to double, fl(P*) = P* + E with |E| <= (eps/2) |P*|
+    elementwise.  Since Res(P*) = 0 and the Riccati operator is quadratic,
+    exactly Res(P* + E) = Acl'E + E Acl - E G E (Acl = A - G P*, G =
+    B R^-1 B'), so
+      |Res(fl(P*))| <= (eps/2) (|Acl'| |P*| + |P*| |Acl|)
+                       + (eps/2)^2 |P*| |G| |P*|     (elementwise),
+    returned over s, the sum of the norms of the four terms (the
+    denominator of the relative residual).  Evaluated at the refined
+    reference's P.  When the terms of Res cancel (graded, mixed-unit
+    models) this is far above n eps: there even the correctly rounded
+    exact solution cannot reach 1e3 n eps."""
+    _, _, s = R.care_residual(A, B, Q, Rm, P)
+    if not s > 0:
+        return 0.0
+    G = B @ np.linalg.solve(Rm, B.T)
+    Acl = A - G @ P
+    aP, aA = np.abs(P), np.abs(Acl)
+    M = 0.5 * EPS * (aA.T @ aP + aP @ aA) + 0.25 * EPS * EPS * (aP @ np.abs(G) @ aP)
+    return float(np.linalg.norm(M)) / s
+
+
 def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
     """fd: {K, P} from flapdyn or {error}; ref: a refined reference solution."""
     n = A.shape[0]
@@ -232,6 +256,11 @@ def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
         tres = max(tres, 10 * ref["res"])
     elif not ref_ok:
         c.illposed = True
+    # the correctly rounded exact solution may leave up to rho_fl; a P with
+    # |P - P*| <= eps |P*| (one rounding more) up to 2 rho_fl to first
+    # order.  rho_fl at the (stabilising) reference's P, else at flapdyn's
+    Pb = mat(ref["P"]) if "error" not in ref and ref.get("stable") else P
+    tres = max(tres, CARE_FLOOR_C * care_rounding_floor(A, B, Q, Rm, Pb))
     c.cmp("%sCARE residual of P (long double, relative)" % tag, r, tres * s, s)
     ev = np.linalg.eigvals(A + B @ K)
     if not np.max(ev.real) < 0:
@@ -268,20 +297,20 @@ def chk_lqr_batch(case, fd, ref, c, refname):
         return
     Ri = ref["items"]
     for k in range(len(t["Q"])):
-        Kf = mat(fd["Ks"][k])
-        # P is not returned by lqr_batch: recover it from the reference
-        # residual of K: judge K against the refined reference, and the
-        # residual of the P that K implies, P = solution of the Lyapunov
-        # equation of the closed loop (Kleinman): Acl'P + P Acl + Q + K'RK = 0
-        Q, Rm = np.diag(t["Q"][k]), np.diag(t["R"][k])
-        Acl = A + B @ Kf
-        try:
-            import scipy.linalg as sl
-            P = sl.solve_continuous_lyapunov(Acl.T, -(Q + Kf.T @ Rm @ Kf))
-        except Exception:
-            P = np.full_like(A, np.nan)
-        care_judge(case, A, B, np.array(t["Q"][k]), np.array(t["R"][k]), {"K": Kf, "P": P}, Ri[k], c,
+        # each item's own P (the one its K and residual belong to) is judged
+        # as lqr's is; K is judged against the refined reference, and must
+        # be -R^-1 B'P of that P to rounding
+        Kf, P = mat(fd["Ks"][k]), mat(fd["Ps"][k])
+        Rd = np.array(t["R"][k])
+        RiBt = np.diag(1 / Rd) @ B.T
+        c.cmp("item %d: K = -R^-1 B'P of the P returned" % (k + 1), np.linalg.norm(Kf + RiBt @ P),
+              1e2 * n_of(A) * EPS * np.linalg.norm(RiBt) * np.linalg.norm(P), max(np.linalg.norm(Kf), 1e-300))
+        care_judge(case, A, B, np.array(t["Q"][k]), Rd, {"K": Kf, "P": P}, Ri[k], c,
                    "item %d: " % (k + 1))
+
+
+def n_of(A):
+    return A.shape[0]
 
 
 def eigvec_cond(M):
@@ -347,39 +376,55 @@ def chk_resp(case, fd, ref, c, refname):
 
 
 def chk_controllable(case, fd, ref, c, refname):
+    """PBH on the balanced pair (ref_scipy.pbh_ref).  Eigenvalues whose
+    distance is below the sum of their error bounds e = 1e2 n eps ||Ab||
+    kappa form one cluster (flapdyn's rule); each cluster's s values are
+    the smallest singular values of [Ab - mu I, B~] at its mean mu,
+    compared with the same SVD in numpy at the reference cluster's mean.
+    Ill-posed only where the grouping itself is ambiguous (a distance
+    within 4x of the sum of the bounds)."""
     n = case["n"]
+    A, B = mat(case["A"]), mat(case["B"])
     lf, lr = cplx(fd["eigenvalues"]), cplx(ref["eigenvalues"])
-    tol = np.array(ref["kappa"]) * 1e2 * n * EPS * max(np.linalg.norm(mat(case["A"])), 1e-300)
-    if "kappa_b" in ref:
-        tol = np.minimum(tol, np.array(ref["kappa_b"]) * 1e2 * n * EPS * ref["norm_b"])
+    e = np.array(ref["kappa"]) * 1e2 * n * EPS * ref["norm_s"]
     sf, sr = np.array(fd["s"]), np.array(ref["s"])
     nab = max(ref["nAB"], 1e-300)
-    nA = np.linalg.norm(mat(case["A"]))
-    # flapdyn shares one rank test among eigenvalues within 1e-7 max(||A||_F, 1)
-    # (repeated eigenvalues); s is compared for eigenvalues isolated by that
-    # rule and by 10 times their error bound
-    ctol = 1e-7 * max(nA, 1)
-    tol_s = []
-    isolated = True
-    for i, j in match(lf, lr):
-        gap = np.min(np.abs(np.delete(lr, j) - lr[j])) if len(lr) > 1 else np.inf
-        ts = tol[j] / nab + 1e2 * n * EPS
-        tol_s.append((sr[j], ts))
-        if gap <= max(ctol, 10 * tol[j]) * 1.5:
-            isolated = False
+    pairs = match(lf, lr)
+    f_of = {j: i for i, j in pairs}
+    # the reference clusters (same rule), and whether the rule is clear-cut
+    cl_of, clusters = {}, []
+    for k in range(len(lr)):
+        for j in range(k + 1, len(lr)):
+            dist, bnd = abs(lr[j] - lr[k]), e[j] + e[k]
+            if bnd / 4 < dist <= 4 * bnd and np.isfinite(bnd):
+                c.illposed = True
+                return
+    for k in range(len(lr)):
+        if k in cl_of:
             continue
-        c.cmp("PBH s of eigenvalue %s" % lr[j], abs(sf[i] - sr[j]), ts)
-    if not isolated:
-        c.illposed = True
-        return
+        mem = [j for j in range(k, len(lr)) if j not in cl_of and (j == k or abs(lr[j] - lr[k]) <= e[j] + e[k])]
+        for j in mem:
+            cl_of[j] = len(clusters)
+        clusters.append(mem)
+    Ab, Bt, _ = R.pbh_balanced(A, B)
+    tol_s = []
+    for mem in clusters:
+        mu = np.mean(lr[mem])
+        sv = np.sort(np.linalg.svd(np.hstack([Ab - mu * np.eye(n), Bt]), compute_uv=False))[:len(mem)] / nab
+        # Weyl: the means differ by at most the largest bound of the members
+        ts = max(e[j] for j in mem) / nab + 1e2 * n * EPS
+        got = np.sort([sf[f_of[j]] for j in mem])
+        for q, j in enumerate(mem):
+            tol_s.append((sv[q], ts, j))
+            c.cmp("PBH s %d of eigenvalue %s (cluster of %d)" % (q + 1, lr[j], len(mem)), abs(got[q] - sv[q]), ts)
     # the verdict, where no s is within 100 times its tolerance of tol = 1e-9
     TOL = 1e-9
-    if all(abs(s - TOL) > 100 * ts and (s > 10 * TOL or s < TOL / 10) for s, ts in tol_s):
-        expect = all(s > TOL for s, _ in tol_s)
+    if all(abs(s - TOL) > 100 * ts and (s > 10 * TOL or s < TOL / 10) for s, ts, _ in tol_s):
+        expect = all(s > TOL for s, _, _ in tol_s)
         if bool(fd["ok"]) != expect:
-            c.bad("controllable = %s, expected %s (smallest s %.3g)" % (fd["ok"], expect, min(sr)))
-        stab = all(s > TOL or lr[j].real < 0 for (s, _), j in zip(tol_s, [j for _, j in match(lf, lr)]))
-        if bool(fd["stabilisable"]) != stab and all(abs(z.real) > tol[j] for j, z in enumerate(lr)):
+            c.bad("controllable = %s, expected %s (smallest s %.3g)" % (fd["ok"], expect, min(s for s, _, _ in tol_s)))
+        stab = all(s > TOL or lr[j].real < 0 for s, _, j in tol_s)
+        if bool(fd["stabilisable"]) != stab and all(abs(z.real) > e[j] for j, z in enumerate(lr)):
             c.bad("stabilisable = %s, expected %s" % (fd["stabilisable"], stab))
     else:
         c.illposed = True
@@ -544,44 +589,62 @@ def chk_gram(case, fd, ref, c, refname):
         c.cmp(k, np.linalg.norm(W - Wr), 1e2 * n * EPS * kappa * nw, nw)
 
 
-def dare_residual(Ad, Bd, P):
-    """||A'PA - P - A'PB (I + B'PB)^-1 B'PA + I|| (long double) over the sum
-    of the terms' norms (Q = I, R = I)."""
-    A, B, X = R.ld(Ad), R.ld(Bd), R.ld(P)
-    n, m = Ad.shape[0], Bd.shape[1]
-    S = np.eye(m, dtype=A.dtype) + B.T @ X @ B
-    G = (A.T @ X @ B) @ np.linalg.inv(S.astype(float)).astype(A.dtype) @ (B.T @ X @ A)
-    T1 = A.T @ X @ A
-    res = T1 - X - G + np.eye(n, dtype=A.dtype)
-    f = lambda M: float(np.sqrt(np.sum(np.asarray(M, dtype=A.dtype) ** 2)))
-    return f(res), f(T1) + f(X) + f(G) + math.sqrt(n)
-
-
 def chk_dlqr(case, fd, ref, c, refname):
-    """dlqr{} (Q = I, R = I) of the zoh discretisation: flapdyn's DARE
-    backward error (long double) <= 1e3 n eps, closed loop inside the unit
-    circle; P against scipy's solve_discrete_are where scipy's own backward
-    error is as small (relative 1e-6: scipy's DARE is not refined)."""
+    """dlqr{} (Q = I, R = I) of the zoh discretisation.  The reference is
+    scipy's solve_discrete_are refined by Newton steps on flapdyn's own Ad,
+    Bd (the same equation; residuals in long double, or mpmath when S = R +
+    B'PB is ill-conditioned).  Backward error <= 1e3 n eps, closed loop
+    inside the unit circle; P within the a-posteriori first-order bound
+    4 (||Res(P)|| + ||Res(P_ref)||) / sep(Acl) + 1e2 n eps ||P_ref||, sep the
+    smallest singular value of the Stein operator E -> Acl' E Acl - E, and
+    K within ||S^-1 B'|| ||A|| tolP + ||S^-1 B'A|| ||B|| tolP + 1e2 n eps ||K||
+    (first order in dP)."""
     n = case["n"]
+    tres = 1e3 * n * EPS
+    rr = None
+    if not fd_error(fd):
+        Ad, Bd = mat(fd["Ad"]), mat(fd["Bd"])
+        I, Im = np.eye(n), np.eye(Bd.shape[1])
+    if "P" in ref and not fd_error(fd):
+        try:
+            rr = R.dare_ref(Ad, Bd, I, Im, mat(ref["P"]))
+        except Exception:
+            rr = None
     if fd_error(fd):
-        if ref.get("rho", 2) < 1 - 1e-8:
-            c.bad("flapdyn raised (%s), scipy found a stabilising solution" % fd["error"][:160])
+        # judged on flapdyn's own Ad, Bd (the same equation; scipy's c2d
+        # differs by rounding, which moves the closed loop of the
+        # strongly graded cases across the unit circle)
+        if "Ad" in fd:
+            try:
+                A1, B1 = mat(fd["Ad"]), mat(fd["Bd"])
+                ref = R.dare_ref(A1, B1, np.eye(n), np.eye(B1.shape[1]))
+            except Exception as e:
+                ref = {"error": str(e)}
+        if ref.get("rho", 2) < 1 - 1e-8 and ref.get("res", 1) <= tres and ref.get("condS", 1) * EPS < 1:
+            c.bad("flapdyn raised (%s), scipy found a stabilising solution (backward error %.2g)"
+                  % (fd["error"][:160], ref["res"]))
         else:
+            # no stabilising solution, or not well posed: S = R + B'PB so ill
+            # conditioned (cond(S) eps >= 1) that its rounding error eps
+            # ||B'PB|| exceeds lambda_min(S): K = -S^-1 B'PA has no correct
+            # digit in double precision
             c.illposed = True
         return
-    Ad, Bd = mat(fd["Ad"]), mat(fd["Bd"])
-    P = mat(fd["P"])
-    r, s = dare_residual(Ad, Bd, P)
-    c.cmp("DARE backward error (long double)", r, 1e3 * n * EPS * s, s)
-    K = mat(fd["K"])
+    P, K = mat(fd["P"]), mat(fd["K"])
+    _, r, s = R.dare_residual(Ad, Bd, I, Im, P)
+    c.cmp("DARE backward error (long double)", r, tres * s, s)
     rho = float(np.max(np.abs(np.linalg.eigvals(Ad + Bd @ K))))
     if not rho < 1:
         c.bad("closed loop |z|max = %.17g, expected < 1" % rho)
-    Pr = mat(ref["P"])
-    rr, sr = dare_residual(Ad, Bd, Pr)
-    if rr <= 1e3 * n * EPS * sr:
-        npr = np.linalg.norm(Pr)
-        c.cmp("P vs scipy", np.linalg.norm(P - Pr), 1e-6 * npr, npr)
+    if rr is None or not (rr["rho"] < 1 and rr["res"] <= tres):
+        return
+    Pr, Kr = mat(rr["P"]), mat(rr["K"])
+    npr, nk = np.linalg.norm(Pr), np.linalg.norm(Kr)
+    tolP = 4 * (r + rr["resabs"]) / rr["sep"] + 1e2 * n * EPS * npr
+    c.cmp("P vs refined scipy", np.linalg.norm(P - Pr), tolP, max(npr, 1e-300))
+    tolK = (rr["SiBt"] * np.linalg.norm(Ad, 2) + rr["BPA"] * np.linalg.norm(Bd, 2)) * tolP \
+        + 1e2 * n * EPS * nk
+    c.cmp("K vs refined scipy", np.linalg.norm(K - Kr), tolK, max(nk, 1e-300))
 
 
 def chk_freq(case, fd, ref, c, refname):
@@ -699,7 +762,7 @@ def main(argv):
                         if isinstance(oc[name], dict) and "error" in oc[name]:
                             continue
                         ref = octave_ref(case, name, oc, sc)
-                    if ref is None or (isinstance(ref, dict) and "error" in ref and name not in ("lqr", "place")):
+                    if ref is None or (isinstance(ref, dict) and "error" in ref and name not in ("lqr", "place", "dlqr")):
                         continue
                     if f is None:
                         c.bad("no flapdyn result")
