@@ -4,6 +4,7 @@
 
 #include <math.h>
 #include <stdatomic.h>
+#include <stdlib.h>
 
 #include "flapdyn_par.h"
 
@@ -67,4 +68,10 @@ int flapdyn_batch_run(const flapdyn_batch_job *j, flapdyn_progress *progress,
   int st = flapdyn_par_for(&ps, NULL, err);
   if (fail) fail->nfailed = atomic_load(&d.nfailed);
   return st;
+}
+
+void *flapdyn_batch_ws_alloc(size_t size, flapdyn_err *err) {
+  void *ws = calloc(1, size);
+  if (ws == NULL) flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a batch workspace");
+  return ws;
 }

@@ -47,4 +47,8 @@ typedef struct flapdyn_batch_job {
 int flapdyn_batch_run(const flapdyn_batch_job *j, flapdyn_progress *progress,
                       flapdyn_batch_fail *fail, flapdyn_err *err);
 
+/* A zeroed workspace of size bytes for a ws_new, or NULL with ENOMEM
+   ("no memory for a batch workspace") in err. */
+void *flapdyn_batch_ws_alloc(size_t size, flapdyn_err *err);
+
 #endif

@@ -458,11 +458,8 @@ typedef struct batch_ws {
 
 static void *batch_ws_new(flapdyn_err *e, void *ctx) {
   batch *b = ctx;
-  batch_ws *ws = calloc(1, sizeof *ws);
-  if (ws == NULL) {
-    flapdyn_fail(e, FLAPDYN_ENOMEM, "no memory for a batch workspace");
-    return NULL;
-  }
+  batch_ws *ws = flapdyn_batch_ws_alloc(sizeof *ws, e);
+  if (ws == NULL) return NULL;
   if (run_init(&ws->r, b->s->model, e)) { /* checked by the caller */
     free(ws);
     return NULL;

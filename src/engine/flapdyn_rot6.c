@@ -149,12 +149,10 @@ typedef struct batch6_ws {
 
 static void *batch6_ws_new(flapdyn_err *e, void *ctx) {
   batch6 *b = ctx;
-  batch6_ws *ws = calloc(1, sizeof *ws);
-  if (ws == NULL) {
-    flapdyn_fail(e, FLAPDYN_ENOMEM, "no memory for a batch workspace");
-    return NULL;
-  }
-  if (flapdyn_rot6_prepare(&ws->r, b->s->model, e) || (ws->w = flapdyn_ode_alloc(12, &b->o, e)) == NULL) {
+  batch6_ws *ws = flapdyn_batch_ws_alloc(sizeof *ws, e);
+  if (ws == NULL) return NULL;
+  if (flapdyn_rot6_prepare(&ws->r, b->s->model, e) ||
+      (ws->w = flapdyn_ode_alloc(12, &b->o, e)) == NULL) {
     free(ws);
     return NULL;
   }

@@ -78,7 +78,10 @@ if cmp -s "$OUT" full.csv; then ok; else bad "--no-manifest merge differs from o
 
 # ---- 4. forged shard headers: 1/50000000 (grew to 4.9 GB) and 1/99999999999999999999
 sed 's|^# shard 1/3 run|# shard 1/50000000 run|' p1.csv > forged.csv
-( ulimit -v 1000000; ulimit -t 20; "$FD" merge --no-manifest forged.csv > "$OUT" 2> "$ERR" ); ST=$?
+# (no address-space limit for an ASan build: its shadow memory alone is terabytes)
+VLIM="ulimit -v 1000000;"
+if command -v ldd >/dev/null 2>&1 && ldd "$FD" 2>/dev/null | grep -q libasan; then VLIM=; fi
+( eval "$VLIM"; ulimit -t 20; "$FD" merge --no-manifest forged.csv > "$OUT" 2> "$ERR" ); ST=$?
 check_status "forged 1/50000000 refused" 1
 check_err "forged 1/50000000: the first missing named" "missing shard(s) 2/50000000, 3/50000000,"
 check_err "forged 1/50000000: the rest counted" "and 49999989 more"
