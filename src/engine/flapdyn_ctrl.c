@@ -941,6 +941,33 @@ static size_t yt_order(size_t n, size_t nreal, size_t *o0, size_t *o1) {
   return c;
 }
 
+/* The eigenvector matrix of a real transfer matrix T (columns in the
+   order ord: real poles, then (Re x, Im x) of each pair): unit columns,
+   conjugate pairs adjacent, in pole order. */
+static void yt_unpack(size_t n, const double *si, const size_t *ord, const double *T, zc *X) {
+  for (size_t q = 0; q < n; q++) {
+    size_t j = ord[q];
+    if (si[j] < 0) continue;
+    double s2 = 0;
+    for (size_t rr = 0; rr < n; rr++) {
+      zc x = si[j] > 0 ? T[rr * n + q] + T[rr * n + q + 1] * _Complex_I : T[rr * n + q];
+      X[rr * n + j] = x;
+      s2 += creal(x * conj(x));
+    }
+    s2 = sqrt(s2);
+    for (size_t rr = 0; rr < n; rr++) {
+      X[rr * n + j] /= s2;
+      if (si[j] > 0) X[rr * n + j + 1] = conj(X[rr * n + j]);
+    }
+  }
+}
+
+/* 2-norm condition number of the n x n complex X (HUGE_VAL if singular) */
+static double yt_cond(size_t n, const zc *X, double *sv) {
+  lapack_int info = zsvd(n, n, X, sv, NULL);
+  return (info == 0 && sv[n - 1] > 0) ? sv[0] / sv[n - 1] : HUGE_VAL;
+}
+
 int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const double *pr,
                   const double *pim, int maxiter, double *K, double *ar, double *ai,
                   double *cond, flapdyn_err *err) {
@@ -988,9 +1015,10 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
   zc *S = malloc(sizeof(zc) * n * n * m);  /* S_j: n x m basis, per pole */
   zc *X = malloc(sizeof(zc) * nn), *Y = malloc(sizeof(zc) * nn), *Mz = malloc(sizeof(zc) * nn);
   zc *Vt = malloc(sizeof(zc) * nn), *Wz = malloc(sizeof(zc) * nn), *Xb = malloc(sizeof(zc) * nn);
+  zc *Xq = malloc(sizeof(zc) * (2 * nn + n + 64)); /* scipy's start; then QR scratch */
   double *sv = malloc(sizeof(double) * 2 * n);
   lapack_int *ipiv = malloc(sizeof(lapack_int) * n);
-  if (!Q || !S || !X || !Y || !Mz || !Vt || !Wz || !Xb || !sv || !ipiv) {
+  if (!Q || !S || !X || !Y || !Mz || !Vt || !Wz || !Xb || !Xq || !sv || !ipiv) {
     st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for pole placement of order %zu", n);
     goto done;
   }
@@ -1046,16 +1074,45 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
     /* last m rows of V^H, conjugated, are the null-space basis */
     for (size_t i = 0; i < n; i++)
       for (size_t k = 0; k < m; k++) S[(j * n + i) * m + k] = conj(Vt[(r + k) * n + i]);
+    /* scipy's start vector (place_poles, YT): the sum of the kernel basis
+       of the complete QR of (U1' (A - conj(lambda) I))^T = conj(Mz)^T,
+       whose last m columns span null(U1' (A - lambda I)); column-major in a
+       padded buffer of our own (see zsvd) */
+    if (si[j] < 0) {
+      for (size_t i = 0; i < n; i++) Xq[i * n + j] = conj(Xq[i * n + j - 1]);
+      continue;
+    }
+    zc *qb = Xq + nn, *qt = qb + nn;
+    memset(qb, 0, sizeof(zc) * (nn + n + 64));
+    for (size_t a = 0; a < r; a++)
+      for (size_t i = 0; i < n; i++) qb[a * n + i] = conj(Mz[a * n + i]);
+    info = LAPACKE_zgeqrf(LAPACK_COL_MAJOR, (lapack_int)n, (lapack_int)r, qb, (lapack_int)n, qt);
+    if (info == 0)
+      info = LAPACKE_zungqr(LAPACK_COL_MAJOR, (lapack_int)n, (lapack_int)n, (lapack_int)r, qb, (lapack_int)n, qt);
+    if ((st = flapdyn_lapack_check(err, "place: kernel of U1' (A - lambda I)", "zgeqrf/zungqr", info))) goto done;
+    double nq = 0;
+    for (size_t i = 0; i < n; i++) {
+      zc t = 0;
+      for (size_t c = r; c < n; c++) t += qb[c * n + i];
+      if (si[j] == 0) t = creal(t);
+      Xq[i * n + j] = t;
+      nq += creal(t * conj(t));
+    }
+    nq = nq > 0 ? sqrt(nq) : 1;
+    for (size_t i = 0; i < n; i++) Xq[i * n + j] /= nq;
   }
   /* X: the closed-loop eigenvectors (unit columns, conjugate pairs adjacent).
      m = n: X = I, real form (a pair gets (e_j +- i e_j+1)/sqrt2), cond 1.
      m < n: the YT iteration (Tits & Yang 1996, as scipy.signal.place_poles
      with method "YT") on the real transfer matrix, real poles first, then
      the pairs, until |det T| changes by less than 1e-10 relative or after
-     maxiter sweeps; from two starts (distinct combinations of each pole's
-     basis, and scipy's sum of the basis), keeping the better conditioned
-     X: a start can sit at a saddle point of |det T|.  Nothing to optimise
-     when m = 1 (unique eigenvectors). */
+     maxiter sweeps; from three starts (distinct combinations of each
+     pole's SVD kernel basis; the sum of that basis; scipy's own start, the
+     sum of the kernel basis of its complete QR), keeping the best
+     conditioned X over all starts and sweeps: the starts reach different
+     local maxima of |det T|, so with scipy's among them the result is no
+     worse conditioned than scipy's YT (xval cases 394, 893).  Nothing to
+     optimise when m = 1 (unique eigenvectors). */
   if (m == n) {
     for (size_t a = 0; a < nn; a++) X[a] = 0;
     for (size_t j = 0; j < n; j++) {
@@ -1069,8 +1126,10 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
     }
   } else {
     double best = HUGE_VAL;
-    for (int start = 0; start < (m > 1 ? 2 : 1); start++) {
-      for (size_t j = 0; j < n; j++) {
+    for (int start = 0; start < (m > 1 ? 3 : 1); start++) {
+      for (size_t j = 0; j < n && start == 2; j++)
+        for (size_t i = 0; i < n; i++) X[i * n + j] = Xq[i * n + j];
+      for (size_t j = 0; j < n && start < 2; j++) {
         size_t rep = 0;
         for (size_t k = 0; k < j; k++) rep += sr[k] == sr[j] && si[k] == si[j];
         for (size_t i = 0; i < n; i++) {
@@ -1126,6 +1185,12 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
         }
         size_t nup = yt_order(n, nreal, o0, o1);
         double tiny = sqrt(DBL_EPSILON);
+        /* |det T| is what YT raises; cond(X) is what place promises: keep
+           the best conditioned iterate (when |det T| stays below sqrt(eps)
+           the sweeps need not settle, and where they stop is arbitrary).
+           Y: the current X, Mz: the best one (both free here) */
+        double cbest = yt_cond(n, X, sv);
+        memcpy(Mz, X, sizeof(zc) * nn);
         for (int it = 0; it < maxiter; it++) {
           double detb = yt_absdet(n, T, Wk, ipiv);
           for (size_t u = 0; u < nup; u++) {
@@ -1134,25 +1199,16 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
             else if (i < nreal) yt_real(&w, T, i, j, S + ord[i] * n * m, S + ord[j] * n * m);
             else yt_complex(&w, T, i, j, S + ord[i] * n * m);
           }
+          yt_unpack(n, si, ord, T, Y);
+          double c = yt_cond(n, Y, sv);
+          if (c < cbest) {
+            cbest = c;
+            memcpy(Mz, Y, sizeof(zc) * nn);
+          }
           double det = fmax(tiny, yt_absdet(n, T, Wk, ipiv));
           if (fabs(det - detb) / det < 1e-10 && det > tiny) break;
         }
-        /* back to complex columns of unit norm */
-        for (size_t q = 0; q < n; q++) {
-          size_t j = ord[q];
-          if (si[j] < 0) continue;
-          double s2 = 0;
-          for (size_t rr = 0; rr < n; rr++) {
-            zc x = si[j] > 0 ? T[rr * n + q] + T[rr * n + q + 1] * _Complex_I : T[rr * n + q];
-            X[rr * n + j] = x;
-            s2 += creal(x * conj(x));
-          }
-          s2 = sqrt(s2);
-          for (size_t rr = 0; rr < n; rr++) {
-            X[rr * n + j] /= s2;
-            if (si[j] > 0) X[rr * n + j + 1] = conj(X[rr * n + j]);
-          }
-        }
+        memcpy(X, Mz, sizeof(zc) * nn);
         free(ord);
         free(T);
         free(wz);
@@ -1242,6 +1298,7 @@ done:
   free(Vt);
   free(Wz);
   free(Xb);
+  free(Xq);
   free(sv);
   free(ipiv);
   return st;
