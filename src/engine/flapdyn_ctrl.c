@@ -454,9 +454,11 @@ static double care_newton(size_t n, size_t m, const double *A, const double *F, 
    returns ||Rr||_F / (||A'X||_F + ||XA||_F + ||XGX||_F + ||Q||_F) (0/0 = 0),
    the normwise backward error that flapdyn_care reports.  Double
    evaluation would bury the residual under its own rounding error when
-   the terms cancel (large P, small R).  wl: 2nm + n*n long doubles. */
+   the terms cancel (large P, small R).  wl: 2nm + n*n long doubles;
+   after the call wl + nm holds Y = R^-1 B'X (m x n); *denp (if not NULL)
+   gets the denominator. */
 static double care_res_ld(size_t n, size_t m, const double *A, const double *B, const long double *Lr,
-                          const double *Q, const double *X, long double *wl, double *Rr) {
+                          const double *Q, const double *X, long double *wl, double *Rr, double *denp) {
   long double *XB = wl, *Y = XB + n * m, *T1 = Y + n * m;
   for (size_t i = 0; i < n; i++)
     for (size_t k = 0; k < m; k++) {
@@ -496,7 +498,105 @@ static double care_res_ld(size_t n, size_t m, const double *A, const double *B, 
       nr += r * r;
     }
   long double den = 2 * sqrtl(n1) + sqrtl(n3) + sqrtl(nq);
+  if (denp) *denp = (double)den;
   return den > 0 ? (double)(sqrtl(nr) / den) : (double)sqrtl(nr);
+}
+
+/* Orders up to which the Newton corrections of flapdyn_care solve their
+   Lyapunov equation as its Kronecker form in long double (n^2 unknowns,
+   O(n^6) work: 1e7 flops at 16). */
+#define CARE_KRON_LD_MAX 16
+
+/* Ac' X + X Ac + C = 0 for X (n x n, row-major), Ac in long double, by
+   Gaussian elimination with partial pivoting on the n^2 x n^2 Kronecker
+   form, in long double.  Bartels-Stewart in double (lyap_solve) is
+   accurate to eps ||Ac|| / sep relative, O(1) when the closed loop's
+   eigenvalues span 1e16 (a slow integrator state next to a fast mode:
+   xval case 636), and its Newton corrections then diverge; in long
+   double the same bound is 2048 times smaller.  Returns 0, or -1 (no
+   memory, or singular). */
+static int lyap_kron_ld(size_t n, const long double *Ac, const double *C, double *X) {
+  size_t N = n * n;
+  long double *L = calloc(N * N + N, sizeof(long double));
+  if (!L) return -1;
+  long double *b = L + N * N;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      size_t row = i * n + j;
+      for (size_t k = 0; k < n; k++) {
+        L[row * N + k * n + j] += Ac[k * n + i]; /* (Ac' X)_ij */
+        L[row * N + i * n + k] += Ac[k * n + j]; /* (X Ac)_ij */
+      }
+      b[row] = -(long double)C[row];
+    }
+  int st = 0;
+  for (size_t c = 0; c < N && st == 0; c++) {
+    size_t piv = c;
+    for (size_t r = c + 1; r < N; r++)
+      if (fabsl(L[r * N + c]) > fabsl(L[piv * N + c])) piv = r;
+    if (!(L[piv * N + c] != 0)) {
+      st = -1;
+      break;
+    }
+    if (piv != c) {
+      for (size_t k = c; k < N; k++) {
+        long double t = L[c * N + k];
+        L[c * N + k] = L[piv * N + k];
+        L[piv * N + k] = t;
+      }
+      long double t = b[c];
+      b[c] = b[piv];
+      b[piv] = t;
+    }
+    for (size_t r = c + 1; r < N; r++) {
+      long double f = L[r * N + c] / L[c * N + c];
+      if (f == 0) continue;
+      for (size_t k = c + 1; k < N; k++) L[r * N + k] -= f * L[c * N + k];
+      b[r] -= f * b[c];
+    }
+  }
+  for (size_t r = N; st == 0 && r-- > 0;) {
+    long double s = b[r];
+    for (size_t k = r + 1; k < N; k++) s -= L[r * N + k] * b[k];
+    b[r] = s / L[r * N + r];
+    if (!isfinite((double)b[r])) st = -1;
+  }
+  if (st == 0)
+    for (size_t k = 0; k < N; k++) X[k] = (double)b[k];
+  free(L);
+  return st;
+}
+
+/* Acl = A - B Y in long double, Y = R^-1 B'X as care_res_ld leaves it in
+   wl: the closed loop of X, for the Kronecker corrections. */
+static void care_acl_ld(size_t n, size_t m, const double *A, const double *B, const long double *wl,
+                        long double *Acl) {
+  const long double *Y = wl + n * m;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      long double s = A[i * n + j];
+      for (size_t k = 0; k < m; k++) s -= (long double)B[i * m + k] * Y[k * n + j];
+      Acl[i * n + j] = s;
+    }
+}
+
+/* The rounding floor of X with closed loop Acl (care_acl_ld):
+   (eps/2) || |Acl'||X| + |X||Acl| ||_F / den, den the denominator of the
+   relative residual: to first order a bound on the residual that rounding
+   the exact solution to double leaves (Res(P* + E) = Acl'E + E Acl - EGE,
+   |E| <= (eps/2)|P*|).  Above it a Newton step can still gain. */
+static double care_floor(size_t n, const long double *Acl, const double *X, double den) {
+  double f = 0;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double a = 0, b = 0;
+      for (size_t k = 0; k < n; k++) {
+        a += fabs((double)Acl[k * n + i]) * fabs(X[k * n + j]); /* (|Acl'||X|)_ij */
+        b += fabs(X[i * n + k]) * fabs((double)Acl[k * n + j]); /* (|X||Acl|)_ij */
+      }
+      f += (a + b) * (a + b);
+    }
+  return den > 0 ? 0.5 * DBL_EPSILON * sqrt(f) / den : 0;
 }
 
 /* Newton steps (defect correction) on the original equation with the
@@ -507,17 +607,30 @@ static double care_res_ld(size_t n, size_t m, const double *A, const double *B, 
    than falls: the iteration goes on from each new iterate, keeps the best
    one (returned in X), and stops after `steps` steps, after 3 steps in a
    row without a new best, when the residual is 0, or when it grows 1e6
-   times past the best (divergence).  RB = R^-1 B' (m x n).  Returns the
-   relative residual of X. */
+   times past the best (divergence).  The corrections come from dtrsyl
+   (lyap_solve), accurate to about eps ||Acl|| / sep: when the closed
+   loop's eigenvalues span 1e16 they are wrong by O(1) and the iteration
+   stalls or diverges.  So after the first step without a new best, if the
+   best residual is still above the rounding floor (care_floor) and n <=
+   CARE_KRON_LD_MAX, the iteration restarts from the best iterate with
+   corrections from the long double Kronecker solve (lyap_kron_ld, closed
+   loop in long double): 2048 times more accurate, at O(n^6) cost, paid
+   only where dtrsyl stalls (xval case 636).  RB = R^-1 B' (m x n).
+   Returns the relative residual of X. */
 static double care_newton_ld(size_t n, size_t m, const double *A, const double *B, const double *RB,
                              const long double *Lr, const double *Q, double *X, int steps, double *Ac,
                              double *Xn, double *V, double *Rr, long double *wl) {
   size_t nn = n * n;
   double *Xc = malloc(sizeof(double) * nn); /* the current iterate (X holds the best) */
-  if (!Xc) return care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
+  long double *Acl = n <= CARE_KRON_LD_MAX ? malloc(sizeof(long double) * nn) : NULL; /* NULL: dtrsyl only */
+  if (!Xc) {
+    free(Acl);
+    return care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr, NULL);
+  }
   memcpy(Xc, X, sizeof(double) * nn);
-  double best = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
-  int stale = 0;
+  double den = 0, dn = 0;
+  double best = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr, &den);
+  int stale = 0, kron = 0; /* kron: corrections by lyap_kron_ld */
   for (int it = 0; it < steps && best > 0 && stale < 3; it++) {
     for (size_t k = 0; k < m; k++)
       for (size_t j = 0; j < n; j++) {
@@ -534,21 +647,41 @@ static double care_newton_ld(size_t n, size_t m, const double *A, const double *
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Rr[i * n + j] = Rr[j * n + i] = 0.5 * (Rr[i * n + j] + Rr[j * n + i]);
     flapdyn_err e2;
-    if (lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
+    int solved = 0;
+    if (kron) { /* wl holds Y = R^-1 B'Xc from the care_res_ld call on Xc */
+      care_acl_ld(n, m, A, B, wl, Acl);
+      solved = lyap_kron_ld(n, Acl, Rr, Xn) == 0;
+    }
+    if (!solved && lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
     for (size_t i = 0; i < nn; i++) Xn[i] += Xc[i];
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Xn[i * n + j] = Xn[j * n + i] = 0.5 * (Xn[i * n + j] + Xn[j * n + i]);
-    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr); /* Rr: Res(Xn), the next defect */
-    if (!(r2 <= 1e6 * best)) break;                        /* diverging (or NaN) */
+    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr, &dn); /* Rr: Res(Xn), the next defect */
+    if (!(r2 <= 1e6 * best)) break;                              /* diverging (or NaN) */
     memcpy(Xc, Xn, sizeof(double) * nn);
     if (r2 < best) {
       memcpy(X, Xn, sizeof(double) * nn);
       best = r2;
+      den = dn;
       stale = 0;
-    } else
-      stale++;
+      continue;
+    }
+    stale++;
+    if (!kron && Acl) {
+      /* is the best above its rounding floor?  then restart from it with
+         the long double corrections */
+      (void)care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr, &den);
+      care_acl_ld(n, m, A, B, wl, Acl);
+      if (best > care_floor(n, Acl, X, den)) {
+        kron = 1;
+        stale = 0;
+        memcpy(Xc, X, sizeof(double) * nn); /* Rr, wl: those of X */
+      } else
+        (void)care_res_ld(n, m, A, B, Lr, Q, Xc, wl, Rr, NULL); /* back to Xc's defect */
+    }
   }
   free(Xc);
+  free(Acl);
   return best;
 }
 
@@ -691,7 +824,7 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
   *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, 2 * refine + 4, Ac, Pn, V, Rr, wl);
   /* K = -R^-1 B' P, rounded once from long double (R^-1 applied by the
      long double Cholesky factor: the Y of care_res_ld at the returned P) */
-  (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr);
+  (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr, NULL);
   for (size_t i = 0; i < m; i++)
     for (size_t j = 0; j < n; j++) K[i * n + j] = -(double)wl[n * m + i * n + j];
   free(wl);

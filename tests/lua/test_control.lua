@@ -802,6 +802,70 @@ test("lqr: drosophila and hawkmoth-sized hover models (mpmath reference), the pr
   end
 end)
 
+test("lqr: the drosophila preset's hover_model():lqr{} (issue 11): residual, K vs mpmath", function()
+  -- issue 11's "done when": the preset as built now, lqr{} (Q = I, R = I):
+  -- relative residual <= 1e-9 and K within 1e-6 of a 50-digit solution
+  -- (tests/ref/care_place_ref.py, "drosophila preset, g = 9.80665").  The
+  -- reference belongs to the matrices below: if the preset's model changes,
+  -- the first check fails; rerun that script on the new matrices.
+  local Aref = {
+    {-5.5273659839100153, 0, 0, 9.80665, 0, 0, 0, 0}, {0, -4.1940719253235734, 0, 0, 0, 0, 0, 0},
+    {-3146.0106785890994, 0, -7.4498163709746459, 0, 0, 0, 0, 0}, {0, 0, 1, 0, 0, 0, 0, 0},
+    {0, 0, 0, 0, -4.3097161641991626, 0, 0, -9.80665},
+    {0, 0, 0, 0, 6668.518920085593, -40.567669585353599, -89.23956191744476, 0},
+    {0, 0, 0, 0, 4171.6405147559644, -25.378009129097919, -142.6526818314407, 0}, {0, 0, 0, 0, 0, 1, 0, 0}}
+  local Bref = {{0, 0, 0}, {0, 0, 0}, {0, 0, 32164.972052020305}, {0, 0, 0}, {0, 0, 0},
+    {65300.734142211149, 54701.522660198592, 0}, {40850.328454561786, 87442.371298947881, 0}, {0, 0, 0}}
+  local Kref = {0, 0, 0, 0, 7.1164371467658698e-2, -9.9532340060743034e-1, 9.0553431607997297e-2, -2.0917931967631811,
+    0, 0, 0, 0, 1.5759783021223327e-2, -9.0528662539340297e-2, -9.942615439173016e-1, -1.90192103214966e-1,
+    -2.2172931331069792e-2, 0, -9.9982534147891545e-1, -1.8311193536026013, 0, 0, 0, 0}
+  local sys = fd.insect("drosophila"):hover_model()
+  local A, B, dev = sys:A(), sys:B(), 0
+  for i = 1, 8 do
+    for j = 1, 8 do dev = math.max(dev, math.abs(A[i][j] - Aref[i][j]) / math.max(math.abs(Aref[i][j]), 1)) end
+    for j = 1, 3 do dev = math.max(dev, math.abs(B[i][j] - Bref[i][j]) / math.max(math.abs(Bref[i][j]), 1)) end
+  end
+  T.ok(dev <= 1e-12, ("the preset's hover model is the reference's (max relative deviation %.3g)"):format(dev))
+  local K, P, poles, res = sys:lqr {}
+  T.ok(res <= 1e-9 and relres(sys, ones(8), ones(3), P) <= 1e-9, "residual " .. res)
+  T.ok(Kerr(K, Kref) <= 1e-6, ("K error %.3g vs the 50-digit solution"):format(Kerr(K, Kref)))
+  T.ok(Kerr(K, Kref) <= 1e-10, ("K error %.3g (flapdyn reaches ~1e-15)"):format(Kerr(K, Kref)))
+  for _, z in ipairs(poles) do T.ok(z.re < 0) end
+end)
+
+test("lqr: xval case 636 (km/mm position states, closed loop -1.3e10..-1.3e-6): P, K (mpmath)", function()
+  -- tests/xval/gen.py case 636, lqr_batch item 2 (N = 1050, seed 1); the
+  -- reference: 50-digit Newton-Kleinman, tests/ref/care_place_ref.py.
+  -- The Lyapunov operator of the closed loop has condition 1e16: Newton
+  -- corrections by dtrsyl in double diverged, leaving residual 3.7e-11, P
+  -- 7e-6 and K 1.3e-8 off; they now come from the long double Kronecker
+  -- solve.
+  local sys = fd.ss {A = {
+    {-19.539650690191166, 0, -874.8822874826102, 0, 0, 0}, {0, -4.421069372979353, 0, 0, 0, 0},
+    {-1.303057590655009, 0, 50.51879167232178, 0, 0, 0}, {0.0006877976635426189, 0, 0, 0, 0, 0},
+    {0, 687.7976635426189, 0, 0, 0, 0}, {0, 0, 0.687797663542619, 0, 0, 0}},
+    B = {{1257092.6577973252, 92671649.16448916, 0}, {0, 0, 7929.6266471798535},
+      {9360.58495492574, 6190386.834418377, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}
+  local Q = {501.63627433611964, 260.161559867885, 0.0034221985377639124, 0.001726882080295685,
+    0.0013643729221713007, 5.778354056779216}
+  local R = {77.0021316256519, 0.026138770183240366, 0.9979887368855415}
+  local Kref = {-1.2154135699243351e-3, 0, 8.6454785511379081e-3, -2.255128886844791e-6, 0, 2.7393697223046273e-1,
+    -1.3853255424108955e+2, 0, -1.924925802042289e-4, -2.5703290046739356e-1, 0, -7.0802876115521983e-3,
+    0, -1.6145410448838708e+1, 0, 0, -3.6974620557349241e-2, 0}
+  local Pref = {7.8887131835155191e-8, 0, -5.9600960416584999e-7, 1.4637068339078415e-10, 0, -1.8884907957363655e-5,
+    0, 2.0319919836409549e-3, 0, 0, 4.6534668665610634e-6, 0,
+    -5.9600960416584999e-7, 0, 8.9224146155694175e-6, -1.1058902920646939e-9, 0, 2.827118557547974e-4,
+    1.4637068339078415e-10, 0, -1.1058902920646939e-9, 1.353209730802499e+3, 0, -3.5030163953188971e-8,
+    0, 4.6534668665610634e-6, 0, 0, 8.6622907487529436e-4, 0,
+    -1.8884907957363655e-5, 0, 2.827118557547974e-4, -3.5030163953188971e-8, 0, 2.2035710205815331e-1}
+  local K, P, _, res = sys:lqr {Q = Q, R = R}
+  T.ok(res <= 1e3 * 6 * 2.220446049250313e-16, "residual " .. res)
+  T.ok(Kerr(K, Kref) <= 1e-10, ("K error %.3g"):format(Kerr(K, Kref)))
+  T.ok(Kerr(P, Pref) <= 1e-9, ("P error %.3g"):format(Kerr(P, Pref)))
+  local b = sys:lqr_batch {Q = {Q}, R = {R}}
+  T.ok(Kerr(b:K(1), Kref) <= 1e-10, ("lqr_batch K error %.3g"):format(Kerr(b:K(1), Kref)))
+end)
+
 test("lqr: xval case 557 (mixed units, R 1e-2..1e11): P, K and the reported residual (mpmath reference)", function()
   -- tests/xval/gen.py case 557 (N = 1050, seed 1); reference: 50-digit
   -- Newton-Kleinman, tests/ref/care_place_ref.py.  Before the fix lqr

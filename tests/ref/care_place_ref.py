@@ -42,6 +42,10 @@ A_dro = [[-5.5273659839100153, 0, 0, 9.8100000000000005, 0, 0, 0, 0],
 B_dro = [[0, 0, 0], [0, 0, 0], [0, 0, 32164.972052020305], [0, 0, 0], [0, 0, 0],
          [65300.734142211149, 54701.522660198592, 0],
          [40850.328454561786, 87442.371298947881, 0], [0, 0, 0]]
+# the drosophila preset as built after g became 9.80665 (printed %.17g on
+# 2026-12-23): A_dro with g = 9.80665, B unchanged
+A_dro_g = [[9.8066499999999994 if x == 9.8100000000000005 else
+            -9.8066499999999994 if x == -9.8100000000000005 else x for x in r] for r in A_dro]
 # hawkmoth-sized: flapdyn.insect("drosophila"):with{mass=1.6e-3, R=50e-3,
 # cbar=18e-3, n=25, Phi_deg=115, l1=5e-3, inertia={Ixx=2e-7, Iyy=6e-7,
 # Izz=5e-7, Ixz=1e-7}}:hover_model()
@@ -82,6 +86,19 @@ B_557 = [[0.3092295107058414, 32.10191009485112, 0.0],
 Q_557 = [14.301785078819767, 2.0762411581960567, 110.52632565288565, 0.012778304804349631, 2.09831289976792,
          12.107017669856575]
 R_557 = [148516065692.9374, 0.06456922243421875, 6.292840233941325]
+
+
+# xval case 636, lqr_batch item 2 (tests/xval/gen.py, N = 1050, seed 1;
+# family hover: position states in km/mm next to a fast mode, closed-loop
+# eigenvalues from -1.3e10 to -1.3e-6), printed by Python repr
+A_636 = [[-19.539650690191166, 0.0, -874.8822874826102, 0.0, 0.0, 0.0], [0.0, -4.421069372979353, -0.0, 0.0, 0.0, 0.0],
+         [-1.303057590655009, 0.0, 50.51879167232178, 0.0, 0.0, -0.0], [0.0006877976635426189, -0.0, 0.0, 0.0, 0.0, -0.0],
+         [0.0, 687.7976635426189, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.687797663542619, 0.0, 0.0, 0.0]]
+B_636 = [[1257092.6577973252, 92671649.16448916, 0.0], [0.0, 0.0, 7929.6266471798535],
+         [9360.58495492574, 6190386.834418377, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+Q_636 = [501.63627433611964, 260.161559867885, 0.0034221985377639124, 0.001726882080295685,
+         0.0013643729221713007, 5.778354056779216]
+R_636 = [77.0021316256519, 0.026138770183240366, 0.9979887368855415]
 
 
 def lyap_mp(Ac, C):
@@ -157,7 +174,8 @@ def main():
         K, rel, se, it = care_mp(A3, B3, np.eye(3), [[10.0 ** e]], Kprev)
         Kprev = [[-float(K[0, j]) for j in range(3)]]
         print("  {%d, {%s}}, /* NK its %d, mp residual %.1e, scipy K err %.1e */" % (e, fmt(K), it, float(rel), se))
-    for name, A, B in (("drosophila", A_dro, B_dro), ("hawkmoth-sized", A_hm, B_hm)):
+    for name, A, B in (("drosophila", A_dro, B_dro), ("hawkmoth-sized", A_hm, B_hm),
+                       ("drosophila preset, g = 9.80665", A_dro_g, B_dro)):
         K, rel, se, it = care_mp(A, B, np.eye(8), np.eye(3))
         print("/* %s hover model, Q = I8, R = I3: K (3x8) row by row; NK its %d, mp residual %.1e, scipy K err %.1e */"
               % (name, it, float(rel), se))
@@ -168,6 +186,11 @@ def main():
     print("  {%s}" % fmt(K))
     K, rel, se, it, P = care_mp(A_557, B_557, np.diag(Q_557), np.diag(R_557), want_p=True)
     print("/* xval case 557: K (3x6) and P (6x6) row by row; NK its %d, mp residual %.1e, scipy K err %.1e */"
+          % (it, float(rel), se))
+    print("  K = {%s}" % fmt(K))
+    print("  P = {%s}" % fmt(P))
+    K, rel, se, it, P = care_mp(A_636, B_636, np.diag(Q_636), np.diag(R_636), want_p=True)
+    print("/* xval case 636 item 2: K (3x6) and P (6x6) row by row; NK its %d, mp residual %.1e, scipy K err %.1e */"
           % (it, float(rel), se))
     print("  K = {%s}" % fmt(K))
     print("  P = {%s}" % fmt(P))
