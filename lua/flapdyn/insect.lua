@@ -29,6 +29,19 @@ local function showv(v)
   return tostring(v) .. " (a " .. type(v) .. ")"
 end
 
+-- copy a table (deep: nested tables too; cycles are kept as cycles)
+local function copy(t, deep, seen)
+  if type(t) ~= "table" then return t end
+  seen = seen or {}
+  if seen[t] then return seen[t] end
+  local c = {}
+  seen[t] = c
+  for k, v in pairs(t) do
+    if deep and type(v) == "table" then c[k] = copy(v, true, seen) else c[k] = v end
+  end
+  return c
+end
+
 local function check_number(d, k, what, pred, default)
   local v = d[k]
   if v == nil then
@@ -44,7 +57,9 @@ end
 local function pos(v) return v > 0 end
 local function any(v) return true end
 
--- angle field: k (rad) or k_deg (deg), not both
+-- angle field: k (rad) or k_deg (deg), not both.  what states the range
+-- in degrees; a radian value out of range that would be in range in
+-- degrees is most likely a unit slip: the error offers k_deg.
 local function angle(d, k, what, pred, default)
   local kd = k .. "_deg"
   if d[k] ~= nil and d[kd] ~= nil then
@@ -54,22 +69,135 @@ local function angle(d, k, what, pred, default)
     local v = check_number(d, kd, what .. " (degrees)", function(x) return pred(rad(x)) end)
     return rad(v)
   end
+  local v = d[k]
+  if num(v) and v == v and math.abs(v) ~= math.huge and not pred(v) and pred(rad(v)) then
+    fail("field '%s' is %s (rad), out of range for %s; did you mean %s = %s?",
+      k, showv(v), what, kd, showv(v))
+  end
   return check_number(d, k, what .. " (rad)", pred, default)
+end
+
+-- Length and mass fields in mm and mg: k_mm / k_mg (give one of k and
+-- its suffixed form); scaled to SI before anything else reads them.
+local SCALED = {
+  {k = "R", sfx = "R_mm", f = 1e-3, what = "a positive length in mm", pred = pos},
+  {k = "cbar", sfx = "cbar_mm", f = 1e-3, what = "a positive length in mm", pred = pos},
+  {k = "l1", sfx = "l1_mm", f = 1e-3, what = "the hinge height above the CG in mm", pred = any},
+  {k = "mass", sfx = "mass_mg", f = 1e-6, what = "a positive mass in mg (or give body)", pred = pos},
+}
+-- d with every suffixed field scaled into its SI field (a copy if any is
+-- given), and the set of SI fields that came from a suffixed one
+local function scaled_fields(d)
+  local via = {}
+  for _, c in ipairs(SCALED) do
+    if d[c.sfx] ~= nil then
+      if d[c.k] ~= nil then fail("fields '%s' and '%s' are both given, expected one of them", c.k, c.sfx) end
+      local v = check_number(d, c.sfx, c.what, c.pred)
+      if via[c.k] == nil and next(via) == nil then d = copy(d) end
+      d[c.k], d[c.sfx], via[c.k] = v * c.f, nil, c
+    end
+  end
+  return d, via
+end
+
+-- Unit sanity (issue 13): a value no insect has is most likely a unit slip.
+-- A warning (base.warn, once per message; silent with flapdyn.quiet, -q)
+-- names the field and the likely slip, offering the _mm / _mg field.
+-- Ranges: wing length 0.1 mm .. 0.2 m, mean chord 0.02 mm .. 0.1 m,
+-- |l1| <= 0.1 m, mass 1 ug .. 0.1 kg, frequency 1 Hz .. 2 kHz; a _deg
+-- angle that reads as radians; lift/weight 1e-3 .. 1e3 (checked when no
+-- field was flagged: a flagged field explains it).
+local SANITY = {
+  {k = "R", lo = 1e-4, hi = 0.2, unit = "m", what = "wing length"},
+  {k = "cbar", lo = 2e-5, hi = 0.1, unit = "m", what = "mean chord"},
+  {k = "l1", hi = 0.1, unit = "m", what = "hinge height", abs = true},
+  {k = "mass", lo = 1e-9, hi = 0.1, unit = "kg", what = "mass"},
+  {k = "n", lo = 1, hi = 2000, unit = "Hz", what = "wingbeat frequency"},
+}
+local SFX = {}
+for _, c in ipairs(SCALED) do SFX[c.k] = c end
+local DEG_SANITY = {
+  {k = "Phi_deg", max = 2 * pi, what = "stroke amplitude"},
+  {k = "Psi_a_deg", max = pi / 2, what = "rotation amplitude"},
+  {k = "alpha_mid_deg", max = pi / 2, what = "mid-stroke angle of attack"},
+}
+M._sanity_ranges = SANITY
+local function sanity(raw, via, ins, lift)
+  local g = function(x) return ("%.6g"):format(x) end
+  local who = ('insect "%s"'):format(tostring(ins.name))
+  local flagged = false
+  local function warn(fmt, ...)
+    flagged = true
+    base.warn(who .. ": " .. fmt:format(...), true)
+  end
+  for _, c in ipairs(SANITY) do
+    local v = ins[c.k]
+    local av = c.abs and math.abs(v) or v
+    local sc = via[c.k] -- given as k_mm / k_mg
+    local shown = sc and ("%s = %s (%s = %s %s)"):format(sc.sfx, g(raw[sc.sfx]), c.k, g(v), c.unit)
+      or ("%s = %s %s"):format(c.k, g(v), c.unit)
+    local range = c.lo and ("%s .. %s %s"):format(g(c.lo), g(c.hi), c.unit) or ("|%s| <= %s %s"):format(c.k, g(c.hi), c.unit)
+    local sx = SFX[c.k]
+    if av > c.hi then
+      local hint
+      if c.k == "mass" and raw.mass == nil and raw.mass_mg == nil then
+        hint = "the mass comes from the ellipsoid body: are its a, b, c and masses in m and kg?"
+      elseif c.k == "n" then
+        hint = ("is it an angular frequency? %s rad/s is n = %s Hz"):format(g(v), g(v / (2 * pi)))
+      elseif sc then
+        hint = ("check its unit (%s is in %s)"):format(sc.sfx, sc.sfx:match("_(%a+)$"))
+      elseif raw[c.k] == nil then
+        hint = "it is computed from other fields (chord, hinge): are their lengths in m?"
+      elseif sx then
+        hint = ("did you mean %s = %s?"):format(sx.sfx, g(raw[c.k]))
+      else
+        hint = "check its unit"
+      end
+      warn("%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
+    elseif c.lo and av < c.lo then
+      local hint = sc and ("did you mean %s = %s (%s)?"):format(c.k, g(raw[sc.sfx]), c.unit) or "check its unit"
+      warn("%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
+    end
+  end
+  for _, c in ipairs(DEG_SANITY) do
+    local v = raw[c.k]
+    if num(v) and v > 0 and v <= c.max then
+      warn("%s = %s deg is implausible for an insect's %s; did you mean %s = %s (rad)?",
+        c.k, g(v), c.what, c.k:sub(1, -5), g(v))
+    end
+  end
+  local ratio = lift / (ins.mass * ins.g)
+  if not flagged and not (ratio >= 1e-3 and ratio <= 1e3) then
+    warn("lift/weight = %s is implausible for a hovering insect (expected 1e-3 .. 1e3): "
+      .. "check the units of R, cbar (m or _mm), mass (kg or _mg) and n (Hz)", g(ratio))
+  end
 end
 
 local KNOWN = {
   name = true, source = true, notes = true, rho = true, g = true, mass = true,
   body = true, inertia = true, chi0 = true, chi0_deg = true, l1 = true, R = true,
   cbar = true, r1 = true, r2 = true, r3 = true, rcp = true, Phi = true, Phi_deg = true,
+  R_mm = true, cbar_mm = true, l1_mm = true, mass_mg = true,
   n = true, Psi_a = true, Psi_a_deg = true, alpha_mid = true, alpha_mid_deg = true,
   aero = true, given = true, given_source = true,
   Ixx = true, Iyy = true, Izz = true, Ixz = true, chord = true, hinge = true,
 }
-local function known_list()
-  local t = {}
-  for k in pairs(KNOWN) do t[#t + 1] = k end
-  table.sort(t)
-  return table.concat(t, ", ")
+local set = base.set
+local AERO_KEYS = set {"alpha", "alpha_deg", "CL", "CD", "name"}
+local BODY_KEYS = set {"mass", "density", "a", "b", "c", "s", "name"}
+local CHORD_KEYS = set {"r", "c"}
+local INERTIA_KEYS = set {"Ixx", "Iyy", "Izz", "Ixz"}
+local HINGE_KEYS = set {"s", "h"}
+local GIVEN_KEYS = set {"Lp", "Mq", "Nr", "Xu", "Yv", "Zw", "Mu", "Lv", "L_dPhi", "M_barPhi", "N_dTheta"}
+-- the one option validator (unknown keys: "did you mean"); a table with a
+-- metatable is accepted here as a description (a copy is checked)
+local function options(where, t, known, what)
+  if getmetatable(t) ~= nil then
+    local c = {}
+    for k, v in pairs(t) do c[k] = v end
+    t = c
+  end
+  return base.check_options(where, t, known, what)
 end
 
 -- Tabulate or check a user aero description; returns (pack_aero or nil, label).
@@ -81,11 +209,7 @@ local function check_aero(a)
   if type(a) ~= "table" then
     fail("field 'aero' is %s, expected \"dls99\" or a table", showv(a))
   end
-  for k in pairs(a) do
-    if k ~= "alpha" and k ~= "alpha_deg" and k ~= "CL" and k ~= "CD" and k ~= "name" then
-      fail("aero: unknown field '%s', expected alpha or alpha_deg, CL, CD, name", tostring(k))
-    end
-  end
+  options("insect: aero", a, AERO_KEYS)
   local CL, CD = a.CL, a.CD
   if CL == nil or CD == nil then
     fail("aero: field '%s' is missing, expected a function of alpha (rad) or a table", CL == nil and "CL" or "CD")
@@ -136,18 +260,14 @@ local function check_aero(a)
   return {alpha = alpha, CL = cl, CD = cd}, a.name or "table"
 end
 
-local function mass_from_body(body)
+local function mass_from_body(body, chi0)
   if type(body) ~= "table" or #body == 0 then
     fail("field 'body' is %s, expected a list of ellipsoids {mass= or density=, a=, b=, c=, s=}", showv(body))
   end
-  local parts, m, ms = {}, 0, 0
+  local parts = {}
   for i, e in ipairs(body) do
     if type(e) ~= "table" then fail("body[%d] is %s, expected a table {mass=, a=, b=, c=, s=}", i, showv(e)) end
-    for k in pairs(e) do
-      if not ({mass = true, density = true, a = true, b = true, c = true, s = true, name = true})[k] then
-        fail("body[%d]: unknown field '%s', expected mass or density, a, b, c, s, name", i, tostring(k))
-      end
-    end
+    options(("insect: body[%d]"):format(i), e, BODY_KEYS)
     local function f(k, what, pred, def)
       local v = e[k]
       if v == nil then
@@ -163,40 +283,22 @@ local function mass_from_body(body)
     local b = f("b", "a positive semi-axis in m (lateral)", pos)
     local c = f("c", "a positive semi-axis in m (vertical)", pos)
     local s = f("s", "a position in m along the body axis", any, 0)
-    local mi
+    local mi, rho_b
     if e.mass ~= nil and e.density ~= nil then
       fail("body[%d]: fields 'mass' and 'density' are both given, expected one of them", i)
     elseif e.mass ~= nil then
       mi = f("mass", "a positive mass in kg", pos)
     else
-      local rho_b = f("density", "a positive density in kg/m^3 (or give mass)", pos)
-      mi = rho_b * 4 / 3 * pi * a * b * c
+      rho_b = f("density", "a positive density in kg/m^3 (or give mass)", pos)
     end
-    parts[i] = {name = e.name, mass = mi, a = a, b = b, c = c, s = s}
-    m, ms = m + mi, ms + mi * s
+    parts[i] = {name = e.name, mass = mi, density = rho_b, a = a, b = b, c = c, s = s}
   end
-  local sbar = ms / m
-  local Il, Ilat, Iv = 0, 0, 0
-  for _, p in ipairs(parts) do
-    local d2 = (p.s - sbar) ^ 2
-    Il = Il + p.mass * (p.b ^ 2 + p.c ^ 2) / 5
-    Ilat = Ilat + p.mass * (p.a ^ 2 + p.c ^ 2) / 5 + p.mass * d2
-    Iv = Iv + p.mass * (p.a ^ 2 + p.b ^ 2) / 5 + p.mass * d2
-  end
-  return {mass = m, s_cg = sbar, I_long = Il, I_lat = Ilat, I_vert = Iv, parts = parts}
-end
-
--- copy a table (deep: nested tables too; cycles are kept as cycles)
-local function copy(t, deep, seen)
-  if type(t) ~= "table" then return t end
-  seen = seen or {}
-  if seen[t] then return seen[t] end
-  local c = {}
-  seen[t] = c
-  for k, v in pairs(t) do
-    if deep and type(v) == "table" then c[k] = copy(v, true, seen) else c[k] = v end
-  end
-  return c
+  -- the ellipsoid inertia is the engine's (flapdyn_insect_body_mass)
+  local ok, mp, pm = pcall(core._body_mass, parts, chi0)
+  if not ok then fail("%s", base.clean(mp)) end
+  for i, p in ipairs(parts) do p.mass, p.density = pm[i], nil end
+  mp.parts = parts
+  return mp
 end
 
 -- Chord distribution {r = {fractions of R, 0..1 ascending}, c = {chord in m}},
@@ -204,9 +306,7 @@ end
 -- area moments, integrated exactly segment by segment.
 local function chord_moments(ch)
   if type(ch) ~= "table" then fail("field 'chord' is %s, expected {r = {...}, c = {...}}", showv(ch)) end
-  for k in pairs(ch) do
-    if k ~= "r" and k ~= "c" then fail("chord: unknown field '%s', expected r (fractions of R) and c (m)", tostring(k)) end
-  end
+  options("insect: chord", ch, CHORD_KEYS)
   local r, cc = ch.r, ch.c
   if type(r) ~= "table" or type(cc) ~= "table" then
     fail("chord: r is %s and c is %s, expected two tables of numbers", showv(r), showv(cc))
@@ -221,27 +321,18 @@ local function chord_moments(ch)
     end
   end
   if r[1] ~= 0 or r[#r] ~= 1 then fail("chord: r runs from %s to %s, expected 0 to 1", showv(r[1]), showv(r[#r])) end
-  local mom = {0, 0, 0, 0}
-  for i = 1, #r - 1 do
-    local b = (cc[i + 1] - cc[i]) / (r[i + 1] - r[i])
-    local a = cc[i] - b * r[i]
-    for k = 0, 3 do
-      local F = function(x) return a * x ^ (k + 1) / (k + 1) + b * x ^ (k + 2) / (k + 2) end
-      mom[k + 1] = mom[k + 1] + F(r[i + 1]) - F(r[i])
-    end
-  end
-  if not (mom[1] > 0) then fail("chord: the wing has no area (all chords 0)") end
-  return {cbar = mom[1], r1 = mom[2] / mom[1], r2 = math.sqrt(mom[3] / mom[1]), r3 = (mom[4] / mom[1]) ^ (1 / 3)}
+  -- integrated by the engine (flapdyn_insect_chord_moments)
+  local ok, cbar, r1, r2, r3 = pcall(core._chord_moments, r, cc)
+  if not ok then fail("%s", base.clean(cbar)) end
+  return {cbar = cbar, r1 = r1, r2 = r2, r3 = r3}
 end
 
 -- Validate description d; return an Insect.
 local function build(d)
-  for k in pairs(d) do
-    if not KNOWN[k] then
-      fail("unknown field '%s' (a typo?), expected one of: %s", tostring(k), known_list())
-    end
-  end
+  options("insect", d, KNOWN, "description")
   local ins = {_desc = copy(d, true)}
+  local raw, via = d, nil
+  d, via = scaled_fields(d)
   if d.name ~= nil and type(d.name) ~= "string" then fail("field 'name' is %s, expected a string", showv(d.name)) end
   ins.name = d.name or "insect"
   ins.source = d.source
@@ -253,18 +344,10 @@ local function build(d)
   local mp = {}
   if d.body ~= nil then
     if ins.chi0 == nil then fail("field 'chi0_deg' (or 'chi0') is missing, expected the body angle of the ellipsoid body") end
-    local b = mass_from_body(d.body)
-    local c, s = math.cos(ins.chi0), math.sin(ins.chi0)
-    mp.mass = b.mass
-    mp.s_cg = b.s_cg
-    mp.cg = {b.s_cg * c, 0, b.s_cg * s}
-    mp.I_long, mp.I_lat, mp.I_vert = b.I_long, b.I_lat, b.I_vert
-    mp.Ixx = b.I_long * c * c + b.I_vert * s * s
-    mp.Izz = b.I_long * s * s + b.I_vert * c * c
-    mp.Iyy = b.I_lat
-    mp.Ixz = (b.I_vert - b.I_long) * s * c
+    mp = mass_from_body(d.body, ins.chi0)
     mp.source = "ellipsoid body"
-    ins.body = b.parts
+    ins.body = mp.parts
+    mp.parts = nil
   end
   if d.mass ~= nil or mp.mass == nil then
     mp.mass = check_number(d, "mass", "a positive mass in kg (or give body)", pos)
@@ -278,11 +361,7 @@ local function build(d)
   if I_given ~= nil then
     local I = I_given
     if type(I) ~= "table" then fail("field 'inertia' is %s, expected {Ixx=, Iyy=, Izz=, Ixz=} in kg m^2", showv(I)) end
-    for k in pairs(I) do
-      if not ({Ixx = true, Iyy = true, Izz = true, Ixz = true})[k] then
-        fail("inertia: unknown field '%s', expected Ixx, Iyy, Izz, Ixz", tostring(k))
-      end
-    end
+    options("insect: inertia", I, INERTIA_KEYS)
     for _, k in ipairs {"Ixx", "Iyy", "Izz"} do
       local v = I[k]
       if not num(v) or v ~= v or v == math.huge or v <= 0 then
@@ -314,9 +393,7 @@ local function build(d)
     if d.l1 ~= nil then fail("fields 'l1' and 'hinge' are both given, expected one of them") end
     local h = d.hinge
     if type(h) ~= "table" then fail("field 'hinge' is %s, expected {s = m along the body axis, h = m above it}", showv(h)) end
-    for k in pairs(h) do
-      if k ~= "s" and k ~= "h" then fail("hinge: unknown field '%s', expected s (along the body axis) and h (above it)", tostring(k)) end
-    end
+    options("insect: hinge", h, HINGE_KEYS)
     local function hf(k, def)
       local v = h[k]
       if v == nil and def ~= nil then return def end
@@ -382,26 +459,27 @@ local function build(d)
   -- published values
   if d.given ~= nil and d.given ~= false then
     if type(d.given) ~= "table" then fail("field 'given' is %s, expected a table of derivatives", showv(d.given)) end
-    local ok = {Lp = 1, Mq = 1, Nr = 1, Xu = 1, Yv = 1, Zw = 1, Mu = 1, Lv = 1, L_dPhi = 1, M_barPhi = 1, N_dTheta = 1}
+    options("insect: given", d.given, GIVEN_KEYS)
     for k, v in pairs(d.given) do
-      if not ok[k] then fail("given: unknown derivative '%s'", tostring(k)) end
       if not num(v) or v ~= v or math.abs(v) == math.huge then fail("given: field '%s' is %s, expected a finite number", k, showv(v)) end
     end
     ins.given = copy(d.given)
     ins.given_source = copy(d.given_source or {})
   end
-  ins._pack = {
+  -- the engine object, built and checked once (also validates the aero
+  -- table); every method uses it
+  local ok, e = pcall(core._insect_new, {
     rho = ins.rho, g = ins.g, mass = ins.mass, Ixx = ins.Ixx, Iyy = ins.Iyy, Izz = ins.Izz,
     Ixz = ins.Ixz, l1 = ins.l1, R = ins.R, cbar = ins.cbar, r1 = ins.r1, r2 = ins.r2,
     r3 = ins.r3, rcp = ins.rcp, Phi = ins.Phi, n = ins.n, Psi_a = ins.Psi_a, aero = pack_aero,
     xh = ins.xh,
-  }
-  -- final check by the engine (also validates the aero table)
-  local ok, e = pcall(core._insect_derivs, ins._pack)
+  })
   if not ok then
-    e = tostring(e)
+    e = base.clean(e)
     error(e:find("^insect: ") and e or "insect: " .. e, 0)
   end
+  ins._ud = e
+  sanity(raw, via, ins, core._insect_derivs(e).lift)
   return setmetatable(ins, Insect)
 end
 
@@ -443,8 +521,12 @@ flapdyn.insect(name | description) -> Insect
   or a description table (flapdyn-species(5)): rho, g, mass and/or body
   (ellipsoids), inertia (or Ixx, Iyy, Izz, Ixz), chi0_deg, l1 or hinge, R,
   cbar, r1 [, r2, r3] or chord, rcp, Phi_deg, n, Psi_a_deg (or
-  alpha_mid_deg), aero.  Validated once: an error names the field, its value
-  and what was expected; unknown fields are errors.
+  alpha_mid_deg), aero; R_mm, cbar_mm, l1_mm, mass_mg in mm and mg.
+  Validated once: an error names the field, its value and what was
+  expected; unknown fields are errors.  An implausible value (R > 0.2 m,
+  mass > 0.1 kg, n > 2 kHz, lift/weight outside 1e-3..1e3 ...) warns on
+  stderr with the likely unit slip ("did you mean R_mm = 13.2?"); not with
+  flapdyn.quiet (-q).
   Fields of the result (SI, for reading; change with ins:with): name, rho,
   g, mass, l1, xh, R, cbar, r1, r2, r3, rcp, Phi, n, Psi_a, Ixx, Iyy, Izz,
   Ixz.]])
@@ -459,12 +541,15 @@ function Insect:with(changes)
   end
   local d = copy(self._desc, true)
   local alias = {
-    chord = {"cbar", "r1", "r2", "r3"}, l1 = {"hinge"}, hinge = {"l1"},
+    chord = {"cbar", "cbar_mm", "r1", "r2", "r3"}, l1 = {"hinge", "l1_mm"}, hinge = {"l1", "l1_mm"},
+    l1_mm = {"l1", "hinge"}, R = {"R_mm"}, R_mm = {"R"}, cbar = {"cbar_mm"}, cbar_mm = {"cbar"},
+    mass = {"mass_mg"}, mass_mg = {"mass"},
     Phi = {"Phi_deg"}, Phi_deg = {"Phi"}, chi0 = {"chi0_deg"}, chi0_deg = {"chi0"},
     Psi_a = {"Psi_a_deg", "alpha_mid", "alpha_mid_deg"}, Psi_a_deg = {"Psi_a", "alpha_mid", "alpha_mid_deg"},
     alpha_mid = {"Psi_a", "Psi_a_deg", "alpha_mid_deg"}, alpha_mid_deg = {"Psi_a", "Psi_a_deg", "alpha_mid"},
   }
-  if d.chord ~= nil and (changes.cbar ~= nil or changes.r1 ~= nil or changes.r2 ~= nil or changes.r3 ~= nil)
+  if d.chord ~= nil and (changes.cbar ~= nil or changes.cbar_mm ~= nil or changes.r1 ~= nil
+    or changes.r2 ~= nil or changes.r3 ~= nil)
     and changes.chord == nil then
     -- a changed moment replaces the chord table by its moments
     local ok, m = pcall(chord_moments, d.chord)
@@ -499,11 +584,28 @@ ins:with{field = value, ...} -> Insect
   rcp = false restores rcp = r3^3/r2^2.]])
 
 local function chk(self, m)
-  if getmetatable(self) ~= Insect or type(self._pack) ~= "table" or type(self._mp) ~= "table" then
+  if getmetatable(self) ~= Insect or type(self._ud) ~= "userdata" or type(self._mp) ~= "table" then
     error(("Insect:%s: self is not an Insect made by flapdyn.insect (use ins:%s())"):format(m, m), 3)
   end
-  return self._pack
+  if core._insect_closed(self._ud) then
+    error(("Insect:%s: the insect is closed (by ins:close() or a <close> variable)"):format(m), 3)
+  end
+  return self._ud
 end
+
+function Insect:close()
+  if getmetatable(self) ~= Insect or type(self._ud) ~= "userdata" then
+    error("Insect:close: self is not an Insect made by flapdyn.insect (use ins:close())", 2)
+  end
+  self._ud:close()
+end
+Insect.__close = function(self) Insect.close(self) end
+doc(Insect.close, "Insect:close", [[
+ins:close()
+  Release the engine object of the insect (also at the end of the scope of
+  `local ins <close> = flapdyn.insect(...)`; the garbage collector does it
+  otherwise).  Its fields stay readable; any method then raises "the insect
+  is closed".  Idempotent.]])
 
 function Insect:mass_properties()
   chk(self, "mass_properties")
@@ -519,7 +621,8 @@ ins:mass_properties() -> {mass=, cg=, Ixx=, Iyy=, Izz=, Ixz=, C1=, C2=, C3=, C4=
   chi0).]])
 
 function Insect:inertia()
-  local p = chk(self, "inertia")
+  chk(self, "inertia")
+  local p = self._mp
   return core.matrix {{p.Ixx, 0, -p.Ixz}, {0, p.Iyy, 0}, {-p.Ixz, 0, p.Izz}}
 end
 doc(Insect.inertia, "Insect:inertia", [==[
@@ -559,7 +662,7 @@ end
 
 function Insect:derivatives()
   chk(self, "derivatives")
-  local d = core._insect_derivs(self._pack)
+  local d = core._insect_derivs(self._ud)
   d.insect = self.name
   if self.given then
     d.computed = {}
@@ -582,22 +685,16 @@ ins:derivatives() -> table
   from and d.computed keeps the model's values.  tostring lists them with
   units.]])
 
+local SF_KEYS = set {"Phi", "Phi_deg", "Psi_a", "Psi_a_deg", "aero"}
 function M.stroke_factors(spec)
   if type(spec) ~= "table" then
     error(("flapdyn.stroke_factors: argument is %s, expected {Phi_deg=, Psi_a_deg= [, aero=]}"):format(showv(spec)), 2)
   end
   local ok, res = pcall(function()
-    for k in pairs(spec) do
-      if not ({Phi = 1, Phi_deg = 1, Psi_a = 1, Psi_a_deg = 1, aero = 1})[k] then
-        fail("unknown field '%s', expected Phi(_deg), Psi_a(_deg), aero", tostring(k))
-      end
-    end
+    options("flapdyn.stroke_factors", spec, SF_KEYS)
     local Phi = angle(spec, "Phi", "a stroke amplitude in (0, 360) deg", function(x) return x > 0 and x < 2 * pi end)
     local Psi = angle(spec, "Psi_a", "a rotation amplitude in [0, 90] deg", function(x) return x >= 0 and x <= pi / 2 end, rad(60))
-    local pa = check_aero(spec.aero)
-    local pack = pa and {rho = 1, g = 1, mass = 1, Ixx = 1, Iyy = 1, Izz = 1, Ixz = 0, l1 = 0, R = 1, cbar = 1,
-      r1 = 0.5, r2 = 0.55, r3 = 0.6, rcp = 0.7, Phi = Phi, n = 1, Psi_a = Psi, aero = pa} or nil
-    return core._stroke_factors(Phi, Psi, pack)
+    return core._stroke_factors(Phi, Psi, (check_aero(spec.aero)))
   end)
   if not ok then error((tostring(res):gsub("^insect: ", "flapdyn.stroke_factors: ")), 2) end
   return base.record(res, "StrokeFactors")
@@ -617,7 +714,7 @@ function M.aero(alpha, ins)
   if ins ~= nil and getmetatable(ins) ~= Insect then
     error(("flapdyn.aero: ins is %s, expected an Insect or nil (DLS99)"):format(showv(ins)), 2)
   end
-  return core._aero_eval(alpha, ins and ins._pack)
+  return core._aero_eval(alpha, ins and chk(ins, "aero"))
 end
 doc(M.aero, "flapdyn.aero", [[
 flapdyn.aero(alpha [, ins]) -> CL, CD, dCL/dalpha
@@ -628,15 +725,13 @@ flapdyn.aero(alpha [, ins]) -> CL, CD, dCL/dalpha
 ---------------------------------------------------------------- blade elements
 local STATE = {"u", "v", "w", "p", "q", "r"}
 local CTRL = {"dPhi", "dTheta", "barPhi"}
+local STATE_KEYS = set {"u", "v", "w", "p", "q", "r", "dPhi", "dTheta", "barPhi", "t"}
 local function parse_state(s, where)
   s = s or {}
   if type(s) ~= "table" then error(("%s: argument is %s, expected a table {u=, ..., r=, dPhi=, dTheta=, barPhi=, t=}"):format(where, showv(s)), 3) end
   local v, c = {}, {}
+  options(where, s, STATE_KEYS)
   for k, x in pairs(s) do
-    local okk = k == "t"
-    for _, n in ipairs(STATE) do okk = okk or k == n end
-    for _, n in ipairs(CTRL) do okk = okk or k == n end
-    if not okk then error(("%s: unknown field '%s', expected u, v, w, p, q, r, dPhi, dTheta, barPhi, t"):format(where, tostring(k)), 3) end
     if not num(x) or x ~= x or math.abs(x) == math.huge then
       error(("%s: field '%s' is %s, expected a finite number (SI)"):format(where, k, showv(x)), 3)
     end
@@ -649,7 +744,7 @@ end
 function Insect:loads(s)
   chk(self, "loads")
   local v, c, t = parse_state(s, "Insect:loads")
-  local F, M = core._bem_loads(self._pack, v, c, t)
+  local F, M = core._bem_loads(self._ud, v, c, t)
   return base.record({X = F[1], Y = F[2], Z = F[3], L = M[1], M = M[2], N = M[3]}, "Loads")
 end
 doc(Insect.loads, "Insect:loads", [[
@@ -691,8 +786,8 @@ end
 
 function Insect:linearise()
   chk(self, "linearise")
-  local J, E, F0 = core._bem_jacobian(self._pack)
-  local an = core._insect_derivs(self._pack)
+  local J, E, F0 = core._bem_jacobian(self._ud)
+  local an = core._insect_derivs(self._ud)
   local num_, err_, an_ = {}, {}, {}
   for k, p in pairs(JPOS) do
     num_[k] = J[p[1]][p[2]]
@@ -717,10 +812,9 @@ ins:linearise() -> {J=, abserr_J=, numeric=, abserr=, analytic=, hover=, rows=, 
   ins:linearize()).]])
 
 function Insect:hover()
-  local p = chk(self, "hover")
-  local d = core._insect_derivs(p)
+  local d = core._insect_derivs(chk(self, "hover"))
   local l = Insect.loads(self)
-  local W = p.mass * p.g
+  local W = self._mp.mass * self.g
   return base.record({weight = W, lift = d.lift, lift_bem = l.Z, ratio = d.lift / W, loads = l}, "HoverCheck")
 end
 doc(Insect.hover, "Insect:hover", [[
@@ -746,23 +840,22 @@ function Trim.__tostring(t)
   return table.concat(out, "\n")
 end
 
+local TRIM_KEYS = set {"vary"}
 function Insect:trim(opts)
   chk(self, "trim")
   opts = opts or {}
   if type(opts) ~= "table" then error(("Insect:trim: argument is %s, expected {vary = \"n\" or \"Phi\"}"):format(showv(opts)), 2) end
-  for k in pairs(opts) do
-    if k ~= "vary" then error(("Insect:trim: unknown field '%s', expected vary"):format(tostring(k)), 2) end
-  end
+  options("Insect:trim", opts, TRIM_KEYS)
   local vary = opts.vary or "n"
   if vary ~= "n" and vary ~= "Phi" then
     error(("Insect:trim: vary is %s, expected \"n\" or \"Phi\""):format(showv(vary)), 2)
   end
-  local ok, x, loads = pcall(core._bem_trim, self._pack, vary)
+  local ok, x, loads = pcall(core._bem_trim, self._ud, vary)
   if not ok then error("Insect:trim: " .. tostring(x):gsub("^trim: ", ""), 2) end
   local t = Insect.with(self, {[vary] = x})
-  local W = self._pack.mass * self._pack.g
+  local W = self._mp.mass * self.g
   local res = {X = loads[1], Y = loads[2], Z = loads[3] - W, L = loads[4], M = loads[5], N = loads[6]}
-  return t, setmetatable({insect = self.name, vary = vary, value = x, before = self._pack[vary],
+  return t, setmetatable({insect = self.name, vary = vary, value = x, before = core._insect_numbers(self._ud)[vary],
     lift = loads[3], weight = W, residual = res}, Trim)
 end
 doc(Insect.trim, "Insect:trim", [[
@@ -773,6 +866,8 @@ ins:trim{vary = "n" | "Phi"} -> trimmed Insect, report
   that stay unbalanced (X, Y, Z - m g, L, M, N); tostring prints it.]])
 
 ---------------------------------------------------------------- batch
+local BATCH_KEYS = set {"rho", "mass", "l1", "R", "cbar", "r1", "r2", "r3", "rcp", "Phi", "Phi_deg",
+  "n", "Psi_a", "Psi_a_deg"}
 function M.derivatives_batch(ins0, cols)
   if getmetatable(ins0) ~= Insect then
     local ok, b = pcall(M.insect, ins0)
@@ -783,13 +878,10 @@ function M.derivatives_batch(ins0, cols)
     error(("flapdyn.derivatives_batch: cols is %s, expected a table of arrays {R = {...}, n = {...}, ...}"):format(showv(cols)), 2)
   end
   local c = {}
-  local OK = {rho = 1, mass = 1, l1 = 1, R = 1, cbar = 1, r1 = 1, r2 = 1, r3 = 1, rcp = 1, Phi = 1, n = 1, Psi_a = 1}
+  options("flapdyn.derivatives_batch", cols, BATCH_KEYS)
   for k, v in pairs(cols) do
     local kk = k
     if k == "Phi_deg" or k == "Psi_a_deg" then kk = k:sub(1, -5) end
-    if not OK[kk] then
-      error(("flapdyn.derivatives_batch: unknown field '%s', expected arrays of rho, mass, l1, R, cbar, r1, r2, r3, rcp, Phi(_deg), n, Psi_a(_deg)"):format(tostring(k)), 2)
-    end
     if c[kk] then error(("flapdyn.derivatives_batch: '%s' given twice (with and without _deg)"):format(kk), 2) end
     if kk ~= k then
       if type(v) ~= "table" then error(("flapdyn.derivatives_batch: field '%s' is %s, expected an array"):format(k, showv(v)), 2) end
@@ -802,7 +894,7 @@ function M.derivatives_batch(ins0, cols)
     end
     c[kk] = v
   end
-  local ok, res = pcall(core._derivatives_batch, ins0._pack, c)
+  local ok, res = pcall(core._derivatives_batch, chk(ins0, "derivatives_batch"), c)
   if not ok then
     error("flapdyn.derivatives_batch: " .. tostring(res):gsub("^derivatives_batch: ", ""), 2)
   end
@@ -821,12 +913,13 @@ flapdyn.derivatives_batch(base, {field = array, ...}) -> {Lp = {...}, ..., n = c
 
 ---------------------------------------------------------------- printing
 function Insect.__tostring(ins)
-  if getmetatable(ins) ~= Insect or type(ins._pack) ~= "table" then
+  if getmetatable(ins) ~= Insect or type(ins._ud) ~= "userdata" then
     error("tostring: the argument is not a flapdyn.Insect made by flapdyn.insect", 2)
   end
   local deg = base.deg
-  local p = ins._pack -- the validated numbers (fields of ins are for reading only)
-  local d = core._insect_derivs(p)
+  if core._insect_closed(ins._ud) then return ("Insect '%s' (closed)"):format(tostring(ins.name)) end
+  local p = core._insect_numbers(ins._ud) -- the engine's numbers (fields of ins are for reading only)
+  local d = core._insect_derivs(ins._ud)
   local chi0 = num(ins.chi0) and (", chi0 %.4g deg"):format(deg(ins.chi0)) or ""
   return table.concat({
     ("Insect '%s'%s"):format(tostring(ins.name), ins.given and " (published derivatives)" or ""),
@@ -858,17 +951,14 @@ function Insect.attitude_model(ins)
   sys.meta.insect = ins
   return sys
 end
+local HM_KEYS = set {"l1", "Lv_sign"} -- the insect's frame is flapdyn's z-up one
 function Insect.hover_model(ins, opts)
   opts = opts or {}
   local d, mp = props(ins, "hover_model")
   if type(opts) ~= "table" then
     error(("Insect:hover_model: argument is a %s, expected a table {l1 =, Lv_sign =}"):format(type(opts)), 2)
   end
-  for k in pairs(opts) do
-    if k ~= "l1" and k ~= "Lv_sign" then
-      error(("Insect:hover_model: unknown field '%s', expected l1 or Lv_sign (the insect's frame is flapdyn's z-up one)"):format(tostring(k)), 2)
-    end
-  end
+  options("Insect:hover_model", opts, HM_KEYS)
   local l1 = opts.l1 or ins.l1
   -- published (given) Mu, Lv of the insect are kept unless l1 or the sign is
   -- overridden; computed ones follow from l1 (Mu = l1 Xu, Lv = -l1 Yv), so

@@ -10,7 +10,16 @@ local response = require "flapdyn.response"
 local rotation = require "flapdyn.rotation"
 local doc, isnum, argerr, uerror, call, clean = base.doc, base.isnum, base.argerr, base.uerror, base.call, base.clean
 local fmt, matrix, new_traj = string.format, core.matrix, trajectory._new_trajectory
-local ode_opts, time_grid = response._ode_opts, response._time_grid
+local time_grid = response._time_grid
+-- 6-DOF runs integrate by default with dop853: its dense output gives the
+-- output times without stepping to them (a 1001-point grid or one point per
+-- wingbeat costs no steps), and it needs fewer right-hand sides than rk8pd
+-- across the blade-element loads' switches (one home for this default)
+local function ode_opts(spec)
+  local o = response._ode_opts(spec)
+  o.method = o.method or "dop853"
+  return o
+end
 local CONTROLS, CTRL_UNITS = trajectory._CONTROLS, trajectory._CTRL_UNITS
 local body_params, check_keys, saturation, tomat, vec3 = rotation._body_params, rotation._check_keys, rotation._saturation, rotation._tomat, rotation._vec3
 
@@ -21,8 +30,16 @@ local UNITS12 = {x = "m", y = "m", z = "m", u = "m/s", v = "m/s", w = "m/s", p =
 M.STATES12 = STATES12
 
 local function is_insect(b)
-  local ok, r = pcall(function() return type(b) == "table" and type(b._pack) == "table" and type(b.derivatives) == "function" end)
+  local ok, r = pcall(function() return type(b) == "table" and type(b._ud) == "userdata" and type(b.derivatives) == "function" end)
   return ok and r
+end
+
+-- the engine's numbers of Insect b (raises for a closed one)
+local function insect_nums(fname, b, what)
+  if core._insect_closed(b._ud) then
+    uerror(fmt("%s: %s is a closed Insect (ins:close() was called)", fname, what or "body"))
+  end
+  return core._insect_numbers(b._ud)
 end
 
 --- 6-DOF model table for the C engine.
@@ -31,7 +48,9 @@ local function rot6_model(fname, spec)
   local bp = body_params(fname, b)
   local d = bp.derivatives
   local mass, g
-  if is_insect(b) then mass, g = b._pack.mass, b._pack.g
+  if is_insect(b) then
+    local p = insect_nums(fname, b)
+    mass, g = p.mass, p.g
   else mass, g = b and b.mass, (b and b.g) or base.defaults.g end
   if not isnum(mass) or mass <= 0 then argerr(fname, "body.mass", mass, "a mass > 0 kg", 2) end
   if not isnum(g) or g < 0 then argerr(fname, "body.g", g, "gravity >= 0 m/s^2", 2) end
@@ -42,7 +61,7 @@ local function rot6_model(fname, spec)
   local m = {mass = mass, g = g, I = bp.I, loads = loads}
   if loads ~= "derivatives" then
     if not is_insect(b) then argerr(fname, "body", b, "an Insect (flapdyn.insect) for blade-element loads", 2) end
-    m.pack = b._pack
+    m.insect = b._ud
   else
     local function get(k)
       local v = d[k]
@@ -111,7 +130,7 @@ function M.simulate6(spec)
   local ts
   if spec.per_beat then
     if not is_insect(spec.body) then argerr("simulate6", "body", spec.body, "an Insect (per_beat needs the wingbeat period)") end
-    local Tb = 1 / spec.body._pack.n
+    local Tb = 1 / insect_nums("simulate6", spec.body).n
     local T = spec.t or 1
     if not isnum(T) or T <= 0 then argerr("simulate6", "t", T, "an end time > 0 s") end
     local nb = math.floor(T / Tb + 1e-9)
@@ -137,12 +156,12 @@ function M.floquet_wingbeat(ins, opts)
   if not is_insect(ins) then argerr("floquet_wingbeat", "insect", ins, "an Insect (flapdyn.insect)") end
   opts = opts or {}
   if type(opts) ~= "table" then argerr("floquet_wingbeat", "opts", opts, "a table {rtol =, atol =}") end
-  local p = ins._pack
-  local o = ode_opts(opts)
+  local p = insect_nums("floquet_wingbeat", ins, "insect")
+  local o = response._ode_opts(opts) -- rk8pd (the shooting's nt = 2 has nothing to interpolate)
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
   o.max_steps = o.max_steps or 1000000
   local r = call("floquet_wingbeat", core._wingbeat_floquet,
-    {mass = p.mass, g = p.g, I = ins:inertia(), pack = p}, o)
+    {mass = p.mass, g = p.g, I = ins:inertia(), insect = ins._ud}, o)
   r.n = p.n
   return setmetatable(r, FloquetResult)
 end
@@ -160,9 +179,9 @@ local function batch_threads(fname, spec)
 end
 
 local function warn_failed(fname, failed, n, what)
-  if #failed > 0 and not base.quiet() then
+  if #failed > 0 then
     local f1 = failed[1]
-    io.stderr:write(fmt("flapdyn: %s: %d of %d %s failed (first: %s %d, %s); see result.failed\n",
+    base.warn(fmt("%s: %d of %d %s failed (first: %s %d, %s); see result.failed",
       fname, #failed, n, what, what:sub(1, -2), f1.index, f1.error))
   end
 end
@@ -178,16 +197,16 @@ function M.floquet_batch(insects, opts)
   local models = {}
   for i, ins in ipairs(insects) do
     if not is_insect(ins) then argerr("floquet_batch", fmt("insects[%d]", i), ins, "an Insect (flapdyn.insect)") end
-    local p = ins._pack
-    models[i] = {mass = p.mass, g = p.g, I = ins:inertia(), pack = p}
+    local p = insect_nums("floquet_batch", ins, fmt("insects[%d]", i))
+    models[i] = {mass = p.mass, g = p.g, I = ins:inertia(), insect = ins._ud, n = p.n}
   end
-  local o = ode_opts(opts)
+  local o = response._ode_opts(opts) -- rk8pd, as floquet_wingbeat
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
   o.max_steps = o.max_steps or 1000000
   local res, failed = call("floquet_batch", core._wingbeat_floquet_batch, models, o, th, keep)
   for i, r in ipairs(res) do
     if r then
-      r.n = insects[i]._pack.n
+      r.n = models[i].n
       setmetatable(r, FloquetResult)
     end
   end
@@ -259,7 +278,8 @@ flapdyn.simulate6{body =, x0 = {12} | position0=, velocity0=, omega0=, angles0=,
   "bem_average" (stroke-averaged blade-element loads) or "wingbeat"
   (instantaneous blade-element loads; per_beat = true samples once per
   wingbeat).  K: 3x12 matrix or attitude gains {k1..k6}; c0, saturation,
-  method, rtol, atol, h, hmax as flapdyn.simulate.]=])
+  method, rtol, atol, h, hmax as flapdyn.simulate, but method defaults to
+  "dop853" (output times by its dense output).]=])
 doc(M.floquet_batch, "flapdyn.floquet_batch", [=[
 flapdyn.floquet_batch({ins, ...} [, {threads = 0, rtol = 1e-11, atol = 1e-14, stop_on_error = false}]) -> {result, ...}
   flapdyn.floquet_wingbeat for a list of Insects, in C over all cores
