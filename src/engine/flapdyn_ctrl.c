@@ -454,9 +454,11 @@ static double care_newton(size_t n, size_t m, const double *A, const double *F, 
    returns ||Rr||_F / (||A'X||_F + ||XA||_F + ||XGX||_F + ||Q||_F) (0/0 = 0),
    the normwise backward error that flapdyn_care reports.  Double
    evaluation would bury the residual under its own rounding error when
-   the terms cancel (large P, small R).  wl: 2nm + n*n long doubles. */
+   the terms cancel (large P, small R).  wl: 2nm + n*n long doubles;
+   after the call wl + nm holds Y = R^-1 B'X (m x n); *denp (if not NULL)
+   gets the denominator. */
 static double care_res_ld(size_t n, size_t m, const double *A, const double *B, const long double *Lr,
-                          const double *Q, const double *X, long double *wl, double *Rr) {
+                          const double *Q, const double *X, long double *wl, double *Rr, double *denp) {
   long double *XB = wl, *Y = XB + n * m, *T1 = Y + n * m;
   for (size_t i = 0; i < n; i++)
     for (size_t k = 0; k < m; k++) {
@@ -496,7 +498,105 @@ static double care_res_ld(size_t n, size_t m, const double *A, const double *B, 
       nr += r * r;
     }
   long double den = 2 * sqrtl(n1) + sqrtl(n3) + sqrtl(nq);
+  if (denp) *denp = (double)den;
   return den > 0 ? (double)(sqrtl(nr) / den) : (double)sqrtl(nr);
+}
+
+/* Orders up to which the Newton corrections of flapdyn_care solve their
+   Lyapunov equation as its Kronecker form in long double (n^2 unknowns,
+   O(n^6) work: 1e7 flops at 16). */
+#define CARE_KRON_LD_MAX 16
+
+/* Ac' X + X Ac + C = 0 for X (n x n, row-major), Ac in long double, by
+   Gaussian elimination with partial pivoting on the n^2 x n^2 Kronecker
+   form, in long double.  Bartels-Stewart in double (lyap_solve) is
+   accurate to eps ||Ac|| / sep relative, O(1) when the closed loop's
+   eigenvalues span 1e16 (a slow integrator state next to a fast mode:
+   xval case 636), and its Newton corrections then diverge; in long
+   double the same bound is 2048 times smaller.  Returns 0, or -1 (no
+   memory, or singular). */
+static int lyap_kron_ld(size_t n, const long double *Ac, const double *C, double *X) {
+  size_t N = n * n;
+  long double *L = calloc(N * N + N, sizeof(long double));
+  if (!L) return -1;
+  long double *b = L + N * N;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      size_t row = i * n + j;
+      for (size_t k = 0; k < n; k++) {
+        L[row * N + k * n + j] += Ac[k * n + i]; /* (Ac' X)_ij */
+        L[row * N + i * n + k] += Ac[k * n + j]; /* (X Ac)_ij */
+      }
+      b[row] = -(long double)C[row];
+    }
+  int st = 0;
+  for (size_t c = 0; c < N && st == 0; c++) {
+    size_t piv = c;
+    for (size_t r = c + 1; r < N; r++)
+      if (fabsl(L[r * N + c]) > fabsl(L[piv * N + c])) piv = r;
+    if (!(L[piv * N + c] != 0)) {
+      st = -1;
+      break;
+    }
+    if (piv != c) {
+      for (size_t k = c; k < N; k++) {
+        long double t = L[c * N + k];
+        L[c * N + k] = L[piv * N + k];
+        L[piv * N + k] = t;
+      }
+      long double t = b[c];
+      b[c] = b[piv];
+      b[piv] = t;
+    }
+    for (size_t r = c + 1; r < N; r++) {
+      long double f = L[r * N + c] / L[c * N + c];
+      if (f == 0) continue;
+      for (size_t k = c + 1; k < N; k++) L[r * N + k] -= f * L[c * N + k];
+      b[r] -= f * b[c];
+    }
+  }
+  for (size_t r = N; st == 0 && r-- > 0;) {
+    long double s = b[r];
+    for (size_t k = r + 1; k < N; k++) s -= L[r * N + k] * b[k];
+    b[r] = s / L[r * N + r];
+    if (!isfinite((double)b[r])) st = -1;
+  }
+  if (st == 0)
+    for (size_t k = 0; k < N; k++) X[k] = (double)b[k];
+  free(L);
+  return st;
+}
+
+/* Acl = A - B Y in long double, Y = R^-1 B'X as care_res_ld leaves it in
+   wl: the closed loop of X, for the Kronecker corrections. */
+static void care_acl_ld(size_t n, size_t m, const double *A, const double *B, const long double *wl,
+                        long double *Acl) {
+  const long double *Y = wl + n * m;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      long double s = A[i * n + j];
+      for (size_t k = 0; k < m; k++) s -= (long double)B[i * m + k] * Y[k * n + j];
+      Acl[i * n + j] = s;
+    }
+}
+
+/* The rounding floor of X with closed loop Acl (care_acl_ld):
+   (eps/2) || |Acl'||X| + |X||Acl| ||_F / den, den the denominator of the
+   relative residual: to first order a bound on the residual that rounding
+   the exact solution to double leaves (Res(P* + E) = Acl'E + E Acl - EGE,
+   |E| <= (eps/2)|P*|).  Above it a Newton step can still gain. */
+static double care_floor(size_t n, const long double *Acl, const double *X, double den) {
+  double f = 0;
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double a = 0, b = 0;
+      for (size_t k = 0; k < n; k++) {
+        a += fabs((double)Acl[k * n + i]) * fabs(X[k * n + j]); /* (|Acl'||X|)_ij */
+        b += fabs(X[i * n + k]) * fabs((double)Acl[k * n + j]); /* (|X||Acl|)_ij */
+      }
+      f += (a + b) * (a + b);
+    }
+  return den > 0 ? 0.5 * DBL_EPSILON * sqrt(f) / den : 0;
 }
 
 /* Newton steps (defect correction) on the original equation with the
@@ -507,17 +607,30 @@ static double care_res_ld(size_t n, size_t m, const double *A, const double *B, 
    than falls: the iteration goes on from each new iterate, keeps the best
    one (returned in X), and stops after `steps` steps, after 3 steps in a
    row without a new best, when the residual is 0, or when it grows 1e6
-   times past the best (divergence).  RB = R^-1 B' (m x n).  Returns the
-   relative residual of X. */
+   times past the best (divergence).  The corrections come from dtrsyl
+   (lyap_solve), accurate to about eps ||Acl|| / sep: when the closed
+   loop's eigenvalues span 1e16 they are wrong by O(1) and the iteration
+   stalls or diverges.  So after the first step without a new best, if the
+   best residual is still above the rounding floor (care_floor) and n <=
+   CARE_KRON_LD_MAX, the iteration restarts from the best iterate with
+   corrections from the long double Kronecker solve (lyap_kron_ld, closed
+   loop in long double): 2048 times more accurate, at O(n^6) cost, paid
+   only where dtrsyl stalls (xval case 636).  RB = R^-1 B' (m x n).
+   Returns the relative residual of X. */
 static double care_newton_ld(size_t n, size_t m, const double *A, const double *B, const double *RB,
                              const long double *Lr, const double *Q, double *X, int steps, double *Ac,
                              double *Xn, double *V, double *Rr, long double *wl) {
   size_t nn = n * n;
   double *Xc = malloc(sizeof(double) * nn); /* the current iterate (X holds the best) */
-  if (!Xc) return care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
+  long double *Acl = n <= CARE_KRON_LD_MAX ? malloc(sizeof(long double) * nn) : NULL; /* NULL: dtrsyl only */
+  if (!Xc) {
+    free(Acl);
+    return care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr, NULL);
+  }
   memcpy(Xc, X, sizeof(double) * nn);
-  double best = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr);
-  int stale = 0;
+  double den = 0, dn = 0;
+  double best = care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr, &den);
+  int stale = 0, kron = 0; /* kron: corrections by lyap_kron_ld */
   for (int it = 0; it < steps && best > 0 && stale < 3; it++) {
     for (size_t k = 0; k < m; k++)
       for (size_t j = 0; j < n; j++) {
@@ -534,21 +647,41 @@ static double care_newton_ld(size_t n, size_t m, const double *A, const double *
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Rr[i * n + j] = Rr[j * n + i] = 0.5 * (Rr[i * n + j] + Rr[j * n + i]);
     flapdyn_err e2;
-    if (lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
+    int solved = 0;
+    if (kron) { /* wl holds Y = R^-1 B'Xc from the care_res_ld call on Xc */
+      care_acl_ld(n, m, A, B, wl, Acl);
+      solved = lyap_kron_ld(n, Acl, Rr, Xn) == 0;
+    }
+    if (!solved && lyap_solve(n, Ac, Rr, Xn, 1, &e2) != FLAPDYN_OK) break;
     for (size_t i = 0; i < nn; i++) Xn[i] += Xc[i];
     for (size_t i = 0; i < n; i++)
       for (size_t j = i + 1; j < n; j++) Xn[i * n + j] = Xn[j * n + i] = 0.5 * (Xn[i * n + j] + Xn[j * n + i]);
-    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr); /* Rr: Res(Xn), the next defect */
-    if (!(r2 <= 1e6 * best)) break;                        /* diverging (or NaN) */
+    double r2 = care_res_ld(n, m, A, B, Lr, Q, Xn, wl, Rr, &dn); /* Rr: Res(Xn), the next defect */
+    if (!(r2 <= 1e6 * best)) break;                              /* diverging (or NaN) */
     memcpy(Xc, Xn, sizeof(double) * nn);
     if (r2 < best) {
       memcpy(X, Xn, sizeof(double) * nn);
       best = r2;
+      den = dn;
       stale = 0;
-    } else
-      stale++;
+      continue;
+    }
+    stale++;
+    if (!kron && Acl) {
+      /* is the best above its rounding floor?  then restart from it with
+         the long double corrections */
+      (void)care_res_ld(n, m, A, B, Lr, Q, X, wl, Rr, &den);
+      care_acl_ld(n, m, A, B, wl, Acl);
+      if (best > care_floor(n, Acl, X, den)) {
+        kron = 1;
+        stale = 0;
+        memcpy(Xc, X, sizeof(double) * nn); /* Rr, wl: those of X */
+      } else
+        (void)care_res_ld(n, m, A, B, Lr, Q, Xc, wl, Rr, NULL); /* back to Xc's defect */
+    }
   }
   free(Xc);
+  free(Acl);
   return best;
 }
 
@@ -691,7 +824,7 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
   *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, 2 * refine + 4, Ac, Pn, V, Rr, wl);
   /* K = -R^-1 B' P, rounded once from long double (R^-1 applied by the
      long double Cholesky factor: the Y of care_res_ld at the returned P) */
-  (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr);
+  (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr, NULL);
   for (size_t i = 0; i < m; i++)
     for (size_t j = 0; j < n; j++) K[i * n + j] = -(double)wl[n * m + i * n + j];
   free(wl);
@@ -941,6 +1074,33 @@ static size_t yt_order(size_t n, size_t nreal, size_t *o0, size_t *o1) {
   return c;
 }
 
+/* The eigenvector matrix of a real transfer matrix T (columns in the
+   order ord: real poles, then (Re x, Im x) of each pair): unit columns,
+   conjugate pairs adjacent, in pole order. */
+static void yt_unpack(size_t n, const double *si, const size_t *ord, const double *T, zc *X) {
+  for (size_t q = 0; q < n; q++) {
+    size_t j = ord[q];
+    if (si[j] < 0) continue;
+    double s2 = 0;
+    for (size_t rr = 0; rr < n; rr++) {
+      zc x = si[j] > 0 ? T[rr * n + q] + T[rr * n + q + 1] * _Complex_I : T[rr * n + q];
+      X[rr * n + j] = x;
+      s2 += creal(x * conj(x));
+    }
+    s2 = sqrt(s2);
+    for (size_t rr = 0; rr < n; rr++) {
+      X[rr * n + j] /= s2;
+      if (si[j] > 0) X[rr * n + j + 1] = conj(X[rr * n + j]);
+    }
+  }
+}
+
+/* 2-norm condition number of the n x n complex X (HUGE_VAL if singular) */
+static double yt_cond(size_t n, const zc *X, double *sv) {
+  lapack_int info = zsvd(n, n, X, sv, NULL);
+  return (info == 0 && sv[n - 1] > 0) ? sv[0] / sv[n - 1] : HUGE_VAL;
+}
+
 int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const double *pr,
                   const double *pim, int maxiter, double *K, double *ar, double *ai,
                   double *cond, flapdyn_err *err) {
@@ -988,9 +1148,10 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
   zc *S = malloc(sizeof(zc) * n * n * m);  /* S_j: n x m basis, per pole */
   zc *X = malloc(sizeof(zc) * nn), *Y = malloc(sizeof(zc) * nn), *Mz = malloc(sizeof(zc) * nn);
   zc *Vt = malloc(sizeof(zc) * nn), *Wz = malloc(sizeof(zc) * nn), *Xb = malloc(sizeof(zc) * nn);
+  zc *Xq = malloc(sizeof(zc) * (2 * nn + n + 64)); /* scipy's start; then QR scratch */
   double *sv = malloc(sizeof(double) * 2 * n);
   lapack_int *ipiv = malloc(sizeof(lapack_int) * n);
-  if (!Q || !S || !X || !Y || !Mz || !Vt || !Wz || !Xb || !sv || !ipiv) {
+  if (!Q || !S || !X || !Y || !Mz || !Vt || !Wz || !Xb || !Xq || !sv || !ipiv) {
     st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for pole placement of order %zu", n);
     goto done;
   }
@@ -1046,16 +1207,45 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
     /* last m rows of V^H, conjugated, are the null-space basis */
     for (size_t i = 0; i < n; i++)
       for (size_t k = 0; k < m; k++) S[(j * n + i) * m + k] = conj(Vt[(r + k) * n + i]);
+    /* scipy's start vector (place_poles, YT): the sum of the kernel basis
+       of the complete QR of (U1' (A - conj(lambda) I))^T = conj(Mz)^T,
+       whose last m columns span null(U1' (A - lambda I)); column-major in a
+       padded buffer of our own (see zsvd) */
+    if (si[j] < 0) {
+      for (size_t i = 0; i < n; i++) Xq[i * n + j] = conj(Xq[i * n + j - 1]);
+      continue;
+    }
+    zc *qb = Xq + nn, *qt = qb + nn;
+    memset(qb, 0, sizeof(zc) * (nn + n + 64));
+    for (size_t a = 0; a < r; a++)
+      for (size_t i = 0; i < n; i++) qb[a * n + i] = conj(Mz[a * n + i]);
+    info = LAPACKE_zgeqrf(LAPACK_COL_MAJOR, (lapack_int)n, (lapack_int)r, qb, (lapack_int)n, qt);
+    if (info == 0)
+      info = LAPACKE_zungqr(LAPACK_COL_MAJOR, (lapack_int)n, (lapack_int)n, (lapack_int)r, qb, (lapack_int)n, qt);
+    if ((st = flapdyn_lapack_check(err, "place: kernel of U1' (A - lambda I)", "zgeqrf/zungqr", info))) goto done;
+    double nq = 0;
+    for (size_t i = 0; i < n; i++) {
+      zc t = 0;
+      for (size_t c = r; c < n; c++) t += qb[c * n + i];
+      if (si[j] == 0) t = creal(t);
+      Xq[i * n + j] = t;
+      nq += creal(t * conj(t));
+    }
+    nq = nq > 0 ? sqrt(nq) : 1;
+    for (size_t i = 0; i < n; i++) Xq[i * n + j] /= nq;
   }
   /* X: the closed-loop eigenvectors (unit columns, conjugate pairs adjacent).
      m = n: X = I, real form (a pair gets (e_j +- i e_j+1)/sqrt2), cond 1.
      m < n: the YT iteration (Tits & Yang 1996, as scipy.signal.place_poles
      with method "YT") on the real transfer matrix, real poles first, then
      the pairs, until |det T| changes by less than 1e-10 relative or after
-     maxiter sweeps; from two starts (distinct combinations of each pole's
-     basis, and scipy's sum of the basis), keeping the better conditioned
-     X: a start can sit at a saddle point of |det T|.  Nothing to optimise
-     when m = 1 (unique eigenvectors). */
+     maxiter sweeps; from three starts (distinct combinations of each
+     pole's SVD kernel basis; the sum of that basis; scipy's own start, the
+     sum of the kernel basis of its complete QR), keeping the best
+     conditioned X over all starts and sweeps: the starts reach different
+     local maxima of |det T|, so with scipy's among them the result is no
+     worse conditioned than scipy's YT (xval cases 394, 893).  Nothing to
+     optimise when m = 1 (unique eigenvectors). */
   if (m == n) {
     for (size_t a = 0; a < nn; a++) X[a] = 0;
     for (size_t j = 0; j < n; j++) {
@@ -1069,8 +1259,10 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
     }
   } else {
     double best = HUGE_VAL;
-    for (int start = 0; start < (m > 1 ? 2 : 1); start++) {
-      for (size_t j = 0; j < n; j++) {
+    for (int start = 0; start < (m > 1 ? 3 : 1); start++) {
+      for (size_t j = 0; j < n && start == 2; j++)
+        for (size_t i = 0; i < n; i++) X[i * n + j] = Xq[i * n + j];
+      for (size_t j = 0; j < n && start < 2; j++) {
         size_t rep = 0;
         for (size_t k = 0; k < j; k++) rep += sr[k] == sr[j] && si[k] == si[j];
         for (size_t i = 0; i < n; i++) {
@@ -1126,6 +1318,12 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
         }
         size_t nup = yt_order(n, nreal, o0, o1);
         double tiny = sqrt(DBL_EPSILON);
+        /* |det T| is what YT raises; cond(X) is what place promises: keep
+           the best conditioned iterate (when |det T| stays below sqrt(eps)
+           the sweeps need not settle, and where they stop is arbitrary).
+           Y: the current X, Mz: the best one (both free here) */
+        double cbest = yt_cond(n, X, sv);
+        memcpy(Mz, X, sizeof(zc) * nn);
         for (int it = 0; it < maxiter; it++) {
           double detb = yt_absdet(n, T, Wk, ipiv);
           for (size_t u = 0; u < nup; u++) {
@@ -1134,25 +1332,16 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
             else if (i < nreal) yt_real(&w, T, i, j, S + ord[i] * n * m, S + ord[j] * n * m);
             else yt_complex(&w, T, i, j, S + ord[i] * n * m);
           }
+          yt_unpack(n, si, ord, T, Y);
+          double c = yt_cond(n, Y, sv);
+          if (c < cbest) {
+            cbest = c;
+            memcpy(Mz, Y, sizeof(zc) * nn);
+          }
           double det = fmax(tiny, yt_absdet(n, T, Wk, ipiv));
           if (fabs(det - detb) / det < 1e-10 && det > tiny) break;
         }
-        /* back to complex columns of unit norm */
-        for (size_t q = 0; q < n; q++) {
-          size_t j = ord[q];
-          if (si[j] < 0) continue;
-          double s2 = 0;
-          for (size_t rr = 0; rr < n; rr++) {
-            zc x = si[j] > 0 ? T[rr * n + q] + T[rr * n + q + 1] * _Complex_I : T[rr * n + q];
-            X[rr * n + j] = x;
-            s2 += creal(x * conj(x));
-          }
-          s2 = sqrt(s2);
-          for (size_t rr = 0; rr < n; rr++) {
-            X[rr * n + j] /= s2;
-            if (si[j] > 0) X[rr * n + j + 1] = conj(X[rr * n + j]);
-          }
-        }
+        memcpy(X, Mz, sizeof(zc) * nn);
         free(ord);
         free(T);
         free(wz);
@@ -1242,6 +1431,7 @@ done:
   free(Vt);
   free(Wz);
   free(Xb);
+  free(Xq);
   free(sv);
   free(ipiv);
   return st;
