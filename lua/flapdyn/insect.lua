@@ -593,6 +593,16 @@ local function chk(self, m)
   return self._ud
 end
 
+-- For the modules that run an Insect in the engine (rotation6): its engine
+-- object, a flapdyn.InsectModel userdata, or nil if x is not an Insect
+-- made by flapdyn.insect; and whether it was closed.
+function M._engine(x)
+  if getmetatable(x) ~= Insect then return nil end
+  local e = rawget(x, "_ud")
+  return type(e) == "userdata" and e or nil
+end
+function M._closed(x) return core._insect_closed(M._engine(x)) end
+
 function Insect:close()
   if getmetatable(self) ~= Insect or type(self._ud) ~= "userdata" then
     error("Insect:close: self is not an Insect made by flapdyn.insect (use ins:close())", 2)

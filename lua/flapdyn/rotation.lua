@@ -105,7 +105,8 @@ end
 
 local FORMS = {euler = true, quaternion = true, linear = true}
 
---- Normalised model table for the C engine from a simulate/batch spec.
+--- Normalised model table for the C engine from a simulate/batch spec
+--- (core._rot3_model builds it once into a flapdyn.Rot3Model).
 local function rot_model(fname, spec)
   local bp = body_params(fname, spec.body)
   local form = spec.form or "euler"
@@ -187,7 +188,8 @@ function M.simulate(spec)
   local m, bp = rot_model("simulate", spec)
   local x0 = rot_x0("simulate", spec, bp)
   local ts = time_grid("simulate", spec.t or 2, spec.n, spec.t0)
-  local ok, X, C, stats = pcall(core._rot3, m, x0, ts, ode_opts(spec))
+  local model <close> = call("simulate", core._rot3_model, m) -- built and checked once
+  local ok, X, C, stats = pcall(core._rot3, model, x0, ts, ode_opts(spec))
   if not ok then
     local msg = clean(X)
     if m.form == "euler" and msg:find("non-finite", 1, true) then
@@ -241,16 +243,17 @@ local function batch_impl(fname, spec)
   if spec.stop_on_error ~= nil and type(spec.stop_on_error) ~= "boolean" then
     argerr(fname, "stop_on_error", spec.stop_on_error, "a boolean")
   end
+  local model <close> = call(fname, core._rot3_model, m) -- built and checked once
   local Xf, pk, se, ns, failed
   if spec.method == "lockstep" then -- groups of runs sharing one DOP853 step (flapdyn_lockstep.h)
     if m.form ~= "euler" then argerr(fname, "form", m.form, "'euler' with method = 'lockstep'") end
     if m.cmin or (m.delay or 0) > 0 or m.torque or (spec.h or 0) > 0 or (spec.hmax or 0) > 0 or spec.max_steps then
       uerror(fname .. ": method = 'lockstep' takes a gain matrix K (and c0) only: no saturation, delay, torque, h, hmax or max_steps")
     end
-    Xf, pk, se, ns = call(fname, core._rot3_lockstep, m, M0, t0, t0 + T,
+    Xf, pk, se, ns = call(fname, core._rot3_lockstep, model, M0, t0, t0 + T,
       {atol = spec.atol, rtol = spec.rtol}, th, frac)
   else
-    Xf, pk, se, ns, failed = call(fname, core._rot3_batch, m, M0, t0, t0 + T, ode_opts(spec),
+    Xf, pk, se, ns, failed = call(fname, core._rot3_batch, model, M0, t0, t0 + T, ode_opts(spec),
       th, frac, not spec.stop_on_error)
   end
   local res = setmetatable({x0 = M0, final = Xf, peak = pk, settle = se:col(1), steps = ns:col(1),

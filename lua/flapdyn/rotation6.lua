@@ -8,6 +8,7 @@ local core = require "flapdyn.core"
 local trajectory = require "flapdyn.trajectory"
 local response = require "flapdyn.response"
 local rotation = require "flapdyn.rotation"
+local insect = require "flapdyn.insect"
 local doc, isnum, argerr, uerror, call, clean = base.doc, base.isnum, base.argerr, base.uerror, base.call, base.clean
 local fmt, matrix, new_traj = string.format, core.matrix, trajectory._new_trajectory
 local ode_opts, time_grid = response._ode_opts, response._time_grid
@@ -20,20 +21,18 @@ local UNITS12 = {x = "m", y = "m", z = "m", u = "m/s", v = "m/s", w = "m/s", p =
   q = "rad/s", r = "rad/s", phi = "rad", theta = "rad", psi = "rad"}
 M.STATES12 = STATES12
 
-local function is_insect(b)
-  local ok, r = pcall(function() return type(b) == "table" and type(b._ud) == "userdata" and type(b.derivatives) == "function" end)
-  return ok and r
-end
+local function is_insect(b) return insect._engine(b) ~= nil end
 
 -- the engine's numbers of Insect b (raises for a closed one)
 local function insect_nums(fname, b, what)
-  if core._insect_closed(b._ud) then
+  if insect._closed(b) then
     uerror(fmt("%s: %s is a closed Insect (ins:close() was called)", fname, what or "body"))
   end
-  return core._insect_numbers(b._ud)
+  return core._insect_numbers(insect._engine(b))
 end
 
---- 6-DOF model table for the C engine.
+--- 6-DOF model table for the C engine (core._rot6_model builds it once into
+--- a flapdyn.Rot6Model, which every run takes).
 local function rot6_model(fname, spec)
   local b = spec.body
   local bp = body_params(fname, b)
@@ -52,7 +51,7 @@ local function rot6_model(fname, spec)
   local m = {mass = mass, g = g, I = bp.I, loads = loads}
   if loads ~= "derivatives" then
     if not is_insect(b) then argerr(fname, "body", b, "an Insect (flapdyn.insect) for blade-element loads", 2) end
-    m.insect = b._ud
+    m.insect = insect._engine(b)
   else
     local function get(k)
       local v = d[k]
@@ -131,7 +130,8 @@ function M.simulate6(spec)
   else
     ts = time_grid("simulate6", spec.t or 1, spec.n, spec.t0)
   end
-  local X, C, stats = call("simulate6", core._rot6, m, x0, ts, ode_opts(spec))
+  local model <close> = call("simulate6", core._rot6_model, m)
+  local X, C, stats = call("simulate6", core._rot6, model, x0, ts, ode_opts(spec))
   local ctrl = m.K or m.c0 or m.cmin
   return new_traj(ts, X, STATES12, UNITS12, ctrl and C or nil, ctrl and CONTROLS or nil, CTRL_UNITS,
     {form = "6-DOF " .. m.loads, steps = stats.steps, rejected = stats.rejected, x0 = x0})
@@ -151,8 +151,9 @@ function M.floquet_wingbeat(ins, opts)
   local o = ode_opts(opts)
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
   o.max_steps = o.max_steps or 1000000
-  local r = call("floquet_wingbeat", core._wingbeat_floquet,
-    {mass = p.mass, g = p.g, I = ins:inertia(), insect = ins._ud}, o)
+  local model <close> = call("floquet_wingbeat", core._rot6_model,
+    {mass = p.mass, g = p.g, I = ins:inertia(), insect = insect._engine(ins), loads = "wingbeat"})
+  local r = call("floquet_wingbeat", core._wingbeat_floquet, model, o)
   r.n = p.n
   return setmetatable(r, FloquetResult)
 end
@@ -185,11 +186,13 @@ function M.floquet_batch(insects, opts)
   if type(opts) ~= "table" then argerr("floquet_batch", "opts", opts, "a table {threads =, rtol =, atol =, ...}") end
   check_keys("floquet_batch", opts, FB_KEYS)
   local th, keep = batch_threads("floquet_batch", opts)
-  local models = {}
+  local models, freq = {}, {}
   for i, ins in ipairs(insects) do
     if not is_insect(ins) then argerr("floquet_batch", fmt("insects[%d]", i), ins, "an Insect (flapdyn.insect)") end
     local p = insect_nums("floquet_batch", ins, fmt("insects[%d]", i))
-    models[i] = {mass = p.mass, g = p.g, I = ins:inertia(), insect = ins._ud, n = p.n}
+    models[i] = call("floquet_batch", core._rot6_model, {mass = p.mass, g = p.g, I = ins:inertia(),
+      insect = insect._engine(ins), loads = "wingbeat"})
+    freq[i] = p.n
   end
   local o = ode_opts(opts)
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
@@ -197,7 +200,7 @@ function M.floquet_batch(insects, opts)
   local res, failed = call("floquet_batch", core._wingbeat_floquet_batch, models, o, th, keep)
   for i, r in ipairs(res) do
     if r then
-      r.n = models[i].n
+      r.n = freq[i]
       setmetatable(r, FloquetResult)
     end
   end
@@ -227,7 +230,8 @@ function M.simulate6_batch(spec)
   local t0 = spec.t0 or 0
   if not isnum(t0) then argerr("simulate6_batch", "t0", t0, "a start time (s)") end
   local th, keep = batch_threads("simulate6_batch", spec)
-  local Xf, ns, failed = call("simulate6_batch", core._rot6_batch, m, M0, t0, t0 + T, ode_opts(spec), th, keep)
+  local model <close> = call("simulate6_batch", core._rot6_model, m)
+  local Xf, ns, failed = call("simulate6_batch", core._rot6_batch, model, M0, t0, t0 + T, ode_opts(spec), th, keep)
   for _, f in ipairs(failed) do f.x0 = M0:row(f.index) end
   local res = setmetatable({x0 = M0, final = Xf, steps = ns:col(1), t = T, t0 = t0, loads = m.loads,
     failed = failed}, Batch6)

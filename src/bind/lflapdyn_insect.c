@@ -8,7 +8,8 @@
  * -> a flapdyn.InsectModel userdata (as liolib's files: luaL_newmetatable,
  * luaL_checkudata, __gc and __close).  It holds the checked flapdyn_insect,
  * its stroke factors and derivatives (computed once) and, built on first
- * use, its blade-element model (user value 1).  Every other function takes
+ * use, its blade-element model (user value 1, a flapdyn.BladeElementModel
+ * userdata with __gc/__close of its own).  Every other function takes
  * it as argument 1; a closed one raises "attempt to use a closed Insect".
  */
 #include "lflapdyn_aux.h"
@@ -94,10 +95,42 @@ static int l_new(lua_State *L) {
   return 1;
 }
 
-/* model:close() / __close / __gc: idempotent; drops the blade-element model */
+/* The blade-element model of an insect: a flapdyn.BladeElementModel
+   userdata (luaL_checkudata, __gc/__close), built and checked once by
+   flapdyn_bem_init on first use and kept as the insect's user value 1.  It
+   holds no other resource; closing it (or its insect) makes every use raise. */
+#define LFD_BEM_MT "flapdyn.BladeElementModel"
+typedef struct lfd_bem {
+  int closed;
+  flapdyn_bem b;
+} lfd_bem;
+
+static int bem_close(lua_State *L) {
+  luaL_checkudata(L, 1, LFD_BEM_MT);
+  ((lfd_bem *)lua_touserdata(L, 1))->closed = 1;
+  return 0;
+}
+
+static int bem_tostring(lua_State *L) {
+  lfd_bem *u = luaL_checkudata(L, 1, LFD_BEM_MT);
+  if (u->closed) lua_pushliteral(L, "BladeElementModel (closed)");
+  else lua_pushfstring(L, "BladeElementModel (%p)", (void *)u);
+  return 1;
+}
+
+flapdyn_bem *lfd_checkbem(lua_State *L, int idx) {
+  lfd_bem *u = luaL_checkudata(L, idx, LFD_BEM_MT);
+  if (u->closed) luaL_error(L, "attempt to use a closed blade-element model (its Insect was closed)");
+  return &u->b;
+}
+
+/* model:close() / __close / __gc: idempotent; closes and drops the
+   blade-element model */
 static int l_close(lua_State *L) {
   lfd_insect *u = luaL_checkudata(L, 1, LFD_INSECT_MT);
   u->closed = 1;
+  if (lua_getiuservalue(L, 1, 1) == LUA_TUSERDATA) ((lfd_bem *)lua_touserdata(L, -1))->closed = 1;
+  lua_pop(L, 1);
   lua_pushnil(L);
   lua_setiuservalue(L, 1, 1);
   return 0;
@@ -107,6 +140,12 @@ static int l_tostring(lua_State *L) {
   lfd_insect *u = luaL_checkudata(L, 1, LFD_INSECT_MT);
   if (u->closed) lua_pushliteral(L, "InsectModel (closed)");
   else lua_pushfstring(L, "InsectModel (%p)", (void *)u);
+  return 1;
+}
+
+/* _insect_bem(model) -> its BladeElementModel (built on first use) */
+static int l_getbem(lua_State *L) {
+  lfd_newbem(L, 1);
   return 1;
 }
 
@@ -191,25 +230,30 @@ static int l_aero(lua_State *L) {
 
 flapdyn_insect *lfd_checkinsect(lua_State *L, int idx) { return &checkud(L, idx)->ins; }
 
-/* The blade-element model of the model at idx, built on first use and kept
-   as its user value 1; pushes the model (which keeps it alive). */
-static flapdyn_bem *getbem(lua_State *L, int idx) {
+/* The blade-element model of the insect at idx, built on first use and
+   kept as its user value 1; pushes the BladeElementModel (which keeps it
+   alive; it does not depend on the insect's userdata after that). */
+flapdyn_bem *lfd_newbem(lua_State *L, int idx) {
   idx = lua_absindex(L, idx);
   lfd_insect *u = checkud(L, idx);
-  flapdyn_bem *b;
-  if (lua_getiuservalue(L, idx, 1) == LUA_TUSERDATA) {
-    b = lua_touserdata(L, -1);
-  } else {
-    lua_pop(L, 1);
-    b = lua_newuserdatauv(L, sizeof *b, 0);
-    flapdyn_err err;
-    int st = flapdyn_bem_init(b, &u->ins, &err);
-    if (st) lfd_error(L, st, &err);
-    lua_pushvalue(L, -1);
-    lua_setiuservalue(L, idx, 1);
-  }
+  if (lua_getiuservalue(L, idx, 1) == LUA_TUSERDATA) return lfd_checkbem(L, -1);
   lua_pop(L, 1);
-  lua_pushvalue(L, idx);
+  lfd_bem *b = lua_newuserdatauv(L, sizeof *b, 0);
+  b->closed = 1; /* until it is complete */
+  luaL_setmetatable(L, LFD_BEM_MT);
+  flapdyn_err err;
+  int st = flapdyn_bem_init(&b->b, &u->ins, &err);
+  if (st) lfd_error(L, st, &err);
+  b->closed = 0;
+  lua_pushvalue(L, -1);
+  lua_setiuservalue(L, idx, 1);
+  return &b->b;
+}
+
+/* the blade-element model of the insect at idx (built on first use); pushes nothing */
+static flapdyn_bem *getbem(lua_State *L, int idx) {
+  flapdyn_bem *b = lfd_newbem(L, idx);
+  lua_pop(L, 1); /* the insect at idx keeps it alive */
   return b;
 }
 
@@ -223,8 +267,6 @@ static void readn(lua_State *L, int idx, double *x, size_t n, const char *what) 
   if (m != n) luaL_error(L, "%s has %I elements, expected %I", what, (lua_Integer)m, (lua_Integer)n);
   memcpy(x, v, n * sizeof *x);
 }
-
-flapdyn_bem *lfd_newbem(lua_State *L, int idx) { return getbem(L, idx); }
 
 /* _bem_loads(model, vel6, ctrl3 [, t]) -> {X,Y,Z}, {L,M,N}: instantaneous at t, else averaged */
 static int l_bem(lua_State *L) {
@@ -419,8 +461,16 @@ void lflapdyn_open_insect(lua_State *L) {
   luaL_newlib(L, meth);
   lua_setfield(L, -2, "__index");
   lua_pop(L, 1);
+  static const luaL_Reg bmeta[] = {
+    {"__gc", bem_close}, {"__close", bem_close}, {"__tostring", bem_tostring}, {NULL, NULL}};
+  static const luaL_Reg bmeth[] = {{"close", bem_close}, {NULL, NULL}};
+  luaL_newmetatable(L, LFD_BEM_MT);
+  luaL_setfuncs(L, bmeta, 0);
+  luaL_newlib(L, bmeth);
+  lua_setfield(L, -2, "__index");
+  lua_pop(L, 1);
   static const luaL_Reg fns[] = {
-    {"_insect_new", l_new},       {"_insect_closed", l_isclosed}, {"_insect_numbers", l_numbers},
+    {"_insect_new", l_new},       {"_insect_closed", l_isclosed}, {"_insect_bem", l_getbem}, {"_insect_numbers", l_numbers},
     {"_insect_derivs", l_derivs}, {"_stroke_factors", l_factors}, {"_aero_eval", l_aero},
     {"_bem_loads", l_bem},        {"_bem_jacobian", l_jac},       {"_bem_trim", l_trim},
     {"_derivatives_batch", l_batch}, {"_beta_chord", l_beta},

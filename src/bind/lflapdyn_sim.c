@@ -1,7 +1,7 @@
 /*
  * lflapdyn_sim.c -- Lua binding of the simulation engine: ODE integration,
- * matrix exponential and exact LTI responses, 3-DOF rotation runs and
- * batches.  The public API is built on these in lua/flapdyn/response.lua,
+ * matrix exponential and exact LTI responses, 3-DOF and 6-DOF rotation
+ * models (userdata built once), their runs and batches.  The public API is built on these in lua/flapdyn/response.lua,
  * rotation.lua, rotation6.lua, delay.lua and floquet.lua.
  *
  * Lua callbacks (an ODE right-hand side, a feedback law) run through
@@ -422,6 +422,96 @@ static void check_rot3(lua_State *L, int idx, flapdyn_rot3 *m, law_ctx *lc) {
   if (st) lfd_error(L, st, &err);
 }
 
+/* ------------------------------------------------------------ model objects
+
+   A 3-DOF or 6-DOF model is built and checked once, from the model table of
+   lua/flapdyn/rotation.lua or rotation6.lua, into a userdata
+   (flapdyn.Rot3Model, flapdyn.Rot6Model; luaL_checkudata, __gc/__close as
+   liolib's files): _rot3_model(table), _rot6_model(table).  Every run entry
+   takes it (a table is still accepted and built for that call).  User value
+   1 keeps what the model points to: the feedback law function (3-DOF) or the
+   insect's BladeElementModel (6-DOF with blade-element loads). */
+#define LFD_ROT3_MT "flapdyn.Rot3Model"
+#define LFD_ROT6_MT "flapdyn.Rot6Model"
+
+typedef struct lfd_rot3 {
+  int closed;
+  flapdyn_rot3 m; /* law_ctx is set per call */
+} lfd_rot3;
+
+typedef struct lfd_rot6 {
+  int closed;
+  flapdyn_rot6 m; /* loads_ctx: the BladeElementModel in user value 1 */
+} lfd_rot6;
+
+/* the closed flag of the Rot3Model or Rot6Model at idx (raises for anything else) */
+static int *rot_checkany(lua_State *L, int idx, const char **name) {
+  int *closed = luaL_testudata(L, idx, LFD_ROT3_MT);
+  *name = "Rot3Model";
+  if (!closed) {
+    closed = luaL_testudata(L, idx, LFD_ROT6_MT);
+    *name = "Rot6Model";
+  }
+  if (!closed) luaL_typeerror(L, idx, "flapdyn.Rot3Model or flapdyn.Rot6Model");
+  return closed;
+}
+
+static int rot_close(lua_State *L) {
+  const char *name;
+  int *closed = rot_checkany(L, 1, &name);
+  *closed = 1;
+  lua_pushnil(L);
+  lua_setiuservalue(L, 1, 1);
+  return 0;
+}
+
+static int rot_tostring(lua_State *L) {
+  const char *name;
+  int *closed = rot_checkany(L, 1, &name);
+  if (*closed) lua_pushfstring(L, "%s (closed)", name);
+  else lua_pushfstring(L, "%s (%p)", name, (void *)closed);
+  return 1;
+}
+
+/* _rot3_model(table) -> Rot3Model */
+static int l_rot3_model(lua_State *L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  lua_settop(L, 1);
+  lfd_rot3 *u = lua_newuserdatauv(L, sizeof *u, 1); /* 2 */
+  memset(u, 0, sizeof *u);
+  u->closed = 1; /* until it is complete */
+  luaL_setmetatable(L, LFD_ROT3_MT);
+  law_ctx lc;
+  check_rot3(L, 1, &u->m, &lc); /* pushes the law function, if any */
+  if (u->m.law) lua_setiuservalue(L, 2, 1);
+  u->m.law_ctx = NULL;
+  u->closed = 0;
+  lua_settop(L, 2);
+  return 1;
+}
+
+/* The model at idx (a Rot3Model, or a table built into one in its place)
+   copied into *m for one call; its law function, if any, is pushed and
+   bound to lc. */
+static void rot3_for_call(lua_State *L, int idx, flapdyn_rot3 *m, law_ctx *lc) {
+  idx = lua_absindex(L, idx);
+  if (lua_istable(L, idx)) {
+    lua_pushcfunction(L, l_rot3_model);
+    lua_pushvalue(L, idx);
+    lua_call(L, 1, 1);
+    lua_replace(L, idx);
+  }
+  lfd_rot3 *u = luaL_checkudata(L, idx, LFD_ROT3_MT);
+  if (u->closed) luaL_error(L, "attempt to use a closed rotation model");
+  *m = u->m;
+  lc->c.errref = LUA_NOREF;
+  if (m->law) {
+    lua_getiuservalue(L, idx, 1);
+    cb_init(&lc->c, L, lua_gettop(L), 3, "the feedback law(t, x)");
+    m->law_ctx = lc;
+  }
+}
+
 /* _rot3(model, x0, times, opts) -> X (nt x 6), C (nt x 3), stats */
 static int l_rot3(lua_State *L) {
   lua_settop(L, 4); /* fixed arity: converted tables are pushed above */
@@ -434,7 +524,7 @@ static int l_rot3(lua_State *L) {
   double *t = lfd_tovector(L, 3, &nt);
   flapdyn_ode_opts o;
   check_opts(L, 4, &o);
-  check_rot3(L, 1, &m, &lc); /* may push the law function: keep it last */
+  rot3_for_call(L, 1, &m, &lc); /* may push the law function: keep it last */
   lfd_matrix *X = lfd_newmatrix(L, nt, 6);
   lfd_matrix *C = lfd_newmatrix(L, nt, 3);
   flapdyn_err err;
@@ -474,7 +564,7 @@ static void check_batch_args(lua_State *L, batch_args *a) {
   check_opts(L, 5, &a->o);
   a->nth = lfd_optthreads(L, 6);
   a->frac = luaL_optnumber(L, 7, 0.02);
-  check_rot3(L, 1, &a->m, &a->lc);
+  rot3_for_call(L, 1, &a->m, &a->lc);
   if (a->m.law)
     luaL_error(L, "a batch runs in C threads and cannot call a feedback function; give a gain "
                   "matrix K");
@@ -687,14 +777,51 @@ static void check_rot6(lua_State *L, int idx, flapdyn_rot6 *m) {
   lua_pop(L, 1);
   if (kind > 0) {
     if (lua_getfield(L, idx, "insect") != LUA_TUSERDATA)
-      luaL_error(L, "blade-element loads need the insect (model field 'insect', ins._ud)");
-    flapdyn_bem *b = lfd_newbem(L, -1); /* built once per insect (hinge offset xh included); stays on the stack */
+      luaL_error(L, "blade-element loads need the insect (model field 'insect', its engine object)");
+    flapdyn_bem *b = lfd_newbem(L, -1); /* built once per insect (hinge offset xh included) */
+    lua_remove(L, -2);                  /* the BladeElementModel stays on the stack */
     m->loads = kind == 1 ? flapdyn_bem_loads_force : flapdyn_bem_loads_average;
     m->loads_ctx = b;
   }
   flapdyn_err err;
   int st = flapdyn_rot6_check(m, &err);
   if (st) lfd_error(L, st, &err);
+}
+
+/* _rot6_model(table) -> Rot6Model */
+static int l_rot6_model(lua_State *L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  lua_settop(L, 1);
+  lfd_rot6 *u = lua_newuserdatauv(L, sizeof *u, 1); /* 2 */
+  memset(u, 0, sizeof *u);
+  u->closed = 1; /* until it is complete */
+  luaL_setmetatable(L, LFD_ROT6_MT);
+  check_rot6(L, 1, &u->m); /* pushes the BladeElementModel, if any */
+  if (u->m.loads) lua_setiuservalue(L, 2, 1);
+  u->closed = 0;
+  lua_settop(L, 2);
+  return 1;
+}
+
+/* The model at idx (a Rot6Model, or a table built into one in its place)
+   copied into *m for one call; raises if it, or the insect whose
+   blade-element model it uses, was closed. */
+static void rot6_for_call(lua_State *L, int idx, flapdyn_rot6 *m) {
+  idx = lua_absindex(L, idx);
+  if (lua_istable(L, idx)) {
+    lua_pushcfunction(L, l_rot6_model);
+    lua_pushvalue(L, idx);
+    lua_call(L, 1, 1);
+    lua_replace(L, idx);
+  }
+  lfd_rot6 *u = luaL_checkudata(L, idx, LFD_ROT6_MT);
+  if (u->closed) luaL_error(L, "attempt to use a closed rotation model");
+  *m = u->m;
+  if (m->loads) {
+    lua_getiuservalue(L, idx, 1);
+    m->loads_ctx = lfd_checkbem(L, -1); /* the model at idx keeps it alive */
+    lua_pop(L, 1);
+  }
 }
 
 /* _rot6(model, x0, times, opts) -> X (nt x 12), C (nt x 3), stats */
@@ -709,7 +836,7 @@ static int l_rot6(lua_State *L) {
   flapdyn_ode_opts o;
   check_opts(L, 4, &o);
   flapdyn_rot6 m;
-  check_rot6(L, 1, &m);
+  rot6_for_call(L, 1, &m);
   lfd_matrix *X = lfd_newmatrix(L, nt, 12);
   lfd_matrix *C = lfd_newmatrix(L, nt, 3);
   flapdyn_err err;
@@ -751,30 +878,24 @@ static void push_floquet(lua_State *L, const flapdyn_floquet_result *r, double n
   lua_setfield(L, -2, "T");
 }
 
-/* the resolved and averaged models of the insect model at idx (its
-   blade-element workspace is anchored in the table at anchor, slot k) */
-static void floquet_models(lua_State *L, int idx, int anchor, lua_Integer k, flapdyn_rot6 *mr,
-                           flapdyn_rot6 *ma) {
-  int top = lua_gettop(L);
-  luaL_checktype(L, idx, LUA_TTABLE);
-  lua_pushstring(L, "wingbeat");
-  lua_setfield(L, idx, "loads");
-  check_rot6(L, idx, mr); /* pushes the insect and it again (its workspace) */
+/* the resolved and averaged models of the Rot6Model at idx (blade-element
+   loads, "wingbeat" or "bem_average"; a table is built in its place) */
+static void floquet_models(lua_State *L, int idx, flapdyn_rot6 *mr, flapdyn_rot6 *ma) {
+  rot6_for_call(L, idx, mr);
+  if (!mr->loads)
+    luaL_error(L, "the Floquet analysis needs a model with blade-element loads ('wingbeat')");
+  mr->loads = flapdyn_bem_loads_force;
   *ma = *mr;
   ma->loads = flapdyn_bem_loads_average;
-  lua_rawseti(L, anchor, k);
-  lua_settop(L, top);
 }
 
 /* _wingbeat_floquet(model (with insect), opts) -> table */
 static int l_wb_floquet(lua_State *L) {
   lua_settop(L, 2);
-  luaL_checktype(L, 1, LUA_TTABLE);
   flapdyn_ode_opts o;
   check_opts(L, 2, &o);
-  lua_newtable(L); /* 3: anchor */
   flapdyn_rot6 mr, ma;
-  floquet_models(L, 1, 3, 1, &mr, &ma);
+  floquet_models(L, 1, &mr, &ma);
   double n = ((const flapdyn_bem *)mr.loads_ctx)->ins.n;
   flapdyn_floquet_result r;
   flapdyn_err err;
@@ -794,7 +915,7 @@ static int l_wb_floquet_batch(lua_State *L) {
   int keep_going = lua_toboolean(L, 4);
   lua_Integer N = (lua_Integer)lua_rawlen(L, 1);
   if (N < 1 || N > 1000000) return luaL_error(L, "insect count is %I, expected 1..1e6", N);
-  lua_newtable(L); /* 5: anchor of the workspaces */
+  lua_newtable(L); /* 5: the models, kept alive while the batch runs */
   flapdyn_rot6 *mr = lua_newuserdatauv(L, sizeof(flapdyn_rot6) * (size_t)N, 0);   /* 6 */
   flapdyn_rot6 *ma = lua_newuserdatauv(L, sizeof(flapdyn_rot6) * (size_t)N, 0);   /* 7 */
   double *T = lfd_newbuf(L, (size_t)N);                                              /* 8 */
@@ -803,8 +924,8 @@ static int l_wb_floquet_batch(lua_State *L) {
   double *tf = lfd_newbuf(L, (size_t)N);                                             /* 11 */
   for (lua_Integer i = 0; i < N; i++) {
     lua_rawgeti(L, 1, i + 1);
-    floquet_models(L, lua_gettop(L), 5, i + 1, &mr[i], &ma[i]);
-    lua_pop(L, 1);
+    floquet_models(L, -1, &mr[i], &ma[i]);
+    lua_rawseti(L, 5, i + 1); /* the model (built from a table: the one in its place) */
     T[i] = 1.0 / ((const flapdyn_bem *)mr[i].loads_ctx)->ins.n;
   }
   flapdyn_batch_fail fail = {keep_going, rst, tf, 0};
@@ -840,7 +961,7 @@ static int l_rot6_batch(lua_State *L) {
   int nth = lfd_optthreads(L, 6);
   int keep_going = lua_toboolean(L, 7);
   flapdyn_rot6 m;
-  check_rot6(L, 1, &m); /* may push the blade-element workspace: it stays below the outputs */
+  rot6_for_call(L, 1, &m);
   size_t N = X0->rows;
   lfd_matrix *Xf = lfd_newmatrix(L, N, 12);
   lfd_matrix *ns = lfd_newmatrix(L, N, 1);
@@ -876,6 +997,21 @@ static const luaL_Reg sim_funcs[] = {
   {"_wingbeat_floquet", l_wb_floquet},
   {"_wingbeat_floquet_batch", l_wb_floquet_batch},
   {"_rot6_batch", l_rot6_batch},
+  {"_rot3_model", l_rot3_model},
+  {"_rot6_model", l_rot6_model},
   {NULL, NULL}};
 
-void lflapdyn_open_sim(lua_State *L) { luaL_setfuncs(L, sim_funcs, 0); }
+void lflapdyn_open_sim(lua_State *L) {
+  static const luaL_Reg meta[] = {
+    {"__gc", rot_close}, {"__close", rot_close}, {"__tostring", rot_tostring}, {NULL, NULL}};
+  static const luaL_Reg meth[] = {{"close", rot_close}, {NULL, NULL}};
+  const char *const names[] = {LFD_ROT3_MT, LFD_ROT6_MT};
+  for (int i = 0; i < 2; i++) {
+    luaL_newmetatable(L, names[i]);
+    luaL_setfuncs(L, meta, 0);
+    luaL_newlib(L, meth);
+    lua_setfield(L, -2, "__index");
+    lua_pop(L, 1);
+  }
+  luaL_setfuncs(L, sim_funcs, 0);
+}

@@ -799,7 +799,7 @@ local function seed_objects()
   local c = "flapdyn.core."
   local E3 = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}
   local D3 = {{-1, 0, 0}, {0, -1, 0}, {0, 0, -1}}
-  local pack = function() return flapdyn.insect("paper")._ud end
+  local pack = function() return require("flapdyn.insect")._engine(flapdyn.insect("paper")) end
   local B6 = function() return flapdyn.matrix {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}} end
   local rot = function() return {I = E3, D = D3, G = E3, K = flapdyn.matrix(3, 6, -0.01)} end
   local more = {
@@ -807,6 +807,10 @@ local function seed_objects()
     {c .. "_rot3", function() local m = rot(); m.law = function(t, x) return {0, 0, 0} end; m.delay = 0.01
       return m, {1, 0, 0, 0.1, 0, 0}, {0, 0.05}, {method = "rk4", h = 0.01} end},
     {c .. "_rot3_batch", function() return rot(), flapdyn.matrix(4, 6, 0.1), 0, 0.05, {}, 2, 0.02 end},
+    {c .. "_rot3_model", function() return rot() end},
+    {c .. "_rot3", function() return flapdyn.core._rot3_model(rot()), {1, 0, 0, 0, 0, 0}, {0, 0.05}, {} end},
+    {c .. "_rot6_model", function() return {mass = 1e-6, g = 9.8, I = E3, loads = "bem_average", insect = pack()} end},
+    {c .. "_insect_bem", function() return pack() end},
     {c .. "_ode", function() return function(t, x) return {-x[1], x[1]} end, {1, 0}, {0, 0.5, 1}, {} end},
     {c .. "_lsim", function() return A6, flapdyn.matrix(6, 3, 0.1), {1, 0, 0, 0, 0, 0}, {0, 0.1, 0.2},
       flapdyn.matrix(3, 3, 0.5), true end},

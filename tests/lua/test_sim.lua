@@ -598,3 +598,50 @@ test("delay margin agrees with delayed time-domain runs (decay below, growth abo
   T.ok(growth(0.8) < 1, "decays at 0.8 tau*")
   T.ok(growth(1.2) > 1, "grows at 1.2 tau*")
 end)
+
+------------------------------------------------------------------ model objects (issue 12 item 6)
+test("rotation models are userdata built and checked once, with __gc/__close", function()
+  local core = fd.core
+  local I = fd.matrix {{Ixx, 0, -Ixz}, {0, Iyy, 0}, {-Ixz, 0, Izz}}
+  local D = fd.matrix {{Lp, 0, 0}, {0, Mq, 0}, {0, 0, Nr}}
+  local m = core._rot3_model {I = I, D = D}
+  T.ok(tostring(m):find("^Rot3Model"), tostring(m))
+  -- a model object runs exactly as the table it was built from (a table is built per call)
+  local X1 = core._rot3(m, {1, 0, 0, 0, 0, 0}, {0, 0.01}, {})
+  local X2 = core._rot3({I = I, D = D}, {1, 0, 0, 0, 0, 0}, {0, 0.01}, {})
+  T.eq(X1[2][1], X2[2][1])
+  -- checked once, when built: the message names the field
+  T.err("model field 'D' is missing", core._rot3_model, {I = I})
+  T.err("flapdyn.Rot3Model expected", core._rot3, io.stdout, {1, 0, 0, 0, 0, 0}, {0, 1}, {})
+  -- close (idempotent), <close>, and a closed model refuses to run
+  m:close(); m:close()
+  T.ok(tostring(m):find("(closed)", 1, true), tostring(m))
+  T.err("attempt to use a closed rotation model", core._rot3, m, {1, 0, 0, 0, 0, 0}, {0, 0.01}, {})
+  local kept
+  do
+    local c <close> = core._rot3_model {I = I, D = D, law = function() return {0, 0, 0} end}
+    kept = c
+    T.ok(core._rot3(c, {1, 0, 0, 0, 0, 0}, {0, 0.01}, {})[2][1] < 1, "the law's model runs")
+  end
+  T.err("attempt to use a closed rotation model", core._rot3_batch, kept, fd.matrix(2, 6, 0), 0, 1, {}, 1, 0.02)
+end)
+
+test("a 6-DOF model keeps the insect's blade-element model; closing the insect closes it", function()
+  local core = fd.core
+  local ins = fd.insect "drosophila"
+  local e = require("flapdyn.insect")._engine(ins)
+  local b = core._insect_bem(e)
+  T.ok(tostring(b):find("^BladeElementModel"), tostring(b))
+  T.eq(core._insect_bem(e), b, "built once per insect")
+  local m = core._rot6_model {mass = ins.mass, g = ins.g, I = ins:inertia(), loads = "bem_average", insect = e}
+  T.ok(tostring(m):find("^Rot6Model"), tostring(m))
+  local X = core._rot6(m, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 1e-3}, {})
+  T.ok(X[2][6] == X[2][6], "runs")
+  T.err("blade-element loads need the insect", core._rot6_model, {mass = 1, g = 1, I = ins:inertia(), loads = "wingbeat"})
+  ins:close()
+  T.ok(tostring(b):find("(closed)", 1, true), tostring(b))
+  T.err("attempt to use a closed blade-element model", core._rot6, m, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 1e-3}, {})
+  m:close()
+  T.err("attempt to use a closed rotation model", core._rot6, m, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 1e-3}, {})
+  T.err("flapdyn.Rot6Model expected", core._rot6_batch, b, fd.matrix(1, 12, 0), 0, 1, {}, 1, true)
+end)
