@@ -37,7 +37,7 @@ package.loaded.flapdyn = flapdyn
 -- The modules whose public functions and classes are flapdyn's (their
 -- helpers are local, or M._name for the library's own use, not copied:
 -- only the documented _classify_mode is).
-local PARTS = {"ss", "models", "sweep", "control", "insect", "trajectory", "plot", "response",
+local PARTS = {"ss", "models", "sweep", "transitions", "control", "insect", "trajectory", "plot", "response",
   "rotation", "delay", "floquet", "rotation6", "params", "emit"}
 for _, part in ipairs(PARTS) do
   for k, v in pairs(require("flapdyn." .. part)) do

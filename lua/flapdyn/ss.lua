@@ -467,7 +467,7 @@ local function from(mod, name)
 end
 -- gain and parameter sweeps (flapdyn.sweep)
 StateSpace.sweep = from("flapdyn.sweep", "sweep")
-StateSpace.transitions = from("flapdyn.sweep", "transitions")
+StateSpace.transitions = from("flapdyn.transitions", "transitions")
 StateSpace.direction = from("flapdyn.sweep", "direction")
 -- controllability, placement, LQR (flapdyn.control)
 StateSpace.controllable = from("flapdyn.control", "controllable")
