@@ -61,13 +61,15 @@ function M.quiet()
 end
 
 --- warn(msg [, once]): the one warning path of the library: "flapdyn: <msg>"
---- on stderr, unless flapdyn.quiet is set (-q).  With once, a message
---- already given in this process is not repeated (a loop that builds many
---- insects warns once).  Returns true if it was written.
+--- on stderr, unless flapdyn.quiet is set (-q).  With once (true, or a key
+--- string), a warning of the same message (or key) already given in this
+--- process is not repeated: a loop that builds many insects warns once.
+--- Returns true if it was written.
 local warned, nwarned = {}, 0
 function M.warn(msg, once)
-  if M.quiet() or (once and warned[msg]) then return false end
-  if once and nwarned < 1000 then warned[msg], nwarned = true, nwarned + 1 end
+  local key = once == true and msg or once
+  if M.quiet() or (key and warned[key]) then return false end
+  if key and nwarned < 10000 then warned[key], nwarned = true, nwarned + 1 end
   io.stderr:write("flapdyn: ", msg, "\n")
   return true
 end

@@ -118,9 +118,11 @@ local function sanity(raw, via, ins, lift)
   local g = function(x) return ("%.6g"):format(x) end
   local who = ('insect "%s"'):format(tostring(ins.name))
   local flagged = false
-  local function warn(fmt, ...)
+  -- once per insect name and field: a path of ins:with (sys:transitions
+  -- on an insect parameter) warns once, not at every value
+  local function warn(key, fmt, ...)
     flagged = true
-    base.warn(who .. ": " .. fmt:format(...), true)
+    base.warn(who .. ": " .. fmt:format(...), ("sanity %s %s"):format(who, key))
   end
   for _, c in ipairs(SANITY) do
     local v = ins[c.k]
@@ -145,22 +147,22 @@ local function sanity(raw, via, ins, lift)
       else
         hint = "check its unit"
       end
-      warn("%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
+      warn(c.k, "%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
     elseif c.lo and av < c.lo then
       local hint = sc and ("did you mean %s = %s (%s)?"):format(c.k, g(raw[sc.sfx]), c.unit) or "check its unit"
-      warn("%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
+      warn(c.k, "%s is implausible for an insect's %s (expected %s); %s", shown, c.what, range, hint)
     end
   end
   for _, c in ipairs(DEG_SANITY) do
     local v = raw[c.k]
     if num(v) and v > 0 and v <= c.max then
-      warn("%s = %s deg is implausible for an insect's %s; did you mean %s = %s (rad)?",
+      warn(c.k, "%s = %s deg is implausible for an insect's %s; did you mean %s = %s (rad)?",
         c.k, g(v), c.what, c.k:sub(1, -5), g(v))
     end
   end
   local ratio = lift / (ins.mass * ins.g)
   if not flagged and not (ratio >= 1e-3 and ratio <= 1e3) then
-    warn("lift/weight = %s is implausible for a hovering insect (expected 1e-3 .. 1e3): "
+    warn("lift/weight", "lift/weight = %s is implausible for a hovering insect (expected 1e-3 .. 1e3): "
       .. "check the units of R, cbar (m or _mm), mass (kg or _mg) and n (Hz)", g(ratio))
   end
 end

@@ -648,4 +648,11 @@ test("unit sanity: warnings once per message, silent with flapdyn.quiet", functi
   end)
   local _, count = w:gsub("R = 13.3 m", "")
   T.eq(count, 1, "once: " .. w)
+  -- a path of values (as sys:transitions{param = "n"} makes) warns once
+  w = warnings(function()
+    for n = 2500, 2600, 10 do drosophila():with{n = n, name = "us-path"} end
+  end)
+  _, count = w:gsub("is implausible", "")
+  T.eq(count, 1, "once along a path: " .. w)
+  has(w, "n = 2500 Hz")
 end)
