@@ -593,6 +593,14 @@ end)
 test("unit sanity: a mass in mg given as kg warns and offers mass_mg", function()
   local w = warnings(function() drosophila():with{mass = 175, name = "us-m"} end)
   has(w, "mass = 175 kg is implausible for an insect's mass (expected 1e-09 .. 0.1 kg); did you mean mass_mg = 175?")
+  -- an ellipsoid body in mm: mass = 4/3 pi a b c rho (closed form) = 1151.92 kg
+  w = warnings(function()
+    drosophila():with{mass = false, body = {{density = 1100, a = 1, b = 0.5, c = 0.5}}, chi0_deg = 45, name = "us-body"}
+  end)
+  has(w, ("mass = %.6g kg is implausible"):format(4 / 3 * pi * 1 * 0.5 * 0.5 * 1100))
+  has(w, "the mass comes from the ellipsoid body: are its a, b, c and masses in m and kg?")
+  w = warnings(function() drosophila():with{mass_mg = 0.96e-6, name = "us-mg"} end)
+  has(w, "mass_mg = 9.6e-07 (mass = 9.6e-13 kg) is implausible"); has(w, "did you mean mass = 9.6e-07 (kg)?")
 end)
 
 test("unit sanity: a frequency over 2 kHz warns (rad/s for Hz)", function()
