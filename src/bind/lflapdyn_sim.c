@@ -24,7 +24,8 @@
 #include "flapdyn_ode.h"
 #include "flapdyn_par.h"
 #include "flapdyn_rng.h"
-#include "flapdyn_rot.h"
+#include "flapdyn_rot3.h"
+#include "flapdyn_rot6.h"
 #include "flapdyn_wingbeat.h"
 
 #define BUSY_KEY "flapdyn.sim.busy"
@@ -162,7 +163,7 @@ static void check_opts(lua_State *L, int idx, flapdyn_ode_opts *o) {
     const char *s = lua_tostring(L, -1);
     int k = s ? flapdyn_ode_method(s) : -1;
     if (k < 0)
-      luaL_error(L, "method is %s, expected one of 'rk8pd', 'rkf45', 'rkck', 'rk4'",
+      luaL_error(L, "method is %s, expected one of 'rk8pd', 'rkf45', 'rkck', 'rk4', 'dop853'",
                  s ? lua_pushfstring(L, "'%s'", s) : luaL_typename(L, -1));
     o->method = k;
   }

@@ -92,6 +92,101 @@ def care_residual(A, B, Q, R, P):
     return Rs, f(Rs), f(T1) + f(T2) + f(T3) + f(Ql)
 
 
+# unit roundoff of the long double residual (x87 extended: 64-bit mantissa)
+EPS_LD = float(np.finfo(np.longdouble).eps) / 2
+
+
+def dare_residual(A, B, Q, R, P, _mp=False):
+    """Res = A'PA - P - (A'PB) S^-1 (B'PA) + Q, S = R + B'PB, evaluated in
+    long double (S^-1 by a long double Cholesky factor), or with mpmath at
+    40 digits when S is ill-conditioned (cond > 1e6: long double's S^-1
+    would err by cond(S) 1e-19 relative) or when the long double value is
+    below its own rounding-error level n u (||A'PA|| + ||P|| + ||G|| +
+    ||Q||), u = 2^-64 (a residual that small is rounding noise: Newton steps
+    on it would wander, case 191).  Returns (Res as double, ||Res||_F,
+    ||A'PA|| + ||P|| + ||G|| + ||Q||)."""
+    n, m = A.shape[0], B.shape[1]
+    S0 = R + B.T @ P @ B
+    if _mp or not np.all(np.isfinite(S0)) or np.linalg.cond(S0) > 1e6:
+        import mpmath as mp
+        mp.mp.dps = 40
+        Am, Bm, Qm, Rm, Pm = (mp.matrix(np.asarray(X, float).tolist()) for X in (A, B, Q, R, P))
+        PA, PB = Pm * Am, Pm * Bm
+        S = Rm + Bm.T * PB
+        V = Bm.T * PA
+        try:
+            Y = mp.inverse(S) * V
+        except ZeroDivisionError:
+            return np.full((n, n), np.inf), math.inf, 1.0
+        T1, G = Am.T * PA, V.T * Y
+        Rs = T1 - Pm - G + Qm
+        f = lambda X: float(mp.mnorm(X, "f"))
+        out = np.array([[float(Rs[i, j]) for j in range(n)] for i in range(n)])
+        return out, f(Rs), f(T1) + f(Pm) + f(G) + f(Qm)
+    Al, Bl, Ql, Rl, Pl = ld(A), ld(B), ld(Q), ld(R), ld(P)
+    PA = Pl @ Al
+    S = Rl + Bl.T @ Pl @ Bl
+    V = Bl.T @ PA
+    L = np.zeros((m, m), dtype=np.longdouble)
+    for j in range(m):
+        d = S[j, j] - np.sum(L[j, :j] ** 2)
+        if not d > 0:
+            return np.full((n, n), np.inf), math.inf, 1.0
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, m):
+            L[i, j] = (S[i, j] - np.sum(L[i, :j] * L[j, :j])) / L[j, j]
+    Z = np.zeros_like(V)
+    for k in range(m):
+        Z[k] = (V[k] - L[k, :k] @ Z[:k]) / L[k, k]
+    Y = np.zeros_like(V)
+    for k in reversed(range(m)):
+        Y[k] = (Z[k] - L[k + 1:, k] @ Y[k + 1:]) / L[k, k]
+    T1, G = Al.T @ PA, V.T @ Y
+    Rs = T1 - Pl - G + Ql
+    f = lambda X: float(np.sqrt(np.sum(X * X)))
+    r, s = f(Rs), f(T1) + f(Pl) + f(G) + f(Ql)
+    if r <= n * EPS_LD * s:
+        return dare_residual(A, B, Q, R, P, _mp=True)
+    return np.asarray(Rs, float), r, s
+
+
+def sep_stein(Acl):
+    """sigma_min of the Stein operator E -> Acl' E Acl - E (Kronecker form)."""
+    n = Acl.shape[0]
+    return float(sl.svdvals(np.kron(Acl.T, Acl.T) - np.eye(n * n))[-1])
+
+
+def dare_ref(A, B, Q, R, P0=None):
+    """scipy's solve_discrete_are (or P0), refined by Newton (Hewer) steps
+    whose residual is evaluated by dare_residual; with its backward error,
+    the Stein separation of the closed loop and ||S^-1 B'|| (the K bound)."""
+    if P0 is None:
+        P0 = sl.solve_discrete_are(A, B, Q, R)
+    best = (P0 + P0.T) / 2
+    Rs, r, s = dare_residual(A, B, Q, R, best)
+    r0 = r / s
+    for _ in range(4):
+        K = -np.linalg.solve(R + B.T @ best @ B, B.T @ best @ A)
+        Acl = A + B @ K
+        try:
+            dP = sl.solve_discrete_lyapunov(Acl.T, Rs)
+        except Exception:
+            break
+        Pn = best + (dP + dP.T) / 2
+        Rn, rn, sn = dare_residual(A, B, Q, R, Pn)
+        if not rn < r:
+            break
+        best, Rs, r, s = Pn, Rn, rn, sn
+    S = R + B.T @ best @ B
+    K = -np.linalg.solve(S, B.T @ best @ A)
+    Acl = A + B @ K
+    return {"P": ml(best), "K": ml(K), "rho": float(np.max(np.abs(np.linalg.eigvals(Acl)))),
+            "res": r / s, "resabs": r, "res_raw": r0, "sep": sep_stein(Acl),
+            "condS": float(np.linalg.cond(S)),
+            "SiBt": float(np.linalg.norm(np.linalg.solve(S, B.T), 2)),
+            "BPA": float(np.linalg.norm(np.linalg.solve(S, B.T @ A), 2))}
+
+
 def refine_care(A, B, Q, R, P, steps=4):
     """Newton refinement of a CARE solution: residual in long double,
     correction from Acl' dP + dP Acl = -Res (scipy Lyapunov)."""
@@ -279,24 +374,30 @@ def resp_ref(A, B, t):
     return out
 
 
-def pbh_ref(A, B):
-    """flapdyn's PBH definition, computed independently: B's columns scaled
-    to ||A||_F, s = sigma_min([A - lambda I, B~]) / ||[A, B~]||_F."""
-    n = A.shape[0]
-    nA = np.linalg.norm(A)
-    Bt = B.copy()
-    for k in range(B.shape[1]):
-        c = np.linalg.norm(B[:, k])
+def pbh_balanced(A, B):
+    """flapdyn's PBH pair: Ab = D^-1 A D, Bb = D^-1 B (LAPACK gebal, scaling
+    only: scipy matrix_balance(permute=False)), Bb's columns scaled to
+    ||Ab||_F; returns Ab, B~, ||[Ab, B~]||_F."""
+    Ab, (d, _) = sl.matrix_balance(A, permute=False, separate=True)
+    Bb = B / d[:, None]
+    nA = np.linalg.norm(Ab)
+    for k in range(Bb.shape[1]):
+        c = np.linalg.norm(Bb[:, k])
         if c > 0 and nA > 0:
-            Bt[:, k] *= nA / c
-    nAB = np.linalg.norm(np.hstack([A, Bt]))
-    w, kap, _ = eig_cond(A)
-    s = [float(sl.svdvals(np.hstack([A - z * np.eye(n), Bt]))[-1] / nAB) if nAB > 0 else 0.0 for z in w]
-    Ab, _ = sl.matrix_balance(A)
-    wb, kb, _ = eig_cond(Ab)
-    kbm = [kb[int(np.argmin(np.abs(wb - z)))] for z in w]
-    return {"eigenvalues": cl(w), "s": s, "kappa": kap, "nAB": float(nAB), "kappa_b": kbm,
-            "norm_b": float(np.linalg.norm(Ab))}
+            Bb[:, k] *= nA / c
+    nAB = np.linalg.norm(np.hstack([Ab, Bb]))
+    return Ab, Bb, float(nAB)
+
+
+def pbh_ref(A, B):
+    """flapdyn's PBH definition, computed independently: on the balanced
+    pair, s = sigma_min([Ab - lambda I, B~]) / ||[Ab, B~]||_F per
+    eigenvalue of Ab, with the eigenvalue condition numbers of Ab."""
+    n = A.shape[0]
+    Ab, Bt, nAB = pbh_balanced(A, B)
+    w, kap, _ = eig_cond(Ab)
+    s = [float(sl.svdvals(np.hstack([Ab - z * np.eye(n), Bt]))[-1] / nAB) if nAB > 0 else 0.0 for z in w]
+    return {"eigenvalues": cl(w), "s": s, "kappa": kap, "nAB": float(nAB), "norm_s": float(np.linalg.norm(Ab))}
 
 
 def place_ref(A, B, poles):
@@ -405,9 +506,7 @@ def one(case):
         def dlqrf():
             m = B.shape[1]
             Ad, Bd, _, _, _ = ss.cont2discrete((A, B, np.eye(n), np.zeros((n, m))), T["dlqr"]["dt"])
-            P = sl.solve_discrete_are(Ad, Bd, np.eye(n), np.eye(m))
-            K = -np.linalg.solve(np.eye(m) + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
-            return {"P": ml(P), "K": ml(K), "rho": float(np.max(np.abs(np.linalg.eigvals(Ad + Bd @ K))))}
+            return dare_ref(Ad, Bd, np.eye(n), np.eye(m))
         guard("dlqr", dlqrf)
     if "gram" in T and B is not None:
         guard("gram", lambda: {"Wc": ml(sl.solve_continuous_lyapunov(A, -B @ B.T)),
