@@ -14,18 +14,12 @@ local doc = flapdyn.doc
 local checksys = require("flapdyn.ss")._checksys
 local checkspec = require("flapdyn.base").check_options
 
+local error = require("flapdyn.base").error -- usage errors at the user's line
+
 local M = {}
 
---- flapdyn._show(v): a value for an error message: strings quoted, numbers,
---- booleans and nil as tostring, anything else as "a <type>" (an object's
---- __tostring is not called: it may be what is broken)
-function flapdyn._show(v)
-  local t = type(v)
-  if t == "string" then return "'" .. v .. "'" end
-  if t == "number" or t == "boolean" or t == "nil" then return tostring(v) end
-  return "a " .. t
-end
-local show = flapdyn._show
+-- a user value in an error message (base.showv: the one home)
+local show = require("flapdyn.base").showv
 
 local isnum = require("flapdyn.base").isnum
 local nan = 0 / 0

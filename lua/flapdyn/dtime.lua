@@ -13,22 +13,16 @@ local StateSpace = flapdyn.StateSpace
 local doc = flapdyn.doc
 local checksys = require("flapdyn.ss")._checksys
 local checkspec = require("flapdyn.base").check_options
-local show = flapdyn._show
+local show = require("flapdyn.base").showv
+
+local error = require("flapdyn.base").error -- usage errors at the user's line
 
 local M = {}
 
 local isnum = require("flapdyn.base").isnum
 local set = require("flapdyn.base").set
--- an engine error raised at the caller's caller, named by the function
-local function call(fname, f, ...)
-  local r = table.pack(pcall(f, ...))
-  if not r[1] then
-    local e = r[2]
-    if type(e) ~= "string" or e:find("interrupted!", 1, true) then error(e, 0) end
-    error(fname .. ": " .. (e:gsub("^[^\n]-:%d+: ", "")), 3)
-  end
-  return table.unpack(r, 2, r.n)
-end
+-- an engine error, named by the function, at the user's line
+local call = require("flapdyn.base").call
 
 --- flapdyn._wingbeat_hz(sys) -> the wingbeat frequency (Hz) a model knows, or nil
 function flapdyn._wingbeat_hz(sys)
@@ -137,7 +131,10 @@ local function weight(fname, name, x, n)
     return W
   end
   local ok, W = pcall(matrix, x)
-  if not ok then error(("%s: %s: %s"):format(fname, name, tostring(W)), 3) end
+  if not ok then
+    error(("%s: %s is %s, expected an %dx%d matrix, a list of %d diagonal entries or nil (identity)")
+      :format(fname, name, show(x), n, n, n), 3)
+  end
   local r, c = W:size()
   if r ~= n or c ~= n then error(("%s: %s is %dx%d, expected %dx%d"):format(fname, name, r, c, n, n), 3) end
   return W

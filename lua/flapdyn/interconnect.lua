@@ -17,7 +17,9 @@ local StateSpace = flapdyn.StateSpace
 local doc = flapdyn.doc
 local checksys = require("flapdyn.ss")._checksys
 local checkspec = require("flapdyn.base").check_options
-local show = flapdyn._show
+local show = require("flapdyn.base").showv
+
+local error = require("flapdyn.base").error -- usage errors at the user's line
 
 local M = {}
 

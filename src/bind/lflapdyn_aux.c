@@ -159,6 +159,44 @@ int lfd_tocomplex(lua_State *L, int idx, double *re, double *im) {
   return 0;
 }
 
+lfd_matrix *lfd_checksquare(lua_State *L, int idx, const char *what) {
+  lfd_matrix *a = lfd_tomatrix(L, idx, 0);
+  if (a->rows != a->cols)
+    luaL_error(L, "%s is %I x %I, expected a square matrix", what, (lua_Integer)a->rows,
+               (lua_Integer)a->cols);
+  return a;
+}
+
+lfd_matrix *lfd_checkrows(lua_State *L, int idx, const char *what, size_t n) {
+  lfd_matrix *a = lfd_tomatrix(L, idx, 0);
+  if (a->rows != n)
+    luaL_error(L, "%s has %I rows, expected %I (the states)", what, (lua_Integer)a->rows, (lua_Integer)n);
+  return a;
+}
+
+const double *lfd_checkdims(lua_State *L, int idx, const char *what, size_t r, size_t c) {
+  lfd_matrix *a = lfd_tomatrix(L, idx, 0);
+  if (a->rows != r || a->cols != c)
+    luaL_error(L, "%s is %I x %I, expected %I x %I", what, (lua_Integer)a->rows, (lua_Integer)a->cols,
+               (lua_Integer)r, (lua_Integer)c);
+  return a->d;
+}
+
+int lfd_optrefine(lua_State *L, int idx, int def) {
+  lua_Integer refine = luaL_optinteger(L, idx, def);
+  luaL_argcheck(L, refine >= 0 && refine <= 50, idx, "refine steps out of range 0..50");
+  return (int)refine;
+}
+
+void lfd_pushcvec(lua_State *L, const double *wr, const double *wi, size_t n) {
+  luaL_checkstack(L, 4, NULL);
+  lua_createtable(L, (int)n, 0);
+  for (size_t k = 0; k < n; k++) {
+    lfd_pushcomplex(L, wr[k], wi[k]);
+    lua_rawseti(L, -2, (lua_Integer)k + 1);
+  }
+}
+
 double *lfd_newbuf(lua_State *L, size_t n) {
   if (n > LFD_MAXELEMS) luaL_error(L, "work buffer of %I doubles is too large", (lua_Integer)n);
   return lua_newuserdatauv(L, sizeof(double) * (n ? n : 1), 0);

@@ -70,6 +70,19 @@ void lfd_pushcomplex(lua_State *L, double re, double im);
 /* Complex or number at idx -> re, im; returns 0 if neither. */
 int lfd_tocomplex(lua_State *L, int idx, double *re, double *im);
 
+/* The readers shared by the Riccati and discrete-time bindings (_care,
+   _dare, ...), each raising a message that names the argument:
+   lfd_checksquare: a square matrix ("A is 2 x 3, expected a square matrix");
+   lfd_checkrows: a matrix of n rows ("B has 2 rows, expected 3 (the states)");
+   lfd_checkdims: an r x c matrix ("Q is 2 x 2, expected 3 x 3"), its data;
+   lfd_optrefine: an optional count of refinement steps 0..50 (default def). */
+lfd_matrix *lfd_checksquare(lua_State *L, int idx, const char *what);
+lfd_matrix *lfd_checkrows(lua_State *L, int idx, const char *what, size_t n);
+const double *lfd_checkdims(lua_State *L, int idx, const char *what, size_t r, size_t c);
+int lfd_optrefine(lua_State *L, int idx, int def);
+/* Push a Lua array of n Complex wr[k] + i wi[k]. */
+void lfd_pushcvec(lua_State *L, const double *wr, const double *wi, size_t n);
+
 /* Temporary buffer of n doubles owned by a userdata pushed on the stack. */
 double *lfd_newbuf(lua_State *L, size_t n);
 

@@ -16,29 +16,12 @@
 #include "flapdyn_eig.h"
 #include "flapdyn_sweep.h"
 
-static lfd_matrix *square(lua_State *L, int idx, const char *what) {
-  lfd_matrix *a = lfd_tomatrix(L, idx, 0);
-  if (a->rows != a->cols)
-    luaL_error(L, "%s is %I x %I, expected a square matrix", what, (lua_Integer)a->rows,
-               (lua_Integer)a->cols);
-  return a;
-}
-
-static void pushcvec(lua_State *L, const double *wr, const double *wi, size_t n) {
-  luaL_checkstack(L, 4, NULL);
-  lua_createtable(L, (int)n, 0);
-  for (size_t k = 0; k < n; k++) {
-    lfd_pushcomplex(L, wr[k], wi[k]);
-    lua_rawseti(L, -2, (lua_Integer)k + 1);
-  }
-}
-
 /* _sweep(A0, {D1..Dk}, {values1..valuesk}, threads, general, stop_on_error)
    -> re (npts x n Matrix), im, abscissa (npts x 1), info (info.failed lists
    the points whose eigenvalues failed: NaN rows, unless stop_on_error) */
 static int l_sweep(lua_State *L) {
   lua_settop(L, 6); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A0 = square(L, 1, "A");
+  lfd_matrix *A0 = lfd_checksquare(L, 1, "A");
   luaL_checktype(L, 2, LUA_TTABLE);
   luaL_checktype(L, 3, LUA_TTABLE);
   int threads = lfd_optthreads(L, 4);
@@ -127,7 +110,7 @@ static const char *const trkind[] = {"", "oscillatory", "real", "unstable", "sta
 /* _transitions(A0, D, values, zero_tol) -> {{kind=, value=, re=, im=, block=}, ...} */
 static int l_transitions(lua_State *L) {
   lua_settop(L, 4); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A0 = square(L, 1, "A");
+  lfd_matrix *A0 = lfd_checksquare(L, 1, "A");
   lfd_matrix *D = lfd_tomatrix(L, 2, 0);
   if (D->rows != A0->rows || D->cols != A0->cols)
     return luaL_error(L, "transitions: direction is %I x %I, expected %I x %I",
@@ -160,26 +143,19 @@ static int l_transitions(lua_State *L) {
   return 1;
 }
 
-static lfd_matrix *inputs(lua_State *L, int idx, size_t n) {
-  lfd_matrix *B = lfd_tomatrix(L, idx, 0);
-  if (B->rows != n)
-    luaL_error(L, "B has %I rows, expected %I (the states)", (lua_Integer)B->rows, (lua_Integer)n);
-  return B;
-}
-
 /* _pbh(A, B, tol) -> eigenvalues (complex array), s (relative sigma), unc (booleans) */
 static int l_pbh(lua_State *L) {
   lua_settop(L, 3); /* fixed arity: converted tables are pushed above */
   double tol = luaL_optnumber(L, 3, 1e-9);
-  lfd_matrix *A = square(L, 1, "A");
-  lfd_matrix *B = inputs(L, 2, A->rows);
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
+  lfd_matrix *B = lfd_checkrows(L, 2, "B", A->rows);
   size_t n = A->rows;
   double *w = lfd_newbuf(L, 3 * n);
   int *unc = (int *)(void *)lfd_newbuf(L, n);
   flapdyn_err err;
   int st = flapdyn_pbh(n, B->cols, A->d, B->d, tol, w, w + n, w + 2 * n, unc, &err);
   if (st) return lfd_error(L, st, &err);
-  pushcvec(L, w, w + n, n);
+  lfd_pushcvec(L, w, w + n, n);
   lfd_pushvector(L, w + 2 * n, n);
   lua_createtable(L, (int)n, 0);
   for (size_t k = 0; k < n; k++) {
@@ -192,20 +168,12 @@ static int l_pbh(lua_State *L) {
 /* _care(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */
 static int l_care(lua_State *L) {
   lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A = square(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows;
-  lfd_matrix *B = inputs(L, 2, n);
+  lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
   size_t m = B->cols;
-  lfd_matrix *Q = lfd_tomatrix(L, 3, 0);
-  if (Q->rows != n || Q->cols != n)
-    return luaL_error(L, "Q is %I x %I, expected %I x %I", (lua_Integer)Q->rows,
-                      (lua_Integer)Q->cols, (lua_Integer)n, (lua_Integer)n);
-  lfd_matrix *R = lfd_tomatrix(L, 4, 0);
-  if (R->rows != m || R->cols != m)
-    return luaL_error(L, "R is %I x %I, expected %I x %I", (lua_Integer)R->rows,
-                      (lua_Integer)R->cols, (lua_Integer)m, (lua_Integer)m);
-  lua_Integer refine = luaL_optinteger(L, 5, 2);
-  luaL_argcheck(L, refine >= 0 && refine <= 50, 5, "refine steps out of range 0..50");
+  const double *Q = lfd_checkdims(L, 3, "Q", n, n), *R = lfd_checkdims(L, 4, "R", m, m);
+  int refine = lfd_optrefine(L, 5, 2);
   lfd_matrix *P = lfd_newmatrix(L, n, n);
   int iP = lua_gettop(L);
   lfd_matrix *K = lfd_newmatrix(L, m, n);
@@ -213,11 +181,11 @@ static int l_care(lua_State *L) {
   double *w = lfd_newbuf(L, 2 * n);
   double resid = 0;
   flapdyn_err err;
-  int st = flapdyn_care(n, m, A->d, B->d, Q->d, R->d, (int)refine, P->d, K->d, w, w + n, &resid, &err);
+  int st = flapdyn_care(n, m, A->d, B->d, Q, R, refine, P->d, K->d, w, w + n, &resid, &err);
   if (st) return lfd_error(L, st, &err);
   lua_pushvalue(L, iP);
   lua_pushvalue(L, iK);
-  pushcvec(L, w, w + n, n);
+  lfd_pushcvec(L, w, w + n, n);
   lua_pushnumber(L, resid);
   return 4;
 }
@@ -225,9 +193,9 @@ static int l_care(lua_State *L) {
 /* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads) -> K (count x m*n), resid (count x 1) */
 static int l_care_batch(lua_State *L) {
   lua_settop(L, 6); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A = square(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows;
-  lfd_matrix *B = inputs(L, 2, n);
+  lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
   size_t m = B->cols;
   lfd_matrix *Qd = lfd_tomatrix(L, 3, 0);
   lfd_matrix *Rd = lfd_tomatrix(L, 4, 0);
@@ -237,8 +205,7 @@ static int l_care_batch(lua_State *L) {
     return luaL_error(L, "R diagonals have %I columns, expected %I (the inputs)", (lua_Integer)Rd->cols, (lua_Integer)m);
   if (Rd->rows != Qd->rows)
     return luaL_error(L, "%I Q rows but %I R rows, expected as many", (lua_Integer)Qd->rows, (lua_Integer)Rd->rows);
-  lua_Integer refine = luaL_optinteger(L, 5, 4);
-  luaL_argcheck(L, refine >= 0 && refine <= 50, 5, "refine steps out of range 0..50");
+  int refine = lfd_optrefine(L, 5, 4);
   int threads = lfd_optthreads(L, 6);
   size_t count = Qd->rows;
   if (count > LFD_MAXELEMS / (m * n)) return luaL_error(L, "Riccati batch of %I items is too large", (lua_Integer)count);
@@ -250,7 +217,7 @@ static int l_care_batch(lua_State *L) {
   lfd_progress_ctx pctx;
   lfd_progress_init(L, &prog, &pctx, "lqr");
   flapdyn_err err;
-  int st = flapdyn_care_batch(n, m, A->d, B->d, count, Qd->d, Rd->d, (int)refine, threads,
+  int st = flapdyn_care_batch(n, m, A->d, B->d, count, Qd->d, Rd->d, refine, threads,
                               K->d, res->d, &prog, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
@@ -261,7 +228,7 @@ static int l_care_batch(lua_State *L) {
 
 /* lyap(A, C) -> X with A'X + XA + C = 0; dlyap(A, C): A'XA - X + C = 0 */
 static int lyap_common(lua_State *L, int discrete) {
-  lfd_matrix *A = square(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows;
   lfd_matrix *C = lfd_tomatrix(L, 2, 0);
   if (C->rows != n || C->cols != n)
@@ -280,9 +247,9 @@ static int l_dlyap(lua_State *L) { return lyap_common(L, 1); }
 /* _place(A, B, poles, maxiter) -> K, achieved poles, cond */
 static int l_place(lua_State *L) {
   lua_settop(L, 4); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A = square(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows;
-  lfd_matrix *B = inputs(L, 2, n);
+  lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
   size_t m = B->cols;
   luaL_checktype(L, 3, LUA_TTABLE);
   if ((size_t)luaL_len(L, 3) != n)
@@ -307,7 +274,7 @@ static int l_place(lua_State *L) {
                          &cond, &err);
   if (st) return lfd_error(L, st, &err);
   lua_pushvalue(L, iK);
-  pushcvec(L, p + 2 * n, p + 3 * n, n);
+  lfd_pushcvec(L, p + 2 * n, p + 3 * n, n);
   lua_pushnumber(L, cond);
   return 3;
 }

@@ -9,22 +9,10 @@
 
 #include "flapdyn_dtime.h"
 
-static lfd_matrix *sq(lua_State *L, int idx, const char *what) {
-  lfd_matrix *a = lfd_tomatrix(L, idx, 0);
-  if (a->rows != a->cols)
-    luaL_error(L, "%s is %I x %I, expected a square matrix", what, (lua_Integer)a->rows,
-               (lua_Integer)a->cols);
-  return a;
-}
-
-/* an optional r x c matrix (nil: absent, *pm = NULL) */
+/* an optional r x c matrix (nil: absent, NULL) */
 static const double *optm(lua_State *L, int idx, const char *what, size_t r, size_t c) {
   if (lua_isnoneornil(L, idx) || r == 0 || c == 0) return NULL;
-  lfd_matrix *a = lfd_tomatrix(L, idx, 0);
-  if (a->rows != r || a->cols != c)
-    luaL_error(L, "%s is %I x %I, expected %I x %I", what, (lua_Integer)a->rows, (lua_Integer)a->cols,
-               (lua_Integer)r, (lua_Integer)c);
-  return a->d;
+  return lfd_checkdims(L, idx, what, r, c);
 }
 
 static int method_of(lua_State *L, int idx) {
@@ -35,7 +23,7 @@ static int method_of(lua_State *L, int idx) {
 /* _c2d / _d2c (A, B|nil, C|nil, D|nil, dt, method, prewarp) -> A', B' | nil, C' | nil, D' | nil */
 static int convert(lua_State *L, int inverse) {
   lua_settop(L, 7); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A = sq(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows, m = 0, p = 0;
   if (!lua_isnil(L, 2)) m = lfd_tomatrix(L, 2, 0)->cols;
   if (!lua_isnil(L, 3)) p = lfd_tomatrix(L, 3, 0)->rows;
@@ -71,7 +59,7 @@ static int l_d2c(lua_State *L) { return convert(L, 1); }
 
 /* logm(M) -> the principal logarithm */
 static int l_logm(lua_State *L) {
-  lfd_matrix *M = sq(L, 1, "M");
+  lfd_matrix *M = lfd_checksquare(L, 1, "M");
   lfd_matrix *X = lfd_newmatrix(L, M->rows, M->rows);
   flapdyn_err err;
   int st = flapdyn_logm(M->rows, M->d, X->d, &err);
@@ -82,16 +70,12 @@ static int l_logm(lua_State *L) {
 /* _dare(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */
 static int l_dare(lua_State *L) {
   lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A = sq(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows;
-  lfd_matrix *B = lfd_tomatrix(L, 2, 0);
-  if (B->rows != n)
-    return luaL_error(L, "B has %I rows, expected %I (the states)", (lua_Integer)B->rows, (lua_Integer)n);
+  lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
   size_t m = B->cols;
-  const double *Q = optm(L, 3, "Q", n, n), *R = optm(L, 4, "R", m, m);
-  if (!Q || !R) return luaL_error(L, "Q and R are required");
-  lua_Integer refine = luaL_optinteger(L, 5, 8);
-  luaL_argcheck(L, refine >= 0 && refine <= 50, 5, "refine steps out of range 0..50");
+  const double *Q = lfd_checkdims(L, 3, "Q", n, n), *R = lfd_checkdims(L, 4, "R", m, m);
+  int refine = lfd_optrefine(L, 5, 8);
   lfd_matrix *P = lfd_newmatrix(L, n, n);
   int iP = lua_gettop(L);
   lfd_matrix *K = lfd_newmatrix(L, m, n);
@@ -99,16 +83,11 @@ static int l_dare(lua_State *L) {
   double *w = lfd_newbuf(L, 2 * n);
   double res = 0;
   flapdyn_err err;
-  int st = flapdyn_dare(n, m, A->d, B->d, Q, R, (int)refine, P->d, K->d, w, w + n, &res, &err);
+  int st = flapdyn_dare(n, m, A->d, B->d, Q, R, refine, P->d, K->d, w, w + n, &res, &err);
   if (st) return lfd_error(L, st, &err);
   lua_pushvalue(L, iP);
   lua_pushvalue(L, iK);
-  luaL_checkstack(L, 4, NULL);
-  lua_createtable(L, (int)n, 0);
-  for (size_t k = 0; k < n; k++) {
-    lfd_pushcomplex(L, w[k], w[n + k]);
-    lua_rawseti(L, -2, (lua_Integer)k + 1);
-  }
+  lfd_pushcvec(L, w, w + n, n);
   lua_pushnumber(L, res);
   return 4;
 }
@@ -116,10 +95,8 @@ static int l_dare(lua_State *L) {
 /* _dcstate(A, B, discrete) -> X (n x m), the steady state of unit inputs */
 static int l_dcstate(lua_State *L) {
   lua_settop(L, 3);
-  lfd_matrix *A = sq(L, 1, "A");
-  lfd_matrix *B = lfd_tomatrix(L, 2, 0);
-  if (B->rows != A->rows)
-    return luaL_error(L, "B has %I rows, expected %I (the states)", (lua_Integer)B->rows, (lua_Integer)A->rows);
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
+  lfd_matrix *B = lfd_checkrows(L, 2, "B", A->rows);
   lfd_matrix *X = lfd_newmatrix(L, A->rows, B->cols);
   flapdyn_err err;
   int st = flapdyn_dcstate(A->rows, B->cols, A->d, B->d, lua_toboolean(L, 3), X->d, &err);
@@ -130,14 +107,13 @@ static int l_dcstate(lua_State *L) {
 /* _dlsim(A, B|nil, x0|nil, nt, U|nil) -> X (nt x n) */
 static int l_dlsim(lua_State *L) {
   lua_settop(L, 5);
-  lfd_matrix *A = sq(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows, m = 0, nx = 0;
   lua_Integer nt = luaL_checkinteger(L, 4);
   luaL_argcheck(L, nt >= 1 && nt <= 100000000, 4, "sample count out of range 1..1e8");
   const double *B = NULL, *U = NULL, *x0 = NULL;
   if (!lua_isnil(L, 2) && !lua_isnil(L, 5)) {
-    lfd_matrix *Bm = lfd_tomatrix(L, 2, 0);
-    if (Bm->rows != n) return luaL_error(L, "B has %I rows, expected %I (the states)", (lua_Integer)Bm->rows, (lua_Integer)n);
+    lfd_matrix *Bm = lfd_checkrows(L, 2, "B", n);
     m = Bm->cols;
     B = Bm->d;
     U = optm(L, 5, "U", (size_t)nt, m);
@@ -157,7 +133,7 @@ static int l_dlsim(lua_State *L) {
 /* _gram(A, B_or_C, obs, discrete) -> W */
 static int l_gram(lua_State *L) {
   lua_settop(L, 4);
-  lfd_matrix *A = sq(L, 1, "A");
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
   lfd_matrix *M = lfd_tomatrix(L, 2, 0);
   int obs = lua_toboolean(L, 3);
   size_t n = A->rows;
