@@ -624,12 +624,318 @@ def chk_freq(case, fd, ref, c, refname):
             c.cmp("dcgain", np.linalg.norm(d - dr), 1e2 * n * EPS * ref["dc_cond"] * sc, sc)
 
 
-CHECKERS = {"freq": chk_freq, "dlqr": chk_dlqr, "c2d": chk_c2d, "gram": chk_gram, "eig": chk_eig, "modes": chk_modes, "expm": chk_expm, "lyap": chk_lyap,
+# ------------------------------------------------ issue 14: zeros, tf, minreal, margin, stepinfo
+def num_or(x, default):
+    """a JSON number, or default for null (inf) and "nan" """
+    if x is None:
+        return default
+    if isinstance(x, str):
+        return float(x)
+    return float(x)
+
+
+def match_zeros(fdz, refl, c, what, n):
+    """flapdyn's zeros against the reference pencil's eigenvalues (finite and
+    infinite), matched by an assignment in the chordal metric; each pair
+    within twice the reference's chordal bound (both are backward stable
+    QZ), where that bound is < 1e-2 (the eigenvalue is determined); every
+    determined finite reference zero must be matched."""
+    rz = [complex(*e[0]) if e[0] is not None else complex("inf") for e in refl]
+    rt = [e[1] for e in refl]
+    fz = [complex(a, b) for a, b in fdz]
+    if len(fz) > len(rz):
+        c.bad("%s: %d zeros, the pencil has %d eigenvalues" % (what, len(fz), len(rz)))
+        return
+    cost = np.array([[R.chordal(f, r) for r in rz] for f in fz]).reshape(len(fz), len(rz))
+    used = set()
+    if len(fz):
+        rows, cols = linear_sum_assignment(cost)
+        for i, j in zip(rows, cols):
+            used.add(j)
+            if rt[j] < 1e-2:
+                c.cmp("%s zero %.6g%+.6gi (chordal)" % (what, fz[i].real, fz[i].imag), cost[i, j], 2 * rt[j])
+            else:
+                c.illposed = True
+    for j in range(len(rz)):
+        if j not in used and np.isfinite(rz[j]) and rt[j] < 1e-2 and R.chordal(rz[j], complex("inf")) > 2 * rt[j]:
+            c.bad("%s: zero %.6g%+.6gi of the pencil missing" % (what, rz[j].real, rz[j].imag))
+
+
+def chk_zeros(case, fd, ref, c, refname):
+    """transmission zeros (SISO pair 1,1 and, p = m, the MIMO zeros) against
+    the QZ eigenvalues of the Rosenbrock pencil (scipy) or Octave's zero
+    (SLICOT AB08ND, with scipy's bounds: octave_lti_ref)"""
+    n = case["n"]
+    for k in ("siso", "mimo"):
+        if k not in ref:
+            continue
+        f = fd.get(k)
+        degenerate = any(e[1] >= 1 for e in ref[k])
+        if f is None or fd_error(f):
+            if degenerate:
+                c.illposed = True
+            else:
+                c.bad("%s zeros raised (%s)" % (k, (f or {}).get("error", "missing")[:120]))
+            continue
+        if degenerate:
+            c.illposed = True
+            continue
+        match_zeros(f, ref[k], c, k, n)
+
+
+def chk_tfzpk(case, fd, ref, c, refname):
+    """tf of the pair (1, 1): den against scipy ss2tf's (both poly(eig A)),
+    each coefficient within the sum of both first-order bounds from the
+    eigenvalue bounds; num (flapdyn: k prod(s - z)) against ss2tf's
+    (poly(A - b c) + (d - 1) den) within scipy's bound plus flapdyn's, from
+    the zeros' bounds (the pencil's, absolute: chordal (1 + |z|^2)) and a
+    relative 1e-8 on k (G at s0 = 2.5j max|p|, |z| by the Hessenberg solve)."""
+    den, dr, dt = np.array(fd["den"]), np.array(ref["den"]), np.array(ref["den_tol"])
+    for k in range(len(dr)):
+        c.cmp("den[%d]" % k, abs(den[k] - dr[k]) if k < len(den) else abs(dr[k]), 2 * dt[k], max(abs(dr[k]), 1e-300))
+    nr, nt = np.array(ref["num"]), np.array(ref["num_tol"])
+    nf = np.array(fd["num"], float)
+    nf = np.concatenate([np.zeros(len(nr) - len(nf)), nf]) if len(nf) <= len(nr) else nf
+    if len(nf) != len(nr):
+        c.bad("num has %d coefficients, expected <= %d" % (len(fd["num"]), len(nr)))
+        return
+    zs = [e for e in ref.get("zref", []) if e[0] is not None]
+    if any(e[1] >= 1e-2 for e in ref.get("zref", [])) or "zref" not in ref:
+        c.illposed = True
+        return
+    zv = [complex(*e[0]) for e in zs]
+    zt = [e[1] * (1 + abs(z) ** 2) for e, z in zip(zs, zv)]
+    kf = abs(fd["k"])
+    ftol = kf * R.poly_tol(zv, zt) if zv else np.array([1e2 * EPS * kf])
+    ftol = np.concatenate([np.zeros(len(nr) - len(ftol)), ftol])
+    ftol += ref["k_rel"] * np.abs(nf)
+    for k in range(len(nr)):
+        c.cmp("num[%d]" % k, abs(nf[k] - nr[k]), nt[k] + ftol[k], max(abs(nr[k]), 1e-300))
+
+
+def chk_minreal(case, fd, ref, c, refname):
+    """minreal: the reduced system's G(jw) at the freq task's frequencies
+    against G of the full system (numpy's dense solve; freq's bound plus
+    the first-order effect of the rank decisions, perturbations of size
+    eta = sqrt(eps) max(1, ||A||, ||B||, ||C||) times n, on C R B, R =
+    (jwI - A)^-1); vs Octave (minreal, tol sqrt(eps)): the order, where
+    flapdyn's is larger only if the reduced system passes PBH at eta."""
+    n = case["n"]
+    if refname == "octave":
+        o, f = ref["order"], fd["order"]
+        if f < o:
+            c.illposed = True          # flapdyn removed more (its G is checked against scipy)
+            return
+        if fd_error(fd):
+            return
+        elif f > o:
+            Ar, Br, Cr = mat(fd["A"]), mat(fd["B"]), mat(fd["C"])
+            eta = math.sqrt(EPS) * max(1, np.linalg.norm(Ar), np.linalg.norm(Br), np.linalg.norm(Cr))
+            for lam in np.linalg.eigvals(Ar):
+                sc = np.linalg.svd(np.hstack([Ar - lam * np.eye(f), Br]), compute_uv=False)[-1]
+                so = np.linalg.svd(np.vstack([Ar - lam * np.eye(f), Cr]), compute_uv=False)[-1]
+                if min(sc, so) <= 1e-3 * eta:   # clearly (1e3 below the decision level) not minimal
+                    c.bad("order %d > Octave's %d and mode %.4g%+.4gi fails PBH (sigma %.3g <= %.3g)"
+                          % (f, o, lam.real, lam.imag, min(sc, so), eta))
+                    return
+        return
+    static = fd_error(fd) and "static gain" in fd["error"]
+    if fd_error(fd) and not static:
+        c.bad("minreal raised: %s" % fd["error"][:150])
+        return
+    A, B = mat(case["A"]), mat(case["B"])
+    Cm = mat(case["tasks"]["freq"]["C"])
+    eta = n * math.sqrt(EPS) * max(1, np.linalg.norm(A), np.linalg.norm(B), np.linalg.norm(Cm))
+    Dm = mat(case["tasks"]["freq"]["D"])
+    for k, Gr in enumerate(ref["G"]):
+        kc = ref["cond"][k]
+        if not np.isfinite(kc) or kc * EPS > 1e-3:
+            c.illposed = True
+            continue
+        gr = np.array(Gr, float)
+        gr = gr[..., 0] + 1j * gr[..., 1]
+        # "no state is both controllable and observable": G must be D
+        gf = Dm.astype(complex) if static else (lambda g: g[..., 0] + 1j * g[..., 1])(np.array(fd["G"][k], float))
+        w = case["tasks"]["freq"]["w"][k]
+        Mn = np.linalg.norm(1j * w * np.eye(n) - A, 2)
+        Rn = kc / Mn
+        nb, ncm = np.linalg.norm(B, 2), np.linalg.norm(Cm, 2)
+        tol = 1e2 * n * EPS * kc * ref["scale"][k] + eta * (ncm * Rn * Rn * nb + Rn * nb + ncm * Rn)
+        c.cmp("G_min(j w_%d)" % (k + 1), np.linalg.norm(gf - gr), tol, ref["scale"][k])
+
+
+def chk_margin(case, fd, ref, c, refname):
+    """margin of the loop at (1, 1): the crossovers and flapdyn's choice
+    against a 5x finer scan with brentq (scipy, numpy dense solves), or
+    Octave's margin (tau = 0; polynomial roots; compared where flapdyn's
+    and Octave's choice rules coincide: at most one crossover of each
+    kind).  Frequencies and margins to 1e-9 relative (bisection to 1e-13,
+    the reference to 4 eps); cases with two crossovers closer than
+    flapdyn's grid spacing are not resolvable by its documented method."""
+    if fd_error(fd):
+        c.bad("margin raised: %s" % fd["error"][:150])
+        return
+    gm, wpc = num_or(fd["gm"], math.inf), num_or(fd["wpc"], math.nan)
+    pm, wgc = num_or(fd["pm"], math.nan), num_or(fd["wgc"], math.nan)
+    dm = num_or(fd["dm"], math.inf)
+    if refname == "octave":
+        sc = ref["scipy"]
+        if isinstance(sc, dict) and "error" not in sc and (sc["ngain"] > 1 or sc["nphase"] > 1):
+            return
+        og, ow = num_or(ref["gm"], math.inf), num_or(ref["wpc"], math.nan)
+        op, ogc = num_or(ref["pm"], math.nan), num_or(ref["wgc"], math.nan)
+        w0, w1 = case["tasks"]["margin"]["w"]
+        if not all(np.isnan(x) or w0 <= x <= w1 for x in (ow, ogc)):
+            return              # Octave's crossover outside the task's range
+        if isinstance(sc, dict) and "tol" in sc:
+            tl = sc["tol"]
+            if any(not tl.get(k, 0) * 1e3 < abs(num_or(sc[k], 1.0)) for k in ("gm", "wpc", "wgc")):
+                return          # not well determined (see the scipy check)
+        if np.isfinite(og) != np.isfinite(gm):
+            c.bad("gain margin %g (flapdyn) vs %g (Octave)" % (gm, og))
+        elif np.isfinite(og):
+            c.cmp("gm", abs(gm - og), 1e-6 * og, og)
+            c.cmp("wpc", abs(wpc - ow), 1e-6 * ow, ow)
+        if np.isfinite(ogc) != np.isfinite(wgc):
+            c.bad("gain crossover %g (flapdyn) vs %g (Octave)" % (wgc, ogc))
+        elif np.isfinite(ogc):
+            pmo = op * math.pi / 180
+            pmo = pmo - 2 * math.pi if pmo > math.pi else pmo
+            c.cmp("pm", abs(pm - pmo), 1e-6 * math.pi, math.pi)
+            c.cmp("wgc", abs(wgc - ogc), 1e-6 * ogc, ogc)
+        return
+    if ref["min_ratio"] <= ref["grid_ratio"]:
+        c.illposed = True
+        return
+    rt = 1e-12                  # flapdyn's bisection (1e-13) and the reference's brentq
+    for name, f, r in (("gm", gm, ref["gm"]), ("wpc", wpc, ref["wpc"]), ("pm", pm, ref["pm"]),
+                       ("wgc", wgc, ref["wgc"]), ("dm", dm, ref["dm"])):
+        r = num_or(r, math.inf if name in ("gm", "dm") else math.nan)
+        if not np.isfinite(r) or not np.isfinite(f):
+            if not (np.isnan(r) and np.isnan(f)) and r != f:
+                c.bad("%s: %g, expected %g" % (name, f, r))
+            continue
+        sc = math.pi if name == "pm" else abs(r)
+        t = ref.get("tol", {}).get(name, 0.0)
+        if not t * 1e3 < sc:    # first-order bound above 1e-3 relative: not well determined
+            c.illposed = True
+            continue
+        c.cmp(name, abs(f - r), 2 * t + rt * sc, sc)
+
+
+def chk_stepinfo(case, fd, ref, c, refname):
+    """stepinfo of the pair (1, 1) of a stable case against the
+    definitions evaluated by scipy on the exact response (ref_scipy
+    step_ref, on flapdyn's horizon T and sample grid): times to 1e-7 T
+    (peak time plus 10 sqrt(2 eps |y| / |y''|)), values to 1e-7 of max |y|
+    (settling_min/max, over the samples: plus twice the responses' error
+    bound dy); a peak or settling time that may jump between extrema within
+    2 dy of each other (or of the band) is not compared."""
+    if fd_error(fd) or ref.get("dc") is None:
+        # a stable case whose A is too ill conditioned for its steady state
+        # (freq's dcgain criterion): flapdyn may refuse
+        if ref.get("dc") is None:
+            c.illposed = True
+        else:
+            c.bad("stepinfo raised: %s" % fd["error"][:150])
+        return
+    A, B = mat(case["A"]), mat(case["B"])
+    # flapdyn brackets on its 2001 samples: an oscillation of more than
+    # pi/4 rad per sample is not resolved (the figures then depend on
+    # aliased samples: not well posed for the method; see its man page)
+    if float(fd["T"]) / 2000 * float(np.max(np.abs(np.linalg.eigvals(A).imag))) > math.pi / 4:
+        c.illposed = True
+        return
+    try:
+        r = R.step_ref(A, B, case["tasks"]["freq"], float(fd["T"]))
+    except Exception as e:
+        c.illposed = True
+        return
+    T, sc = float(fd["T"]), r["scale"]
+    if not r["dy"] < 1e-3 * sc:
+        # the responses' error bound exceeds 0.1 % of the response (stiff,
+        # kappa_exp(A T) large): the sampled figures are not determined
+        c.illposed = True
+        return
+    if r["flat"]:
+        # flapdyn's documented rule: |yss - y0| <= 1e-12 max(|yss|, |y0|) is
+        # no DC change (the figures would measure rounding): nan
+        if not np.isnan(num_or(fd["rise_time"], math.nan)):
+            c.bad("rise_time %s, expected nan (no DC change)" % fd["rise_time"])
+        c.illposed = True
+        return
+    for k in ("rise_time", "settling_time", "peak_time", "peak", "overshoot", "undershoot",
+              "steady_state", "settling_min", "settling_max"):
+        if k == "peak_time" and r["peak_ambiguous"]:
+            continue
+        if k == "settling_time" and r["settle_ambiguous"]:
+            continue
+        f, v = num_or(fd[k], math.nan), r[k]
+        if np.isnan(v) or np.isnan(f):
+            if np.isnan(v) != np.isnan(f):
+                c.bad("%s: %g, expected %g" % (k, f, v))
+            continue
+        tol = 1e-7 * T if k.endswith("_time") else (1e-5 if k.endswith("shoot") else 1e-7 * sc)
+        if k in ("settling_min", "settling_max"):
+            tol += 2 * r["dy"]      # over the samples: both within dy of the truth
+        if k == "peak_time":
+            tol += 10 * r["peak_time_tol"]
+        c.cmp(k, abs(f - v), tol, abs(v) if abs(v) > 0 else 1)
+
+
+def octave_lti_ref(case, name, oc, sc):
+    """Octave's zero / margin / minreal in the checkers' layout (bounds from scipy)"""
+    lt = oc.get("lti")
+    if not isinstance(lt, dict) or "error" in lt:
+        return None
+    if name == "zeros":
+        szr = sc.get("zeros")
+        if not isinstance(szr, dict) or "error" in szr:
+            return None
+        out = {}
+        for k in ("siso", "mimo"):
+            o = lt.get("zeros_" + k)
+            if k not in szr or o is None or (isinstance(o, dict)):
+                continue
+            o = np.atleast_2d(np.array(o, float)) if len(o) else np.zeros((0, 2))
+            # Octave's values with the bound of the nearest scipy eigenvalue;
+            # scipy's infinite ones stay (flapdyn may not return them)
+            ref = [list(e) for e in szr[k]]
+            fin = [j for j, e in enumerate(ref) if e[0] is not None]
+            ov = [complex(a, b) for a, b in o]
+            if len(ov) != len(fin):
+                out[k] = ref
+                continue
+            cost = np.array([[R.chordal(z, complex(*ref[j][0])) for j in fin] for z in ov]).reshape(len(ov), len(fin))
+            if len(ov):
+                rows, cols = linear_sum_assignment(cost)
+                for i, j in zip(rows, cols):
+                    ref[fin[j]][0] = [ov[i].real, ov[i].imag]
+            out[k] = ref
+        return out
+    if name == "margin":
+        m = lt.get("margin")
+        if not isinstance(m, dict) or "error" in m:
+            return None
+        r = dict(m)
+        r["scipy"] = sc.get("margin")
+        return r
+    if name == "minreal":
+        m = lt.get("minreal")
+        if not isinstance(m, dict) or "error" in m:
+            return None
+        return {"order": int(m["order"])}
+    return None
+
+
+CHECKERS = {"zeros": chk_zeros, "tfzpk": chk_tfzpk, "minreal": chk_minreal, "margin": chk_margin,
+            "stepinfo": chk_stepinfo,
+            "freq": chk_freq, "dlqr": chk_dlqr, "c2d": chk_c2d, "gram": chk_gram, "eig": chk_eig, "modes": chk_modes, "expm": chk_expm, "lyap": chk_lyap,
             "controllable": chk_controllable, "lqr": chk_lqr, "lqr_batch": chk_lqr_batch,
             "place": chk_place, "resp": chk_resp, "transitions": chk_transitions,
             "sweep": chk_sweep, "delay": chk_delay, "freq": chk_freq}
 # the reference run for each routine's "modes" is scipy's eig
-REF_TASK = {"modes": "eig"}
+REF_TASK = {"modes": "eig", "minreal": "freq", "stepinfo": "freq"}
 
 
 def octave_ref(case, name, oc, sc):
@@ -708,20 +1014,25 @@ def main(argv):
             refs = [("scipy", sc.get(REF_TASK.get(name, name)))]
             if oc is not None and name in ("eig", "expm", "lyap", "lqr", "resp") and name in oc:
                 refs.append(("octave", None))
+            if oc is not None and name in ("zeros", "margin", "minreal") and "lti" in oc:
+                refs.append(("octave", None))
             scipy_failed = True
             for refname, ref in refs:
                 c = Check()
                 f = fd.get(name)
                 try:
                     if refname == "octave":
-                        if isinstance(oc[name], dict) and "error" in oc[name]:
+                        if name in ("zeros", "margin", "minreal"):
+                            ref = octave_lti_ref(case, name, oc, sc)
+                        elif isinstance(oc[name], dict) and "error" in oc[name]:
                             continue
-                        ref = octave_ref(case, name, oc, sc)
+                        else:
+                            ref = octave_ref(case, name, oc, sc)
                     if ref is None or (isinstance(ref, dict) and "error" in ref and name not in ("lqr", "place", "dlqr")):
                         continue
                     if f is None:
                         c.bad("no flapdyn result")
-                    elif fd_error(f) and name not in ("lqr", "lqr_batch", "place", "lyap", "dlqr"):
+                    elif fd_error(f) and name not in ("lqr", "lqr_batch", "place", "lyap", "dlqr", "minreal", "stepinfo", "margin", "zeros"):
                         c.bad("flapdyn raised: %s" % f["error"][:200])
                     else:
                         CHECKERS[name](case, f, ref, c, refname)

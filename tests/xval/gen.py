@@ -314,10 +314,30 @@ def gen_case(seed, cid, fam, exact=None):
     p = int(rf.integers(1, 4))
     tasks["freq"] = {"C": tolist(rf.standard_normal((p, n))), "D": tolist(rf.standard_normal((p, m))),
                      "w": [float(rho * 10 ** x) for x in rf.uniform(-2, 2, 5)]}
+    lti_tasks(seed, cid, tasks, ev, alpha)
     case = {"id": cid, "family": fam, "n": n, "m": m, "A": tolist(A), "B": tolist(B),
             "tasks": tasks}
     case.update(extra)
     return case
+
+
+def lti_tasks(seed, cid, tasks, ev, alpha):
+    """issue 14's transfer-function routines on the freq task's (C, D),
+    loop pair (output 1, input 1): zeros (the MIMO zeros when p = m and the
+    pair's), zpk/tf of the pair, minreal, margin (tau = 0, or a delay on
+    every second case) over a fixed range, stepinfo of stable cases.  Their
+    own stream, so that no other task's draws change."""
+    rl = np.random.default_rng([seed, cid, 15])
+    mags = np.abs(ev)
+    rho = max(float(np.max(mags)), 1e-300)
+    lo = float(np.min(mags[mags > 1e-12 * rho])) if np.any(mags > 1e-12 * rho) else rho
+    tasks["zeros"] = {}
+    tasks["tfzpk"] = {}
+    tasks["minreal"] = {}
+    tau = 0.0 if cid % 2 == 0 else float(lg(rl, -2, 0) / rho)
+    tasks["margin"] = {"tau": tau, "w": [1e-2 * lo, 1e2 * rho]}
+    if alpha < 0:
+        tasks["stepinfo"] = {}
 
 
 def main(argv):

@@ -35,6 +35,30 @@ function r = do_resp(A, B, t)
   r = struct('initial', {X}, 'lsim', {Y});
 end
 
+% issue 14: zeros (SLICOT AB08ND through control's zero), margin (tau = 0),
+% minreal order (tol = sqrt(eps)) of (A, B, C, D) from the freq task,
+% pair (1, 1); control 3.4 has no stepinfo and no tzero (zero is its tzero)
+function r = do_lti(A, B, t)
+  f = t.freq;
+  n = rows(A); m = columns(B);
+  C = reshape(f.C, [], n); D = reshape(f.D, rows(C), m);
+  r = struct();
+  z = try_call(@() zero(ss(A, B(:, 1), C(1, :), D(1, 1))));
+  if isnumeric(z), r.zeros_siso = [real(z(:)), imag(z(:))]; else r.zeros_siso = z; end
+  if rows(C) == m
+    z = try_call(@() zero(ss(A, B, C, D)));
+    if isnumeric(z), r.zeros_mimo = [real(z(:)), imag(z(:))]; else r.zeros_mimo = z; end
+  end
+  if isfield(t, 'margin') && t.margin.tau == 0
+    r.margin = try_call(@() do_margin(ss(A, B(:, 1), C(1, :), D(1, 1))));
+  end
+  r.minreal = try_call(@() struct('order', rows(minreal(ss(A, B, C, D), sqrt(eps)).a)));
+end
+function r = do_margin(sys)
+  [g, p, wg, wp] = margin(sys);
+  r = struct('gm', g, 'pm', p, 'wpc', wg, 'wgc', wp);
+end
+
 args = argv();
 pkg load control
 txt = fileread(args{1});
@@ -76,6 +100,9 @@ for q = 1:numel(cases)
   end
   if isfield(t, 'resp')
     r.resp = try_call(@() do_resp(A, B, t.resp));
+  end
+  if isfield(t, 'zeros')
+    r.lti = try_call(@() do_lti(A, B, t));
   end
   res.(sprintf('c%d', cs.id)) = r;
 end

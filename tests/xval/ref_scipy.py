@@ -447,6 +447,295 @@ def freq_ref(A, B, t):
     return r
 
 
+# ------------------------------------------------ issue 14: zeros, zpk/tf, minreal, margin, stepinfo
+def chordal(a, b):
+    """chordal distance on the Riemann sphere (b may be inf)"""
+    if not np.isfinite(b):
+        return 1 / math.sqrt(1 + abs(a) ** 2) if np.isfinite(a) else 0.0
+    if not np.isfinite(a):
+        return 1 / math.sqrt(1 + abs(b) ** 2)
+    return abs(a - b) / (math.sqrt(1 + abs(a) ** 2) * math.sqrt(1 + abs(b) ** 2))
+
+
+def pencil_zeros(A, B, C, D):
+    """Eigenvalues of the Rosenbrock pencil [A B; C D] - s [I 0; 0 0]
+    (square systems: its finite ones are the transmission zeros) by QZ with
+    left and right eigenvectors, each with the first-order chordal error
+    bound of a backward stable QZ, 1e2 N eps ||(M, N)||_F kappa, kappa =
+    ||x|| ||y|| / |(y'Mx, y'Nx)| (Stewart & Sun VI.2).  Infinite ones as inf."""
+    n, m = B.shape
+    M = np.block([[A, B], [C, D]])
+    Nn = np.zeros_like(M)
+    Nn[:n, :n] = np.eye(n)
+    N = M.shape[0]
+    w, vl, vr = sl.eig(M, Nn, left=True, right=True, homogeneous_eigvals=True)
+    nrm = math.sqrt(np.linalg.norm(M) ** 2 + n)
+    out = []
+    for i in range(N):
+        x, y = vr[:, i], vl[:, i]
+        a, b = np.vdot(y, M @ x), np.vdot(y, Nn @ x)
+        den = math.hypot(abs(a), abs(b))
+        kap = np.linalg.norm(x) * np.linalg.norm(y) / den if den > 0 else 1e300
+        al, be = w[0][i], w[1][i]
+        z = al / be if abs(be) > 0 else complex("inf")
+        out.append([[float(np.real(z)), float(np.imag(z))] if np.isfinite(z) else None,
+                    float(1e2 * N * EPS * nrm * kap)])
+    return out
+
+
+def zeros_ref(A, B, t, task):
+    C, D = np.array(t["C"], float), np.array(t["D"], float)
+    r = {"siso": pencil_zeros(A, B[:, :1], C[:1], D[:1, :1])}
+    if C.shape[0] == B.shape[1]:
+        r["mimo"] = pencil_zeros(A, B, C, D)
+    return r
+
+
+def poly_tol(roots, tols):
+    """First-order bound on the coefficients (descending) of prod (s - r_i)
+    when each root errs by tols[i]: |dc_k| <= sum_i tols_i e_(k-1)(|r_j|, j != i),
+    plus the rounding of the expansion, 1e2 n eps e_k(|r|)."""
+    a = np.abs(np.asarray(roots, complex))
+    n = len(a)
+
+    def esym(v):
+        e = np.zeros(len(v) + 1)
+        e[0] = 1
+        for x in v:
+            e[1:] = e[1:] + x * e[:-1]
+        return e
+    tol = 1e2 * max(n, 1) * EPS * esym(a)
+    for i in range(n):
+        e = esym(np.delete(a, i))
+        tol[1:] += tols[i] * e
+    return tol
+
+
+def tfzpk_ref(A, B, t, eigref):
+    """scipy ss2zpk and ss2tf of the pair (1, 1) (polynomial methods:
+    num = poly(A - b c) + (d - 1) poly(A)), with first-order coefficient
+    bounds: den from the eigenvalue bounds of A (eigref), num from those of
+    A - b c (their condition numbers here)."""
+    C, D = np.array(t["C"], float)[:1], np.array(t["D"], float)[:1, :1]
+    b = B[:, :1]
+    num, den = ss.ss2tf(A, b, C, D)
+    z, p, k = ss.ss2zpk(A, b, C, D)
+    n = A.shape[0]
+    lam, kap, _ = eig_cond(A)
+    tl = np.array(kap) * 1e2 * n * EPS * np.linalg.norm(A)
+    M = A - b @ C
+    mu, kapm, _ = eig_cond(M)
+    tm = np.array(kapm) * 1e2 * n * EPS * np.linalg.norm(M)
+    dtol = poly_tol(lam, tl)
+    ntol = poly_tol(mu, tm) + abs(D[0, 0] - 1) * dtol
+    # flapdyn's gain k = G(s0) prod(s0 - p) / prod(s0 - z), s0 = 2.5j max(1,
+    # |p|, |z|) (exact d when d != 0 with n zeros): its relative error bound
+    zr = pencil_zeros(A, b, C, D)
+    zf = [complex(*e[0]) for e in zr if e[0] is not None]
+    zt = [e[1] * (1 + abs(complex(*e[0])) ** 2) for e in zr if e[0] is not None]
+    s0 = 2.5j * max([1.0] + [abs(x) for x in lam] + [abs(x) for x in zf])
+    Ms = s0 * np.eye(n) - A
+    Xs = np.linalg.solve(Ms, b)
+    Gs = (C @ Xs + D)[0, 0]
+    krel = (1e2 * n * EPS * np.linalg.cond(Ms) * (np.linalg.norm(C) * np.linalg.norm(Xs) + abs(D[0, 0]))
+            / max(abs(Gs), 1e-300) + sum(t / abs(s0 - x) for t, x in zip(tl, lam))
+            + sum(t / abs(s0 - x) for t, x in zip(zt, zf)))
+    if D[0, 0] != 0 and len(zf) == n:
+        krel = 1e2 * EPS
+    return {"num": [float(x) for x in np.ravel(num)], "den": [float(x) for x in den], "k_rel": float(krel),
+            "num_tol": [float(x) for x in ntol], "den_tol": [float(x) for x in dtol],
+            "poles": cl(lam), "pole_tol": [float(x) for x in tl],
+            "zeros": cl(z), "k": float(k), "zref": zr}
+
+
+def step_ref(A, B, t, T):
+    """stepinfo of the pair (1, 1) from the exact step response y(t) = c
+    int_0^t e^{As} ds b + d (expm of [A b; 0 0] t), by the definitions of
+    flapdyn's man page: its grid (2001 points on [0, T], flapdyn's T) brackets
+    the crossings and extrema (settling_min/max: over the samples), crossings
+    by brentq and extrema by bounded minimisation on the exact y."""
+    from scipy.optimize import brentq, minimize_scalar
+    C, D = np.array(t["C"], float)[:1], np.array(t["D"], float)[:1, :1]
+    b = B[:, :1]
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n:] = A, b
+
+    def y(tt):
+        E = sl.expm(M * tt)
+        return float(C @ E[:n, n:] + D)
+    yss = float(D - C @ np.linalg.solve(A, b))
+    y0 = float(D[0, 0])
+    ts = np.linspace(0, T, 2001)
+    # y on the grid by powers of one step's exponential (the grid only
+    # brackets the crossings and extrema; values come from expm at t)
+    E = sl.expm(M[None] * ts[:, None, None])          # batched: every sample exactly
+    ys = (C[None] @ E[:, :n, n:])[:, 0, 0] + D[0, 0]
+    ys[0] = y0
+    # the error level of flapdyn's samples (the responses' bound, README):
+    # extrema within it of each other cannot be told apart
+    try:
+        kx = expm_cond(M * T)
+    except Exception:
+        kx = 1e300
+    dy = 1e2 * (n + 1) * EPS * len(ts) * max(1.0, kx) * float(np.max(np.abs(ys)))
+    delta = yss - y0
+    sg = 1.0 if delta > 0 else -1.0
+    e = lambda v: sg * (v - y0) / abs(delta)
+    r = {"steady_state": yss, "T": T}
+
+    def reach(lvl):
+        for k in range(len(ts)):
+            if e(ys[k]) >= lvl:
+                if k == 0:
+                    return 0.0
+                return brentq(lambda tt: e(y(tt)) - lvl, ts[k - 1], ts[k], xtol=1e-14 * T)
+        return float("nan")
+    tlo, thi = reach(0.1), reach(0.9)
+    r["rise_time"] = thi - tlo
+    band = 0.02 * abs(delta)
+    out = np.nonzero(np.abs(ys - yss) > band)[0]
+    if len(out) == 0:
+        r["settling_time"] = 0.0
+    elif out[-1] == len(ts) - 1:
+        r["settling_time"] = float("nan")
+    else:
+        k = out[-1]
+        r["settling_time"] = brentq(lambda tt: band - abs(y(tt) - yss), ts[k], ts[k + 1], xtol=1e-14 * T)
+
+    def refmax(g, k):
+        if k == 0 or k == len(ts) - 1:
+            return ts[k], g(ts[k])
+        o = minimize_scalar(lambda tt: -g(tt), bounds=(ts[k - 1], ts[k + 1]), method="bounded",
+                            options={"xatol": 1e-12 * T})
+        return float(o.x), -float(o.fun)
+    kp = int(np.argmax(np.abs(ys)))
+    r["peak_time"], r["peak"] = refmax(lambda tt: abs(y(tt)), kp)
+    # an extremum's time is determined to sqrt(2 eps |y| / |y''|) by values
+    # accurate to eps |y| (f' = 0 there)
+    h = 1e-4 * T
+    tp = min(max(r["peak_time"], h), T - h)
+    y2 = abs(y(tp + h) - 2 * y(tp) + y(tp - h)) / (h * h)
+    r["peak_time_tol"] = float(math.sqrt(2 * EPS * abs(r["peak"]) / y2)) if y2 > 0 else float(T)
+    ko = int(np.argmax(sg * (ys - yss)))
+    ku = int(np.argmax(-sg * (ys - y0)))
+    r["overshoot"] = 100 * max(0.0, refmax(lambda tt: sg * (y(tt) - yss), ko)[1]) / abs(delta)
+    r["undershoot"] = 100 * max(0.0, refmax(lambda tt: -sg * (y(tt) - y0), ku)[1]) / abs(delta)
+    after = ys[ts >= thi] if np.isfinite(thi) else ys[:0]
+    r["settling_min"] = float(np.min(after)) if len(after) else float("nan")
+    r["settling_max"] = float(np.max(after)) if len(after) else float("nan")
+    # ill-posed figures: a second local maximum of |y| (or of the overshoot)
+    # within 1e-6 relative of the largest (the peak time may jump), a local
+    # extremum of |y - yss| within 1e-6 of the band (settling may jump)
+    ay = np.abs(ys)
+    # peak: another sample (not a neighbour of the largest) within 2 dy of it
+    far = np.ones(len(ys), bool)
+    far[max(kp - 1, 0):kp + 2] = False
+    r["peak_ambiguous"] = bool(np.any(ay[far] >= ay[kp] - 2 * dy))
+    dv = np.abs(ys - yss)
+    r["settle_ambiguous"] = bool(np.any(np.abs(dv - band) <= 2 * dy))
+    r["dy"] = float(dy)
+    r["flat"] = bool(abs(delta) <= 1e-12 * max(abs(yss), abs(y0)))
+    r["scale"] = float(max(np.max(np.abs(ys)), abs(yss)))
+    return r
+
+
+def loop_sens(A, b, C, D, tau, w):
+    """at frequency w: L, the absolute error bound of L by a backward
+    stable solve (1e2 n eps cond(jwI - A) (||c|| ||x|| + |d|)) and the
+    derivatives d ln|L|/dw, d arg L/dw, d Im L/dw (central differences)"""
+    n = A.shape[0]
+
+    def L(x):
+        return ((C @ np.linalg.solve(1j * x * np.eye(n) - A, b) + D)[0, 0]) * np.exp(-1j * x * tau)
+    M = 1j * w * np.eye(n) - A
+    X = np.linalg.solve(M, b)
+    eL = 1e2 * n * EPS * np.linalg.cond(M) * (np.linalg.norm(C) * np.linalg.norm(X) + abs(D[0, 0]))
+    h = 1e-6 * w
+    l1, l0, l2 = L(w + h), L(w), L(w - h)
+    return {"L": l0, "eL": float(eL), "dlog": float((math.log(abs(l1)) - math.log(abs(l2))) / (2 * h)),
+            "darg": float(np.angle(l1 / l2) / (2 * h)), "dim": float((l1.imag - l2.imag) / (2 * h))}
+
+
+def margin_ref(A, B, t, task):
+    """Gain and phase crossovers of L(jw) = G_11(jw) e^{-jw tau} on
+    [wmin, wmax] (the task's range) by a 5x finer log grid than flapdyn's
+    (numpy dense solves) and brentq, then flapdyn's documented choice (gm
+    nearest 0 dB, pm of smallest |pm|, dm the min over crossovers of
+    pm_k / w_k with pm_k in [0, 2 pi)); with the smallest spacing of
+    neighbouring crossovers."""
+    from scipy.optimize import brentq
+    C, D = np.array(t["C"], float)[:1], np.array(t["D"], float)[:1, :1]
+    b = B[:, :1]
+    n = A.shape[0]
+    tau = task["tau"]
+    wmin, wmax = task["w"]
+    dec = math.log10(wmax / wmin)
+    npts = min(400000, max(int(400 * dec), int(dec * math.log(10) * tau * wmax * 2)))
+
+    def L(w):
+        G = (C @ np.linalg.solve(1j * w * np.eye(n) - A, b) + D)[0, 0]
+        return G * np.exp(-1j * w * tau)
+    ws = np.exp(np.linspace(math.log(wmin), math.log(wmax), 5 * (npts - 1) + 1))
+    Ls = np.empty(len(ws), complex)
+    I = np.eye(n)
+    for a in range(0, len(ws), 2000):       # batched dense solves
+        wk = ws[a:a + 2000]
+        X = np.linalg.solve(1j * wk[:, None, None] * I[None] - A[None], np.broadcast_to(b, (len(wk), n, 1)))
+        Ls[a:a + 2000] = ((C @ X)[:, 0, 0] + D[0, 0]) * np.exp(-1j * wk * tau)
+    gain, phase = [], []
+    fg, fp = np.log(np.abs(Ls)), Ls.imag
+    for k in range(1, len(ws)):
+        if (fg[k - 1] < 0) != (fg[k] < 0):
+            gain.append(brentq(lambda w: math.log(abs(L(w))), ws[k - 1], ws[k], xtol=1e-15 * ws[k], rtol=4 * EPS))
+        if (fp[k - 1] < 0) != (fp[k] < 0):
+            wc = brentq(lambda w: L(w).imag, ws[k - 1], ws[k], xtol=1e-15 * ws[k], rtol=4 * EPS)
+            if L(wc).real < 0:
+                phase.append(wc)
+    r = {"gm": float("inf"), "wpc": float("nan"), "pm": float("nan"), "wgc": float("nan"),
+         "dm": float("inf"), "wdm": float("nan"), "ngain": len(gain), "nphase": len(phase),
+         "npts": npts, "gains": gain, "phases": phase}
+    bg = float("inf")
+    for wc in phase:
+        gm = 1 / abs(L(wc))
+        if abs(math.log(gm)) < bg:
+            bg, r["gm"], r["wpc"] = abs(math.log(gm)), gm, wc
+    bp = float("inf")
+    for wc in gain:
+        pm = math.pi + np.angle(L(wc))
+        if pm > math.pi:
+            pm -= 2 * math.pi
+        if abs(pm) < bp:
+            bp, r["pm"], r["wgc"] = abs(pm), pm, wc
+        pmp = pm + 2 * math.pi if pm < 0 else pm
+        if pmp / wc < r["dm"]:
+            r["dm"], r["wdm"] = pmp / wc, wc
+    # the smallest ratio of neighbouring crossovers (flapdyn's grid resolves
+    # ratios above exp(ln(wmax/wmin)/(npts-1)))
+    allc = sorted(gain + phase)
+    r["min_ratio"] = min([allc[i + 1] / allc[i] for i in range(len(allc) - 1)], default=float("inf"))
+    r["grid_ratio"] = math.exp(math.log(wmax / wmin) / (npts - 1))
+    # first-order error bounds of the chosen figures from the error of L
+    tol = {}
+    if np.isfinite(r["wpc"]):
+        q = loop_sens(A, b, C, D, tau, r["wpc"])
+        tw = q["eL"] / max(abs(q["dim"]), 1e-300)
+        tol["wpc"] = tw
+        tol["gm"] = r["gm"] * (q["eL"] / abs(q["L"]) + abs(q["dlog"]) * tw)
+    if np.isfinite(r["wgc"]):
+        q = loop_sens(A, b, C, D, tau, r["wgc"])
+        tw = q["eL"] / abs(q["L"]) / max(abs(q["dlog"]), 1e-300)
+        tol["wgc"] = tw
+        tol["pm"] = q["eL"] / abs(q["L"]) + abs(q["darg"]) * tw
+    if np.isfinite(r["wdm"]):
+        q = loop_sens(A, b, C, D, tau, r["wdm"])
+        tw = q["eL"] / abs(q["L"]) / max(abs(q["dlog"]), 1e-300)
+        tp = q["eL"] / abs(q["L"]) + abs(q["darg"]) * tw
+        tol["dm"] = tp / r["wdm"] + r["dm"] / r["wdm"] * tw
+    r["tol"] = tol
+    return r
+
+
 def one(case):
     A = np.array(case["A"], float)
     n = A.shape[0]
@@ -525,6 +814,12 @@ def one(case):
         guard("delay", lambda: delay_ref(T["delay"], n))
     if "freq" in T:
         guard("freq", lambda: freq_ref(A, B, T["freq"]))
+    if "zeros" in T:
+        guard("zeros", lambda: zeros_ref(A, B, T["freq"], T["zeros"]))
+    if "tfzpk" in T:
+        guard("tfzpk", lambda: tfzpk_ref(A, B, T["freq"], r.get("eig")))
+    if "margin" in T:
+        guard("margin", lambda: margin_ref(A, B, T["freq"], T["margin"]))
     return r
 
 

@@ -173,8 +173,66 @@ function run.freq(cs, sys, t)
   return {G = G, dc = ok and M(dc) or {error = tostring(dc)}}
 end
 
+-- issue 14's transfer-function routines on (A, B, C, D) of the freq task,
+-- loop pair (output 1, input 1)
+local function out_sys(cs)
+  local f = cs.tasks.freq
+  return flapdyn.ss{A = cs.A, B = cs.B, C = f.C, D = f.D}
+end
+local function clist(zs)
+  local t = {}
+  for k, z in ipairs(zs) do t[k] = type(z) == "number" and {z, 0} or C(z) end
+  return t
+end
+
+function run.zeros(cs, sys, t)
+  local s = out_sys(cs)
+  local out = {siso = clist(s:zeros(1, 1))}
+  if s.p == s.m then
+    local ok, z = pcall(s.zeros, s)
+    out.mimo = ok and clist(z) or {error = tostring(z)}
+  end
+  return out
+end
+
+function run.tfzpk(cs, sys, t)
+  local s = out_sys(cs)
+  local z, g = s:zpk(1, 1), s:tf(1, 1)
+  return {zeros = clist(z.zeros), poles = clist(z.poles), k = z.k, num = g.num, den = g.den}
+end
+
+function run.minreal(cs, sys, t)
+  local s = out_sys(cs)
+  local ok, r = pcall(s.minreal, s)
+  if not ok then return {error = tostring(r), order = 0} end
+  local w = {table.unpack(cs.tasks.freq.w)}
+  local fr = r:freqresp(w)
+  local G = {}
+  for k = 1, #w do G[k] = rows(r.p, r.m, function(i, j) return C(fr[k][i][j]) end) end
+  return {order = r.n, G = G, A = M(r:A()), B = M(r:B()), C = M(r:C())}
+end
+
+function run.margin(cs, sys, t)
+  local r = out_sys(cs):margin{tau = t.tau, w = {t.w[1], t.w[2]}}
+  local function num(x) return x == x and x or "nan" end
+  return {gm = num(r.gm), wpc = num(r.wpc), pm = num(r.pm), wgc = num(r.wgc), dm = num(r.dm), wdm = num(r.wdm)}
+end
+
+function run.stepinfo(cs, sys, t)
+  local r = out_sys(cs):stepinfo()
+  local x = r[1][1]
+  local out = {T = r.T}
+  for _, k in ipairs {"rise_time", "settling_time", "settling_min", "settling_max", "overshoot",
+    "undershoot", "peak", "peak_time", "steady_state"} do
+    local v = x[k]
+    out[k] = v == v and v or "nan"
+  end
+  return out
+end
+
 local ORDER = {"eig", "modes", "expm", "lyap", "controllable", "lqr", "lqr_batch", "place",
-  "resp", "transitions", "sweep", "delay", "c2d", "gram", "dlqr", "freq"}
+  "resp", "transitions", "sweep", "delay", "c2d", "gram", "dlqr", "freq",
+  "zeros", "tfzpk", "minreal", "margin", "stepinfo"}
 local results, clock = {}, {}
 local t0 = os.clock()
 for _, cs in ipairs(corpus.cases) do
