@@ -181,7 +181,7 @@ end
 M.dlqr = flapdyn.dlqr
 
 ----------------------------------------------------------------- estimation
-local LQE_OPTS = set {"G", "QN", "RN", "refine"}
+local LQE_OPTS = set {"G", "QN", "RN", "NN", "refine"}
 
 --- sys:lqe{G =, QN =, RN =} -> L, P, poles, residual
 -- Plant x' = A x + B u + G w, y = C x + D u + v, E ww' = QN, E vv' = RN;
@@ -204,16 +204,38 @@ function StateSpace.lqe(sys, spec)
   local QN = weight("lqe", "QN", spec.QN, nw)
   local RN = weight("lqe", "RN", spec.RN, p)
   local Qd = G * QN * G:t()
+  -- cross-covariance E w v' = NN: with S = G NN, the equivalent uncorrelated
+  -- problem has A~ = A - S RN^-1 C and Q~ = G QN G' - S RN^-1 S'
+  local A, S, Ri = sys._A, nil, nil -- Ri: S RN^-1
+  if spec.NN ~= nil then
+    local ok, Nm = pcall(matrix, spec.NN)
+    local r, c = 0, 0
+    if ok then r, c = Nm:size() end
+    if not ok or r ~= nw or c ~= p then
+      error(("lqe: NN is %s, expected a %dx%d matrix (E w v', noise inputs x outputs)")
+        :format(ok and (r .. "x" .. c) or show(spec.NN), nw, p), 2)
+    end
+    S = G * Nm
+    -- X = RN^-1 S' (the engine's linear solve: RN X = S'), so S RN^-1 = X'
+    local okr, X = pcall(core._dcstate, RN, S:t() * -1, false)
+    if not okr then error("lqe: RN is singular, expected a positive definite RN", 2) end
+    Ri = X:t()
+    A = A - Ri * sys._C
+    Qd = Qd - S * X
+  end
   for i = 1, n do for j = i + 1, n do local v = 0.5 * (Qd[i][j] + Qd[j][i]); Qd[i][j] = v; Qd[j][i] = v end end
   local refine = refine_arg("lqe", spec.refine, sys.dt and 8 or 4)
   local P, K, poles, res
   if sys.dt then
-    P, K, poles, res = call("lqe", core._dare, sys._A:t(), sys._C:t(), Qd, RN, refine)
+    P, K, poles, res = call("lqe", core._dare, A:t(), sys._C:t(), Qd, RN, refine)
   else
-    P, K, poles, res = call("lqe", core._care, sys._A:t(), sys._C:t(), Qd, RN, refine)
+    P, K, poles, res = call("lqe", core._care, A:t(), sys._C:t(), Qd, RN, refine)
   end
-  -- discrete: the predictor gain of the dual, L = A P C' (C P C' + RN)^-1 = -K'
-  return K:t() * -1, P, poles, res
+  -- L = -K' (+ S RN^-1 with cross-covariance); discrete: the predictor gain
+  -- L = (A P C' + S) (C P C' + RN)^-1
+  local L = K:t() * -1
+  if S then L = L + Ri end
+  return L, P, poles, res
 end
 M.lqe = StateSpace.lqe
 
@@ -325,9 +347,11 @@ sys:c2d(dt [, method = "zoh"] [, {prewarp = w0}]) -> discrete StateSpace
 doc(StateSpace.d2c, "StateSpace:d2c", [=[
 sys:d2c([method] [, {prewarp = w0}]) -> continuous StateSpace
   The inverse of c2d: "zoh" by the principal matrix logarithm of [Ad Bd; 0 I]
-  (flapdyn.logm), "tustin" by the inverse bilinear map.  The method (and
+  (flapdyn.logm), "foh" by A = log(Ad)/dt and the linear solve of Bd = F B,
+  Dd = D + C W13 B for B and D (F, W13 the triangle hold's blocks of A),
+  "tustin" by the inverse bilinear map.  The method (and
   prewarp) default to those the system was made with (else "zoh").  A pole
-  on the negative real axis (z <= 0) has no zoh counterpart: an error.]=])
+  on the negative real axis (z <= 0) has no zoh or foh counterpart: an error.]=])
 doc(flapdyn.dlqr, "flapdyn.dlqr", [=[
 flapdyn.dlqr(sys, {Q =, R = [, refine = 8]}) or flapdyn.dlqr(A, B, {...}) -> K, P, poles, residual
   Discrete LQR: P solves the DARE A'PA - P - A'PB (R + B'PB)^-1 B'PA + Q = 0
@@ -340,13 +364,16 @@ flapdyn.dlqr(sys, {Q =, R = [, refine = 8]}) or flapdyn.dlqr(A, B, {...}) -> K, 
   sys:dlqr{...}.]=])
 doc(StateSpace.dlqr, "StateSpace:dlqr", "sys:dlqr{Q =, R =} -> K, P, poles, residual   (flapdyn.dlqr on a discrete system)")
 doc(StateSpace.lqe, "StateSpace:lqe", [=[
-sys:lqe{G = I, QN = I, RN = I [, refine = 4]} -> L, P, poles, residual
+sys:lqe{G = I, QN = I, RN = I [, NN = 0] [, refine = 4]} -> L, P, poles, residual
   Kalman gain for x' = A x + B u + G w, y = C x + D u + v, E ww' = QN,
-  E vv' = RN (w, v white, uncorrelated): the estimator x^' = A x^ + B u +
+  E vv' = RN, E wv' = NN (w, v white): the estimator x^' = A x^ + B u +
   L (y - C x^ - D u) with poles eig(A - L C).  By duality, L = -K' of the
   LQR of (A', C') with Q = G QN G', R = RN; P is the steady error
   covariance (CARE; DARE for a discrete system, where L = A P C' (C P C' +
-  RN)^-1 is the predictor gain, as Octave's kalman/dlqe).]=])
+  RN)^-1 is the predictor gain, as Octave's kalman/dlqe).  With NN (nw x
+  p), S = G NN: the same for A - S RN^-1 C and Q = G QN G' - S RN^-1 S',
+  and L = (P C' + S) RN^-1 (discrete: (A P C' + S)(C P C' + RN)^-1), as
+  MATLAB's lqe(A, G, C, Q, R, N).]=])
 doc(flapdyn.kalman, "flapdyn.kalman", [=[
 flapdyn.kalman(sys, {G =, QN =, RN =}) -> estimator, L, P
   The Kalman estimator (see sys:lqe) as a StateSpace: inputs (u..., then

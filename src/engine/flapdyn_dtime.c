@@ -318,8 +318,48 @@ int flapdyn_d2c(size_t n, size_t m, size_t p, const double *Ad, const double *Bd
   int st = checkdims(n, m, p, dt, method, prewarp, err);
   if (!st) st = checkfin(n, m, p, Ad, Bd, Cd, Dd, "ABCD", err);
   if (st) return st;
-  if (method == FLAPDYN_FOH)
-    return flapdyn_fail(err, FLAPDYN_EINVAL, "d2c: method is foh, expected zoh or tustin");
+  if (method == FLAPDYN_FOH) {
+    /* A = log(Ad)/dt; Bd = F B and Dd = D + C W13 B are linear in B, with F
+       and W13 the foh blocks of (A, I): flapdyn_c2d on (A, I, I, 0) gives
+       F as its Bd and W13 as its Dd.  B = F^-1 Bd, C = Cd, D = Dd - C W13 B. */
+    size_t nn = n * n;
+    double *W = malloc(sizeof(double) * 6 * nn);
+    lapack_int *ipiv = malloc(sizeof(lapack_int) * n);
+    if (!W || !ipiv) {
+      free(W);
+      free(ipiv);
+      return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for d2c of order %zu", n);
+    }
+    double *Id = W, *Z = W + nn, *F = W + 2 * nn, *W13 = W + 3 * nn, *X = W + 4 * nn, *Y = W + 5 * nn;
+    for (size_t i = 0; i < nn; i++) Id[i] = i % (n + 1) == 0, Z[i] = 0;
+    st = flapdyn_logm(n, Ad, A, err);
+    if (!st) {
+      for (size_t i = 0; i < nn; i++) A[i] /= dt;
+      st = flapdyn_c2d(n, n, n, A, Id, Id, Z, dt, FLAPDYN_FOH, 0, X, F, Y, W13, err);
+    }
+    if (!st && m) {
+      if (lu(n, F, ipiv) != 0) {
+        st = flapdyn_fail(err, FLAPDYN_ESING, "foh: the hold's input matrix is singular for this Ad "
+                          "(an eigenvalue of log(Ad)/dt at 2 pi k i / dt, k != 0)");
+      } else {
+        memcpy(B, Bd, sizeof(double) * n * m);
+        lusolve(n, m, F, ipiv, 'N', B);
+      }
+    }
+    if (!st) {
+      if (p) memcpy(C, Cd, sizeof(double) * p * n);
+      for (size_t i = 0; i < p; i++)
+        for (size_t k = 0; k < m; k++) {
+          double s = 0;
+          for (size_t l = 0; l < n; l++)
+            for (size_t q = 0; q < n; q++) s += C[i * n + l] * W13[l * n + q] * B[q * m + k];
+          D[i * m + k] = Dd[i * m + k] - s;
+        }
+    }
+    free(W);
+    free(ipiv);
+    return st;
+  }
   if (method == FLAPDYN_ZOH) {
     size_t N = n + m;
     double *M = calloc(2 * N * N, sizeof(double));

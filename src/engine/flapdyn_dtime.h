@@ -38,10 +38,12 @@ int flapdyn_c2d(size_t n, size_t m, size_t p, const double *A, const double *B, 
                 double *Cd, double *Dd, flapdyn_err *err);
 
 /* The inverse of flapdyn_c2d for zoh (principal matrix logarithm of [Ad Bd;
-   0 I], flapdyn_logm) and tustin (A = (2/T)(Ad + I)^-1 (Ad - I), B = (2/T)
-   (Ad + I)^-1 Bd, C = 2 Cd (Ad + I)^-1, D = Dd - C Bd/2).  Errors as c2d;
-   EINVAL for foh; ESING if Ad has an eigenvalue at -1 (tustin) or on the
-   closed negative real axis (zoh: no real logarithm). */
+   0 I], flapdyn_logm), foh (A = log(Ad)/dt; Bd = F B and Dd = D + C W13 B
+   with F, W13 the foh blocks of (A, I), solved for B and D) and tustin (A =
+   (2/T)(Ad + I)^-1 (Ad - I), B = (2/T) (Ad + I)^-1 Bd, C = 2 Cd (Ad + I)^-1,
+   D = Dd - C Bd/2).  Errors as c2d; ESING if Ad has an eigenvalue at -1
+   (tustin) or on the closed negative real axis (zoh, foh: no real
+   logarithm), or F is singular (foh). */
 int flapdyn_d2c(size_t n, size_t m, size_t p, const double *Ad, const double *Bd,
                 const double *Cd, const double *Dd, double dt, int method, double prewarp,
                 double *A, double *B, double *C, double *D, flapdyn_err *err);

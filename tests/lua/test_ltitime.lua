@@ -207,12 +207,15 @@ test("c2d zoh, foh, tustin, prewarp vs scipy cont2discrete; d2c inverts", functi
       close(d:C(), r.C, tol, name .. " " .. m[1] .. " C")
       close(d:D(), r.D, tol, name .. " " .. m[1] .. " D")
       T.eq(d.dt, c.dt)
-      if m[1] ~= "foh" then
-        local back = d:d2c()
-        close(back:A(), c.A, name == "s3" and 1e-12 or 1e-9, name .. " d2c A " .. m[1])
-        close(back:B(), c.B, name == "s3" and 1e-12 or 1e-9, name .. " d2c B " .. m[1])
-        close(back:D(), c.D, 1e-12, name .. " d2c D " .. m[1])
-      end
+      -- d2c of scipy's discrete model gives the continuous one back
+      -- (foh solves F B = Bd: first order 1e2 eps cond(F), cond(F) = 1.46e9 for
+      -- the graded s6 (numpy), 3.2e-5)
+      local back = fd.ss {A = r.A, B = r.B, C = r.C, D = r.D, dt = c.dt}:d2c(m[1])
+      local tb = name == "s3" and 1e-12 or (m[1] == "foh" and 3.2e-5 or 1e-9)
+      close(back:A(), c.A, name == "s3" and 1e-12 or 1e-9, name .. " d2c A " .. m[1])
+      close(back:B(), c.B, tb, name .. " d2c B " .. m[1])
+      close(back:C(), c.C, 1e-12, name .. " d2c C " .. m[1])
+      close(back:D(), c.D, tb, name .. " d2c D " .. m[1])
     end
     local d = sys:c2d(c.dt, "tustin", {prewarp = 3})
     close(d:A(), c.prewarp3.A, 1e-12, name .. " prewarp A")
@@ -232,6 +235,14 @@ test("c2d zoh, foh, tustin, prewarp vs scipy cont2discrete; d2c inverts", functi
   T.err("prewarp is only for", function() fd.ss {A = {{-1}}}:c2d(0.1, "zoh", {prewarp = 1}) end)
   T.err("Nyquist", function() fd.ss {A = {{-1}}}:c2d(0.1, "tustin", {prewarp = 40}) end)
   T.err("no real logarithm", function() fd.ss {A = {{-0.5}}, dt = 1}:d2c() end)
+  -- d2c foh of scipy 1.10 cont2discrete(foh, dt = 0.2) of A = [-1 2; 0 -3],
+  -- B = [1; 1], C = [1 0], D = 0.5: the continuous model back
+  local dfoh = fd.ss {A = {{0.8187307530779818, 0.26991911698395543}, {0.0, 0.5488116360940265}},
+    B = {{0.21549043228333958}, {0.11309496651341623}}, C = {{1, 0}}, D = {{0.6046343996164706}},
+    dt = 0.2}:d2c("foh")
+  close(dfoh:A(), {{-1, 2}, {0, -3}}, 1e-13, "d2c foh A")
+  close(dfoh:B(), {{1}, {1}}, 1e-13, "d2c foh B")
+  close(dfoh:D(), {{0.5}}, 1e-13, "d2c foh D")
   T.err("dt is -1", function() fd.ss {A = {{-1}}}:c2d(-1) end)
 end)
 
@@ -308,6 +319,22 @@ test("lqe/kalman vs Octave kalman (continuous and discrete); scalar closed form"
 end)
 
 ----------------------------------------------------------------- help
+test("lqe with cross-covariance NN vs Octave lqe / dlqe (control 3.4)", function()
+  -- Octave: [L, P] = lqe(A, G, C, Q, R, N) with A = [-1 2; 0 -3], G = [1; 0.5],
+  -- C = [1 0], Q = 2, R = 0.5, N = 0.3
+  local s = fd.ss {A = {{-1, 2}, {0, -3}}, B = {{0}, {1}}, C = {{1, 0}}}
+  local L, P = s:lqe {G = {{1}, {0.5}}, QN = {2}, RN = {0.5}, NN = {{0.3}}}
+  close(L, {{1.7181809544672841}, {0.59712692530717004}}, 1e-12, "lqe NN L")
+  close(P, {{0.55909047723364202, 0.148563462653585}, {0.148563462653585, 0.053619952922767264}}, 1e-12, "lqe NN P")
+  -- discrete, Ad = [0.9 0.2; 0 0.7]: P is dlqe's a priori M, the predictor
+  -- gain (Ad M C' + G N)(C M C' + R)^-1 evaluated in Octave from its M
+  local d = fd.ss {A = {{0.9, 0.2}, {0, 0.7}}, B = {{0}, {1}}, C = {{1, 0}}, dt = 1}
+  local Ld, Pd = d:lqe {G = {{1}, {0.5}}, QN = {2}, RN = {0.5}, NN = {{0.3}}}
+  close(Pd, {{1.8830409502322074, 0.9185925085464286}, {0.9185925085464286, 0.46295113537253746}}, 1e-12, "dlqe NN P")
+  close(Ld, {{0.91414935891303084}, {0.33277428820735427}}, 1e-12, "dlqe NN L")
+  T.err("NN is 1x2, expected a 1x1 matrix", function() s:lqe {G = {{1}, {0.5}}, NN = {{1, 2}}} end)
+end)
+
 test("help: bare method names, close matches", function()
   local out = {}
   local w = io.write
