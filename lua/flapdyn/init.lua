@@ -56,6 +56,7 @@ flapdyn.repl, flapdyn.help = repl, repl.help
 -- domain): each requires "flapdyn" and the modules it uses, adds its
 -- functions and methods, and returns its table
 require "flapdyn.lti"
+require "flapdyn.tf"
 for _, mod in ipairs {"analysis", "interconnect", "dtime"} do
   flapdyn["_" .. mod] = require("flapdyn." .. mod)
 end

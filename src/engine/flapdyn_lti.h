@@ -52,7 +52,8 @@ int flapdyn_lti_minreal(size_t n, size_t m, size_t p, double *A, double *B, doub
 /* Margins of the negative-feedback loop u = -y around the SISO system
    (A, b, c, d) with the loop delay tau >= 0: L(jw) = G(jw) e^{-jw tau}. */
 typedef struct flapdyn_margin {
-  double gm;     /* gain margin 1/|L(j wpc)| at the first phase crossover (INFINITY if none) */
+  double gm;     /* gain margin 1/|L(j wpc)| at the phase crossover whose margin is nearest
+                    0 dB (INFINITY if none) */
   double wpc;    /* phase crossover frequency, rad/s (NAN if none) */
   double pm;     /* phase margin, rad: pi + arg L(j wgc) in (-pi, pi] at the gain crossover
                     of smallest |margin| (NAN if |L| never crosses 1) */

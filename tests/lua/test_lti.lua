@@ -1,5 +1,5 @@
 -- tests/lua/test_lti.lua: outputs (C, D), and the frequency-domain toolkit
--- (lua/flapdyn/lti.lua).  Independent sources: closed forms (first/second
+-- (lua/flapdyn/lti.lua, tf.lua).  Independent sources: closed forms (first/second
 -- order systems, a pure delay), and scipy.signal / GNU Octave control
 -- numbers typed from tests/ref/lti_ref.py and tests/ref/lti_ref.m.
 local fd = flapdyn
