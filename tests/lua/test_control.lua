@@ -526,7 +526,7 @@ test("nondim: reference time t, unknown keys, SI quantities untouched", function
   T.rel(A[1][1], -1 * F / 2 / 2e-6, 1e-14)                    -- Xu = Xu+ F / U
   T.eq(A[1][4], 9.7)                                           -- g stays SI
   T.rel(B[6][1], 1e-8 / 1e-12, 1e-14)                          -- control derivatives stay SI
-  T.err("nondim has an unknown field 'T'", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1,
+  T.err("nondim: unknown field 'T', did you mean 't'?", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1,
     nondim = {rho = 1, U = 1, S = 1, c = 1, T = 1}})
   T.err("nondim.t is -1, expected a positive reference time", fd.hover_model, {mass = 1, Iyy = 1, Ixx = 1, Izz = 1,
     nondim = {rho = 1, U = 1, S = 1, c = 1, t = -1}})
@@ -891,6 +891,30 @@ test("lqr_batch: threaded items equal sys:lqr, and satisfy the Riccati equation 
   T.err("Q has 5 columns, expected 6", sys.lqr_batch, sys, {Q = {{1, 1, 1, 1, 1}}, R = {{1, 1, 1}}})
   T.err("item 2:", sys.lqr_batch, sys, {Q = {{1, 1, 1, 1, 1, 1}, {1, 1, 1, 1, 1, 1}}, R = {{1, 1, 1}, {1, -1, 1}}})
   T.err("k is 41", res.K, res, 41)
+  -- res:P(i) is the P that sys:lqr returns for the same weights, and the
+  -- one K belongs to: K = -R^-1 B'P
+  for i = 3, 40, 9 do
+    local K, P = sys:lqr {Q = Q[i], R = R[i]}
+    T.ok((res:P(i) - P):norm() <= 1e-12 * P:norm(), "P of item " .. i)
+    local Ri = fd.zeros(3)
+    for j = 1, 3 do Ri[j][j] = 1 / R[i][j] end
+    T.ok((-(Ri * B:t() * res:P(i)) - res:K(i)):norm() <= 1e-12 * K:norm(), "K = -R^-1 B'P, item " .. i)
+  end
+  T.err("k is 0", res.P, res, 0)
+end)
+
+test("lqr: diagonals as any Lua sequence of numbers, JSON-decoded ones included (closed form)", function()
+  -- double integrator, Q = diag(4, 1), R = 1: K = -[2, sqrt 5], P11 = 2 sqrt 5
+  local di = fd.ss {A = {{0, 1}, {0, 0}}, B = {{0}, {1}}}
+  local w = fd.json_decode('{"Q": [4, 1], "R": [1]}')
+  T.ok(getmetatable(w.Q) ~= nil, "decoded arrays carry a metatable")
+  for _, spec in ipairs {{Q = w.Q, R = w.R}, {Q = setmetatable({4, 1}, {}), R = {1}}, {Q = {4, 1}, R = w.R}} do
+    local K, P = di:lqr(spec)
+    T.near(K[1][1], -2, 1e-13); T.near(K[1][2], -math.sqrt(5), 1e-13)
+    T.near(P[1][1], 2 * math.sqrt(5), 1e-13)
+  end
+  T.err("lqr: Q has 3 diagonal entries, expected 2", di.lqr, di, {Q = fd.json_decode("[4, 1, 2]")})
+  T.err("lqr: Q[2] is", di.lqr, di, {Q = fd.json_decode('[4, "x"]')})
 end)
 
 test("export: csv, octave, numpy, json carry the exact matrices", function()
@@ -902,7 +926,7 @@ test("export: csv, octave, numpy, json carry the exact matrices", function()
     if row > 0 then
       local cells = {}
       for c in line:gmatch("[^,]+") do cells[#cells + 1] = c end
-      T.eq(cells[1], sys.states[row])
+      T.eq(cells[1], '"' .. sys.states[row] .. '"')   -- strings quoted
       for j = 1, 6 do T.eq(tonumber(cells[1 + j]), A[row][j]) end
       for j = 1, 3 do T.eq(tonumber(cells[7 + j]), B[row][j]) end
     end
