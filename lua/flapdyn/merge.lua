@@ -348,7 +348,7 @@ usage: flapdyn merge [-o FILE] [--no-manifest] SHARD...
   and FILE.manifest.json (written as one set) or to stdout.  Every shard
   is verified (complete rows, run id, its manifest's row count and
   SHA-256); --no-manifest accepts shards without a manifest (written to
-  stdout).  See flapdyn(1), SHARDING.
+  stdout), a manifest present is still checked.  See flapdyn(1), SHARDING.
 ]]
 
 function M.merge_main(argv)

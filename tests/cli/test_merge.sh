@@ -78,7 +78,9 @@ if cmp -s "$OUT" full.csv; then ok; else bad "--no-manifest merge differs from o
 
 # ---- 4. forged shard headers: 1/50000000 (grew to 4.9 GB) and 1/99999999999999999999
 sed 's|^# shard 1/3 run|# shard 1/50000000 run|' p1.csv > forged.csv
-( ulimit -v 1000000; ulimit -t 20; "$FD" merge --no-manifest forged.csv > "$OUT" 2> "$ERR" ); ST=$?
+# 1 GB of address space and 20 s of CPU (no -v limit under ASan, which maps terabytes)
+case $FD in *asan*) vm=unlimited ;; *) vm=1000000 ;; esac
+( ulimit -v $vm; ulimit -t 20; "$FD" merge --no-manifest forged.csv > "$OUT" 2> "$ERR" ); ST=$?
 check_status "forged 1/50000000 refused" 1
 check_err "forged 1/50000000: the first missing named" "missing shard(s) 2/50000000, 3/50000000,"
 check_err "forged 1/50000000: the rest counted" "and 49999989 more"
