@@ -76,7 +76,7 @@ DEB_PKGS = gcc make pkg-config lua5.4 liblua5.4-dev libreadline-dev \
 CLUSTER_PKGS = slurm-wlm munge
 # The cross-validation suite (make check-xval, part of make check) compares
 # with scipy and GNU Octave's control package.
-XVAL_PKGS = python3 python3-numpy python3-scipy octave octave-control
+XVAL_PKGS = python3 python3-numpy python3-scipy python3-mpmath octave octave-control
 BENCH_PKGS = python3 python3-numpy python3-scipy python3-threadpoolctl octave octave-control hyperfine
 
 .PHONY: all deps bench-deps demo check test test-unit test-lua test-cli test-repl \
@@ -224,6 +224,8 @@ lint: man
 	  echo "lint: threads come only from flapdyn_par_for (flapdyn_par.c)"; exit 1; fi
 	@if grep -ln 'gsl_set_error_handler' src/engine/*.c | grep -v '/flapdyn_err\.c$$'; then \
 	  echo "lint: GSL's error handler is set only by flapdyn_gsl_init (flapdyn_err.c)"; exit 1; fi
+	@if grep -nE '\(\*[A-Za-z0-9_]+\)\([^)]*void \*ctx,' src/engine/*.h; then \
+	  echo "lint: a callback takes GSL's order, void *ctx last (HACKING.md)"; exit 1; fi
 	@echo "lint: ok"
 
 # ---------------------------------------------------------------- static analysis

@@ -26,7 +26,7 @@ if mode == "sim" then
   local x0, K = {}, fd.zeros(3, 12)
   for i = 1, 12 do x0[i] = r[16 + i] end
   for i = 1, 3 do for j = 1, 12 do K[i][j] = r[28 + 12 * (i - 1) + j] end end
-  local Tb = 1 / ins._pack.n
+  local Tb = 1 / ins.n
   local ts = {}
   for k = 0, beats do ts[k + 1] = k * Tb end
   local spec = {body = ins, x0 = x0, t = ts, loads = "wingbeat", K = K, rtol = 1e-9, atol = 1e-12}
@@ -38,9 +38,11 @@ if mode == "sim" then
     for i = 4, 11 do s = s + math.abs(tr[fd.STATES12[i]][k]) end
     return s
   end
-  -- rk8pd: 13 evaluations per trial step
+  -- simulate6's default dop853: 12 evaluations per accepted step (the 13th
+  -- is the next step's first), 11 per rejected one, 3 more in a step that
+  -- holds an output time (at most one per wingbeat here)
   B.result(beats, t, ck(beats + 1), {["sub" .. S] = ("%.17g"):format(ck(S + 1)),
-    nfev = ("%.1f"):format(13 * (tr.steps + tr.rejected) / beats), api = "simulate6"})
+    nfev = ("%.1f"):format((12 * tr.steps + 11 * tr.rejected + 3 * beats) / beats), api = "simulate6"})
 elseif mode == "floquet" then
   local S = math.tointeger(tonumber(arg[3]))
   local how = arg[4] or "0"
