@@ -75,7 +75,8 @@ DEB_PKGS = gcc make pkg-config lua5.4 liblua5.4-dev libreadline-dev \
 # The one-node SLURM cluster of make check-cluster (tests/cluster/test_slurm.sh).
 CLUSTER_PKGS = slurm-wlm munge
 # The cross-validation suite (make check-xval, part of make check) compares
-# with scipy and GNU Octave's control package.
+# with scipy and GNU Octave's control package; tests/cli/test_loading.sh
+# (make test-cli) loads every script's CSV with numpy and Octave.
 XVAL_PKGS = python3 python3-numpy python3-scipy python3-mpmath octave octave-control
 BENCH_PKGS = python3 python3-numpy python3-scipy python3-threadpoolctl octave octave-control hyperfine
 

@@ -563,7 +563,9 @@ function M.commit_set(files, mpath, mtext)
     -- interrupt is raised again after it); a failure leaves the committing
     -- manifest and its temporaries, which readers refuse (or recover)
     local fok, ferr = finish()
-    if not fok and ok then return nil, err .. "; " .. ferr end
+    if not fok and ok then
+      return nil, (ferr == err and err or (err .. "; " .. ferr)) .. " (the set is left marked committing)"
+    end
   elseif not marked then
     for _, t in ipairs(tmps) do if t then os.remove(t) end end
     if mtmp then os.remove(mtmp) end

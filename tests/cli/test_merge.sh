@@ -218,6 +218,16 @@ run "$FD" -e 'flapdyn.read_result("d/sweep.json")'
 check_status "a set that cannot be finished is refused" 1
 check_err "cannot finish named" "cannot finish the interrupted set of 'd/sweep.manifest.json'"
 
+# a rename that fails after the mark (a directory in the JSON's place): rc 1,
+# and the set, left marked committing, is refused rather than read as a mix
+rm -rf d; cp -r old d; rm d/sweep.json; mkdir d/sweep.json
+run "$FD" "$SW" n=3 -q -o d --csv --json
+check_status "a rename that fails after the mark" 1
+check_err "failed rename named" "flapdyn.emit: cannot write 'd/sweep.json': Is a directory (the set is left marked committing)"
+run "$FD" -e 'flapdyn.read_result("d/sweep.csv")'
+check_status "a set left committing is refused" 1
+check_err "set left committing named" "d/sweep.csv: cannot finish the interrupted set of 'd/sweep.manifest.json': 'd/sweep.json': Is a directory"
+
 # ---- 8. string cells "1", "nan", "true", "" stay strings; extra cells are not dropped
 cat > cells.lua <<'EOF'
 local p = flapdyn.params {}
