@@ -150,6 +150,24 @@ test("dop853 dense output: a fine output grid by interpolation, closed forms wit
   T.ok(rk.steps >= 5000, "rk8pd steps to each output time")
 end)
 
+test("simulate6: the output grid costs no steps (dop853's dense output, the default)", function()
+  local ins = fd.insect("paper"):trim()
+  local K = {k2 = -1, k4 = -1, k6 = -1}
+  for _, loads in ipairs {"derivatives", "wingbeat"} do
+    local spec = {body = ins, t = 0.02, loads = loads, omega0 = {1, 1, 0}, K = K}
+    spec.n = 2
+    local a = fd.simulate6(spec)
+    spec.n = 1001
+    local b = fd.simulate6(spec)
+    T.eq(b.steps, a.steps, loads .. ": steps with 1001 output times")
+    T.eq(b.rejected, a.rejected, loads .. ": rejected steps")
+    local fa, fb = a:final(), b:final()
+    for _, s in ipairs(fd.STATES12) do T.eq(fb[s], fa[s], loads .. " final " .. s) end
+    spec.method = "rk8pd" -- which steps to every output time
+    T.ok(fd.simulate6(spec).steps >= 1000, loads .. ": rk8pd steps to each output time")
+  end
+end)
+
 test("simulate6 with dop853 = rk8pd at rtol 1e-12 (second method), all three loads", function()
   local ins = fd.insect("paper"):trim()
   local K = {k2 = -1, k4 = -1, k6 = -1}
