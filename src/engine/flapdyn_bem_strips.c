@@ -75,10 +75,10 @@ void flapdyn_bem_strips_geom(flapdyn_bem_lanes *restrict z) {
 typedef double v4d __attribute__((vector_size(4 * sizeof(double))));
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FLAPDYN_NO_CLONES)
-__attribute__((target_clones("avx512f", "arch=x86-64-v3", "default")))
+__attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
-void flapdyn_bem_strips_cheb(const double *restrict ccl, const double *restrict ccd,
-                             flapdyn_bem_lanes *restrict z) {
+static void cheb4(const double *restrict ccl, const double *restrict ccd,
+                  flapdyn_bem_lanes *restrict z) {
   _Static_assert(NL % 8 == 0, "the recurrences run on pairs of groups of 4 lanes");
   const v4d zero = {0, 0, 0, 0};
   for (int g = 0; g < NL; g += 8) { /* 8 accumulators: fits 16 registers */
@@ -91,8 +91,10 @@ void flapdyn_bem_strips_cheb(const double *restrict ccl, const double *restrict 
     v4d a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero, d0 = zero, d1 = zero;
     for (int j = FLAPDYN_BEM_NCHEB - 1; j >= 1; j--) {
       double cj = ccl[j], dj = ccd[j];
-      v4d na0 = cj + x0 * a0 - b0, na1 = cj + x1 * a1 - b1;
-      v4d nc0 = dj + x0 * c0 - d0, nc1 = dj + x1 * c1 - d1;
+      /* x a + (c_j - b): the subtraction waits only for b, the previous
+         step's a, so one FMA per step is on the chain (not FMA + add) */
+      v4d na0 = x0 * a0 + (cj - b0), na1 = x1 * a1 + (cj - b1);
+      v4d nc0 = x0 * c0 + (dj - d0), nc1 = x1 * c1 + (dj - d1);
       b0 = a0;
       b1 = a1;
       a0 = na0;
@@ -109,6 +111,65 @@ void flapdyn_bem_strips_cheb(const double *restrict ccl, const double *restrict 
     memcpy(z->cd + g, &e0, sizeof e0);
     memcpy(z->cd + g + 4, &e1, sizeof e1);
   }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FLAPDYN_NO_CLONES)
+#define CHEB8 1
+typedef double v8d __attribute__((vector_size(8 * sizeof(double))));
+
+__attribute__((target("avx512f"))) static void cheb8(const double *restrict ccl,
+                                                     const double *restrict ccd,
+                                                     flapdyn_bem_lanes *restrict z) {
+  _Static_assert(NL == 16, "the recurrences run on two groups of 8 lanes");
+  const v8d zero = {0, 0, 0, 0, 0, 0, 0, 0};
+  /* all 16 lanes at once: 8 independent chains (2 groups x 2 curves x b_{j+1},
+     b_{j+2}), one 512-bit register each */
+  v8d x0, x1;
+  memcpy(&x0, z->al, sizeof x0);
+  memcpy(&x1, z->al + 8, sizeof x1);
+  x0 = 2 * (x0 * (4 / M_PI) - 1);
+  x1 = 2 * (x1 * (4 / M_PI) - 1);
+  /* a: C_L's b_{j+1}, b: its b_{j+2}; c, d the same for C_D */
+  v8d a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero, d0 = zero, d1 = zero;
+  for (int j = FLAPDYN_BEM_NCHEB - 1; j >= 1; j--) {
+    double cj = ccl[j], dj = ccd[j];
+    /* x a + (c_j - b): the subtraction waits only for b, the previous
+       step's a, so one FMA per step is on the chain (not FMA + add) */
+    v8d na0 = x0 * a0 + (cj - b0), na1 = x1 * a1 + (cj - b1);
+    v8d nc0 = x0 * c0 + (dj - d0), nc1 = x1 * c1 + (dj - d1);
+    b0 = a0;
+    b1 = a1;
+    a0 = na0;
+    a1 = na1;
+    d0 = c0;
+    d1 = c1;
+    c0 = nc0;
+    c1 = nc1;
+  }
+  v8d l0 = 0.5 * ccl[0] + 0.5 * x0 * a0 - b0, l1 = 0.5 * ccl[0] + 0.5 * x1 * a1 - b1;
+  v8d e0 = 0.5 * ccd[0] + 0.5 * x0 * c0 - d0, e1 = 0.5 * ccd[0] + 0.5 * x1 * c1 - d1;
+  memcpy(z->cl, &l0, sizeof l0);
+  memcpy(z->cl + 8, &l1, sizeof l1);
+  memcpy(z->cd, &e0, sizeof e0);
+  memcpy(z->cd + 8, &e1, sizeof e1);
+}
+
+#else
+#define CHEB8 0
+#endif
+
+/* The AVX-512 machine takes all 16 lanes at once (cheb8: 10 of its 32
+   registers); with 16 registers (AVX2, SSE2) that form spills, so the
+   others run cheb4's two groups of 8 lanes. */
+void flapdyn_bem_strips_cheb(const double *restrict ccl, const double *restrict ccd,
+                             flapdyn_bem_lanes *restrict z) {
+#if CHEB8
+  if (__builtin_cpu_supports("avx512f")) {
+    cheb8(ccl, ccd, z);
+    return;
+  }
+#endif
+  cheb4(ccl, ccd, z);
 }
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FLAPDYN_NO_CLONES)
