@@ -187,7 +187,7 @@ test("usage errors caught by pcall are at the caller's line, never at a library 
     B = {{-3}, {1e10}, {1e10}}}
   local calls = {
     function() s:sweep {bogus = 1} end,                         -- control.lua's option check
-    function() f.insect {Phi = 116} end,                        -- insect.lua, through helpers
+    function() f.insect {Phi = 116} end,                        -- description.lua, through helpers
     function() bad:controllable() end,                          -- C (LAPACK), called by control.lua
     function() f.eig({{1, 2, 3}}) end,                          -- C, called directly
     function() f.plot {panels = 3} end,                         -- sim.lua
