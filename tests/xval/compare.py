@@ -758,6 +758,23 @@ def chk_tfzpk(case, fd, ref, c, refname):
         c.cmp("num[%d]" % k, abs(nf[k] - nr[k]), nt[k] + ftol[k], max(abs(nr[k]), 1e-300))
 
 
+def chk_freqsig(case, fd, ref, c, refname):
+    """G_11(jw) against scipy.signal.freqresp (ss2tf's polynomials
+    evaluated): within the reference's own first-order bound (ref_scipy
+    freqsig_ref) plus 1e2 n eps |G| (flapdyn's Hessenberg solve is judged
+    by freq's bound against the dense solve); illpos where the reference's
+    bound exceeds 1e-3 |G| (its polynomial evaluation is not accurate)."""
+    n = case["n"]
+    for k, (gf, gr) in enumerate(zip(fd["G"], ref["G"])):
+        f, r = complex(*gf), complex(*gr)
+        t = ref["tol"][k]
+        sc = max(abs(r), 1e-300)
+        if not (np.isfinite(t) and t <= 1e-3 * sc):
+            c.illposed = True
+            continue
+        c.cmp("G11(j w_%d) vs scipy.signal" % (k + 1), abs(f - r), t + 1e2 * n * EPS * sc, sc)
+
+
 def chk_minreal(case, fd, ref, c, refname):
     """minreal: the reduced system's G(jw) at the freq task's frequencies
     against G of the full system (numpy's dense solve; freq's bound plus
@@ -973,7 +990,7 @@ def octave_lti_ref(case, name, oc, sc):
     return None
 
 
-CHECKERS = {"zeros": chk_zeros, "tfzpk": chk_tfzpk, "minreal": chk_minreal, "margin": chk_margin,
+CHECKERS = {"zeros": chk_zeros, "tfzpk": chk_tfzpk, "freqsig": chk_freqsig, "minreal": chk_minreal, "margin": chk_margin,
             "stepinfo": chk_stepinfo,
             "freq": chk_freq, "dlqr": chk_dlqr, "c2d": chk_c2d, "gram": chk_gram, "eig": chk_eig, "modes": chk_modes, "expm": chk_expm, "lyap": chk_lyap,
             "controllable": chk_controllable, "lqr": chk_lqr, "lqr_batch": chk_lqr_batch,
@@ -1077,7 +1094,7 @@ def main(argv):
                         continue
                     if f is None:
                         c.bad("no flapdyn result")
-                    elif fd_error(f) and name not in ("lqr", "lqr_batch", "place", "lyap", "dlqr", "minreal", "stepinfo", "margin", "zeros"):
+                    elif fd_error(f) and name not in ("lqr", "lqr_batch", "place", "lyap", "dlqr", "minreal", "stepinfo", "margin", "zeros", "freqsig"):
                         c.bad("flapdyn raised: %s" % f["error"][:200])
                     else:
                         CHECKERS[name](case, f, ref, c, refname)

@@ -334,6 +334,7 @@ def lti_tasks(seed, cid, tasks, ev, alpha):
     tasks["zeros"] = {}
     tasks["tfzpk"] = {}
     tasks["minreal"] = {}
+    tasks["freqsig"] = {}
     tau = 0.0 if cid % 2 == 0 else float(lg(rl, -2, 0) / rho)
     tasks["margin"] = {"tau": tau, "w": [1e-2 * lo, 1e2 * rho]}
     if alpha < 0:

@@ -554,6 +554,31 @@ def tfzpk_ref(A, B, t, eigref):
             "zeros": cl(z), "k": float(k), "zref": zr}
 
 
+def freqsig_ref(A, B, t):
+    """scipy.signal.freqresp of the pair (1, 1) at freq's frequencies (it
+    evaluates ss2tf's polynomials), with a first-order error bound from the
+    coefficient bounds of tfzpk_ref plus the rounding of the evaluation:
+    (sum (dn_k + g |n_k|) |w|^k + |G| sum (dd_k + g |d_k|) |w|^k) / |den(jw)|,
+    g = 1e2 n eps."""
+    tz = tfzpk_ref(A, B, t, None)
+    C, D = np.array(t["C"], float)[:1], np.array(t["D"], float)[:1, :1]
+    ws = np.array(t["w"], float)
+    _, H = ss.freqresp((A, B[:, :1], C, D), w=ws)
+    num, den = np.array(tz["num"]), np.array(tz["den"])
+    dn, dd = np.array(tz["num_tol"]), np.array(tz["den_tol"])
+    n = A.shape[0]
+    g = 1e2 * max(n, 1) * EPS
+    out, tol = [], []
+    for w, h in zip(ws, H):
+        pw = np.abs(w) ** np.arange(len(den) - 1, -1, -1)
+        pn = np.abs(w) ** np.arange(len(num) - 1, -1, -1)
+        dv = abs(np.polyval(den, 1j * w))
+        e = (np.sum((dn + g * np.abs(num)) * pn) + abs(h) * np.sum((dd + g * np.abs(den)) * pw)) / max(dv, 1e-300)
+        out.append([float(h.real), float(h.imag)])
+        tol.append(float(e))
+    return {"G": out, "tol": tol}
+
+
 def step_ref(A, B, t, T):
     """stepinfo of the pair (1, 1) from the exact step response y(t) = c
     int_0^t e^{As} ds b + d (expm of [A b; 0 0] t), by the definitions of
@@ -826,6 +851,8 @@ def one(case):
         guard("tfzpk", lambda: tfzpk_ref(A, B, T["freq"], r.get("eig")))
     if "margin" in T:
         guard("margin", lambda: margin_ref(A, B, T["freq"], T["margin"]))
+    if "freqsig" in T:
+        guard("freqsig", lambda: freqsig_ref(A, B, T["freq"]))
     return r
 
 

@@ -200,6 +200,14 @@ function run.tfzpk(cs, sys, t)
   return {zeros = clist(z.zeros), poles = clist(z.poles), k = z.k, num = g.num, den = g.den}
 end
 
+function run.freqsig(cs, sys, t)
+  local s = out_sys(cs)
+  local fr = s:freqresp({table.unpack(cs.tasks.freq.w)})
+  local G = {}
+  for k = 1, #cs.tasks.freq.w do G[k] = C(fr[k][1][1]) end
+  return {G = G}
+end
+
 function run.minreal(cs, sys, t)
   local s = out_sys(cs)
   local ok, r = pcall(s.minreal, s)
@@ -231,7 +239,7 @@ end
 
 local ORDER = {"eig", "modes", "expm", "lyap", "controllable", "lqr", "lqr_batch", "place",
   "resp", "transitions", "sweep", "delay", "c2d", "gram", "dlqr", "freq",
-  "zeros", "tfzpk", "minreal", "margin", "stepinfo"}
+  "zeros", "tfzpk", "freqsig", "minreal", "margin", "stepinfo"}
 local results, clock = {}, {}
 local t0 = os.clock()
 for _, cs in ipairs(corpus.cases) do
