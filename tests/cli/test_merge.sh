@@ -78,7 +78,9 @@ if cmp -s "$OUT" full.csv; then ok; else bad "--no-manifest merge differs from o
 
 # ---- 4. forged shard headers: 1/50000000 (grew to 4.9 GB) and 1/99999999999999999999
 sed 's|^# shard 1/3 run|# shard 1/50000000 run|' p1.csv > forged.csv
-( ulimit -v 1000000; ulimit -t 20; "$FD" merge --no-manifest forged.csv > "$OUT" 2> "$ERR" ); ST=$?
+# 1 GB of address space and 20 s of CPU (no -v limit under ASan, which maps terabytes)
+case $FD in *asan*) vm=unlimited ;; *) vm=1000000 ;; esac
+( ulimit -v $vm; ulimit -t 20; "$FD" merge --no-manifest forged.csv > "$OUT" 2> "$ERR" ); ST=$?
 check_status "forged 1/50000000 refused" 1
 check_err "forged 1/50000000: the first missing named" "missing shard(s) 2/50000000, 3/50000000,"
 check_err "forged 1/50000000: the rest counted" "and 49999989 more"
@@ -215,6 +217,16 @@ rm -f d/sweep.json.tmp-*
 run "$FD" -e 'flapdyn.read_result("d/sweep.json")'
 check_status "a set that cannot be finished is refused" 1
 check_err "cannot finish named" "cannot finish the interrupted set of 'd/sweep.manifest.json'"
+
+# a rename that fails after the mark (a directory in the JSON's place): rc 1,
+# and the set, left marked committing, is refused rather than read as a mix
+rm -rf d; cp -r old d; rm d/sweep.json; mkdir d/sweep.json
+run "$FD" "$SW" n=3 -q -o d --csv --json
+check_status "a rename that fails after the mark" 1
+check_err "failed rename named" "flapdyn.emit: cannot write 'd/sweep.json': Is a directory (the set is left marked committing)"
+run "$FD" -e 'flapdyn.read_result("d/sweep.csv")'
+check_status "a set left committing is refused" 1
+check_err "set left committing named" "d/sweep.csv: cannot finish the interrupted set of 'd/sweep.manifest.json': 'd/sweep.json': Is a directory"
 
 # ---- 8. string cells "1", "nan", "true", "" stay strings; extra cells are not dropped
 cat > cells.lua <<'EOF'
