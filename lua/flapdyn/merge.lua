@@ -118,7 +118,10 @@ local function parse_shard(path, text, fast)
   end
   if first == "{" then
     local ok, d = pcall(decode, text)
-    if not ok then return nil, path .. ": " .. tostring(d) end
+    if not ok then
+      return nil, path .. ": " .. tostring(d) ..
+        (text:match("}%s*$") and "" or " (the file ends before its closing '}': cut short)")
+    end
     if type(d) ~= "table" or type(d.columns) ~= "table" or type(d.rows) ~= "table" then
       return nil, path .. ": not a flapdyn JSON result (no columns/rows)"
     end

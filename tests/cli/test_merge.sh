@@ -54,7 +54,7 @@ check_status "JSON row with 5 of 6 fields refused" 1
 check_err "JSON row named" "jfew.json: row 5 has 5 fields, expected 6"
 head -c 3000 j2.json > jcut.json
 run "$FD" merge --no-manifest j1.json jcut.json j3.json
-check_status "JSON shard cut short refused" 1; check_err "JSON cut short named" "jcut.json: flapdyn.json_decode: expected"
+check_status "JSON shard cut short refused" 1; check_err "JSON cut short named" "jcut.json: flapdyn.json_decode: expected ',' or ']' at byte 3001 (the file ends before its closing '}': cut short)"
 run "$FD" merge --no-manifest j1.json j2.json j3.json
 check_status "intact JSON shards merge" 0
 
