@@ -123,7 +123,7 @@ $(BUILD)/embed.o: $(BUILD)/embed.c
 
 $(BUILD)/tests/%: tests/unit/%.c $(ENGINE_OBJ)
 	@mkdir -p $(@D)
-	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) -Isrc/engine $(LAPACK_CFLAGS) -o $@ $^ \
+	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) -Isrc/engine $(LAPACK_CFLAGS) -o $@ $(filter %.c %.o,$^) \
 	  $(CMOCKA_LIBS) $(LAPACK_LIBS)
 
 $(BUILD)/man/flapdyn-lua.7: $(MAN_FRAGS)
@@ -346,7 +346,7 @@ echo:
   $(ANALYZE_ENGINE:=.d) $(ANALYZE_BIND:=.d)
 
 # clang-format (.clang-format) over src/: counts the lines it would change
-# (about 11% of src/ today: long initialisers and argument lists);
+# (about 7% of src/ today: long initialisers and argument lists);
 # FMT_FIX=1 rewrites the files in place (review the diff before committing).
 FMT_SRC = $(wildcard src/*.c src/engine/*.[ch] src/bind/*.[ch])
 .PHONY: fmt
