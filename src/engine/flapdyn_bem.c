@@ -64,7 +64,10 @@ int flapdyn_bem_init(flapdyn_bem *b, const flapdyn_insect *ins, flapdyn_err *err
       k[1] = cs;
       k[2] = cos(ag);
       k[3] = sin(ag);
+      k[4] = sin(0.5 * ins->Phi * k[0]);
+      k[5] = cos(0.5 * ins->Phi * k[0]);
     }
+  b->tk_Phi = ins->Phi;
   b->cheb = ins->aero.kind == FLAPDYN_AERO_DLS99;
   if (b->cheb) {
     cheb_fit(&ins->aero, 0, b->ccl);
@@ -114,10 +117,12 @@ static void tilts(const double ctrl[3], double ct[2], double st[2]) {
 }
 
 /* at the phase with sin sn and cos cs, the plate at cos(alpha_g) = ca,
-   sin(alpha_g) = sa, the tilts by tilts() */
+   sin(alpha_g) = sa, the tilts by tilts(); sph, cph: sin and cos of the
+   wings' stroke angles, or NULL (computed here) */
 static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, double sa,
                     const double vel[6], const double ctrl[3], const double ctw[2],
-                    const double stw[2], double F[3], double M[3]) {
+                    const double stw[2], const double *sph, const double *cph, double F[3],
+                    double M[3]) {
   const flapdyn_insect *s = &b->ins;
   flapdyn_bem_lanes z;
   z.r = b->lr;
@@ -134,7 +139,14 @@ static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, doubl
     double phi = 0.5 * Phi_i * sn + ctrl[FLAPDYN_BARPHI];
     double phidot = 0.5 * Phi_i * 2 * M_PI * s->n * cs;
     double ct = ctw[w], st = stw[w];
-    double sp = sin(phi), cp = cos(phi);
+    double sp, cp;
+    if (sph != NULL && cph != NULL) {
+      sp = sph[w];
+      cp = cph[w];
+    } else {
+      sp = sin(phi);
+      cp = cos(phi);
+    }
     /* untilted span (-sin phi, side cos phi, 0), tangent d/dphi (-cos phi, -side sin phi, 0);
        tilt: v -> (cos tau vx - sin tau vz, vy, sin tau vx + cos tau vz) */
     double es[3] = {-sp * ct, side * cp, -sp * st};
@@ -183,7 +195,7 @@ static void pair(const flapdyn_bem *b, double th, const double vel[6], const dou
   double sn = sin(th), cs = cos(th);
   double ag = M_PI / 2 - fabs(b->ins.Psi_a * cs), ct[2], st[2];
   tilts(ctrl, ct, st);
-  pair_at(b, sn, cs, cos(ag), sin(ag), vel, ctrl, ct, st, F, M);
+  pair_at(b, sn, cs, cos(ag), sin(ag), vel, ctrl, ct, st, NULL, NULL, F, M);
 }
 
 static int check_inputs(const double vel[6], const double ctrl[3], flapdyn_err *err) {
@@ -221,11 +233,27 @@ static void average(const flapdyn_bem *b, const double vel[6], const double ctrl
   F[0] = F[1] = F[2] = M[0] = M[1] = M[2] = 0;
   double ct[2], st[2];
   tilts(ctrl, ct, st);
+  /* the stroke angles phi = a + beta +- d, a = Phi/2 sin(phase) (its sin and
+     cos at the nodes precomputed), beta = barPhi, d = dPhi/2 sin(phase):
+     by angle addition, one sincos per node instead of one per wing */
+  const int pre = b->tk_Phi == b->ins.Phi;
+  const double beta = ctrl[FLAPDYN_BARPHI], dP = ctrl[FLAPDYN_DPHI];
+  const double sb = beta == 0 ? 0.0 : sin(beta), cb = beta == 0 ? 1.0 : cos(beta);
   for (int h = 0; h < 2; h++) {          /* half strokes [1/4, 3/4], [3/4, 5/4] */
     for (int i = 0; i < FLAPDYN_BEM_TPTS; i++) {
       const double *nk = b->tk[h * FLAPDYN_BEM_TPTS + i];
-      double f[3], m[3];
-      pair_at(b, nk[0], nk[1], nk[2], nk[3], vel, ctrl, ct, st, f, m);
+      double f[3], m[3], sph[2], cph[2];
+      if (pre) {
+        double sA = nk[4] * cb + nk[5] * sb, cA = nk[5] * cb - nk[4] * sb;
+        double d = 0.5 * dP * nk[0];
+        double sd = d == 0 ? 0.0 : sin(d), cd = d == 0 ? 1.0 : cos(d);
+        sph[0] = sA * cd + cA * sd; /* left wing: Phi + dPhi */
+        cph[0] = cA * cd - sA * sd;
+        sph[1] = sA * cd - cA * sd;
+        cph[1] = cA * cd + sA * sd;
+      }
+      pair_at(b, nk[0], nk[1], nk[2], nk[3], vel, ctrl, ct, st, pre ? sph : NULL,
+              pre ? cph : NULL, f, m);
       for (int k = 0; k < 3; k++) {
         F[k] += b->tw[i] * f[k];
         M[k] += b->tw[i] * m[k];

@@ -60,8 +60,10 @@ typedef struct flapdyn_bem {
   int cheb;                        /* 1: cl, cd by the Chebyshev series below (DLS99) */
   double ccl[FLAPDYN_BEM_NCHEB], ccd[FLAPDYN_BEM_NCHEB];
   double tx[FLAPDYN_BEM_TPTS], tw[FLAPDYN_BEM_TPTS]; /* GL nodes/weights on [0, 1/2] */
-  double tk[2 * FLAPDYN_BEM_TPTS][4]; /* at the stroke-average nodes: sin, cos of the phase,
-                                         cos, sin of alpha_g */
+  double tk[2 * FLAPDYN_BEM_TPTS][6]; /* at the stroke-average nodes: sin, cos of the phase,
+                                         cos, sin of alpha_g, sin, cos of Phi/2 sin(phase)
+                                         (the last two for tk_Phi) */
+  double tk_Phi;                   /* the Phi of tk (trim changes ins.Phi) */
   double r3;                       /* r3 of the beta wing */
 } flapdyn_bem;
 
