@@ -311,6 +311,45 @@ static void test_bem_reference(void **state) {
       if (e > worst) worst = e;
       if (!(e < 1e-9)) fail_msg("curve %d, sample %d: rel. difference %.3g (sc %g)", curve, it, e, sc);
     }
+    /* the stroke average (stroke angles by angle addition from the nodes'
+       precomputed sin, cos) against the reference at the same nodes, and
+       against the engine's direct path (taken when Phi differs from the
+       Phi of the precomputed values) */
+    flapdyn_bem bd = b;
+    bd.tk_Phi = NAN;
+    for (int it = 0; it < 200; it++) {
+      double sc = pow(10, -4 + 4 * urand(&seed)), v[6], c[3], F[3], M[3], Fd[3], Md[3];
+      double Fr[3] = {0}, Mr[3] = {0};
+      for (int i = 0; i < 3; i++) v[i] = sc * Utip * (2 * urand(&seed) - 1);
+      for (int i = 3; i < 6; i++) v[i] = sc * rate * (2 * urand(&seed) - 1);
+      for (int i = 0; i < 3; i++) c[i] = 0.3 * (2 * urand(&seed) - 1);
+      assert_int_equal(flapdyn_bem_average(&b, v, c, F, M, &err), FLAPDYN_OK);
+      assert_int_equal(flapdyn_bem_average(&bd, v, c, Fd, Md, &err), FLAPDYN_OK);
+      for (int h = 0; h < 2; h++)
+        for (int i = 0; i < FLAPDYN_BEM_TPTS; i++) {
+          double f[3], m[3];
+          ref_force(&b, (0.25 + 0.5 * h + b.tx[i]) / s.n, v, c, f, m);
+          for (int k = 0; k < 3; k++) {
+            Fr[k] += b.tw[i] * f[k];
+            Mr[k] += b.tw[i] * m[k];
+          }
+        }
+      double nf = 0, nm = 0, df = 0, dm = 0, dfd = 0, dmd = 0;
+      for (int i = 0; i < 3; i++) {
+        nf = fmax(nf, fabs(Fr[i]));
+        nm = fmax(nm, fabs(Mr[i]));
+        df = fmax(df, fabs(F[i] - Fr[i]));
+        dm = fmax(dm, fabs(M[i] - Mr[i]));
+        dfd = fmax(dfd, fabs(F[i] - Fd[i]));
+        dmd = fmax(dmd, fabs(M[i] - Md[i]));
+      }
+      if (!(fmax(df / nf, dm / nm) < 1e-9))
+        fail_msg("curve %d, average %d: rel. difference %.3g from the reference", curve, it,
+                 fmax(df / nf, dm / nm));
+      if (!(fmax(dfd / nf, dmd / nm) < 1e-13))
+        fail_msg("curve %d, average %d: rel. difference %.3g from the direct path", curve, it,
+                 fmax(dfd / nf, dmd / nm));
+    }
   }
   assert_true(worst > 0); /* two different evaluations */
 }
