@@ -197,6 +197,30 @@ void lfd_pushcvec(lua_State *L, const double *wr, const double *wi, size_t n) {
   }
 }
 
+int lfd_riccati(lua_State *L, lfd_riccati_fn solve, int refine_def) {
+  lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
+  lfd_matrix *A = lfd_checksquare(L, 1, "A");
+  size_t n = A->rows;
+  lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
+  size_t m = B->cols;
+  const double *Q = lfd_checkdims(L, 3, "Q", n, n), *R = lfd_checkdims(L, 4, "R", m, m);
+  int refine = lfd_optrefine(L, 5, refine_def);
+  lfd_matrix *P = lfd_newmatrix(L, n, n);
+  int iP = lua_gettop(L);
+  lfd_matrix *K = lfd_newmatrix(L, m, n);
+  int iK = lua_gettop(L);
+  double *w = lfd_newbuf(L, 2 * n);
+  double resid = 0;
+  flapdyn_err err;
+  int st = solve(n, m, A->d, B->d, Q, R, refine, P->d, K->d, w, w + n, &resid, &err);
+  if (st) return lfd_error(L, st, &err);
+  lua_pushvalue(L, iP);
+  lua_pushvalue(L, iK);
+  lfd_pushcvec(L, w, w + n, n);
+  lua_pushnumber(L, resid);
+  return 4;
+}
+
 double *lfd_newbuf(lua_State *L, size_t n) {
   if (n > LFD_MAXELEMS) luaL_error(L, "work buffer of %I doubles is too large", (lua_Integer)n);
   return lua_newuserdatauv(L, sizeof(double) * (n ? n : 1), 0);

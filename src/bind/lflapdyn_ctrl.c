@@ -166,29 +166,7 @@ static int l_pbh(lua_State *L) {
 }
 
 /* _care(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */
-static int l_care(lua_State *L) {
-  lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
-  lfd_matrix *A = lfd_checksquare(L, 1, "A");
-  size_t n = A->rows;
-  lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
-  size_t m = B->cols;
-  const double *Q = lfd_checkdims(L, 3, "Q", n, n), *R = lfd_checkdims(L, 4, "R", m, m);
-  int refine = lfd_optrefine(L, 5, 2);
-  lfd_matrix *P = lfd_newmatrix(L, n, n);
-  int iP = lua_gettop(L);
-  lfd_matrix *K = lfd_newmatrix(L, m, n);
-  int iK = lua_gettop(L);
-  double *w = lfd_newbuf(L, 2 * n);
-  double resid = 0;
-  flapdyn_err err;
-  int st = flapdyn_care(n, m, A->d, B->d, Q, R, refine, P->d, K->d, w, w + n, &resid, &err);
-  if (st) return lfd_error(L, st, &err);
-  lua_pushvalue(L, iP);
-  lua_pushvalue(L, iK);
-  lfd_pushcvec(L, w, w + n, n);
-  lua_pushnumber(L, resid);
-  return 4;
-}
+static int l_care(lua_State *L) { return lfd_riccati(L, flapdyn_care, 2); }
 
 /* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads) -> K (count x m*n),
    resid (count x 1), P (count x n*n) */
