@@ -15,6 +15,7 @@
 
 #include "flapdyn_eig.h"
 #include "flapdyn_lapack.h"
+#include "flapdyn_mat.h"
 #include "flapdyn_par.h"
 
 typedef double _Complex zc;
@@ -467,18 +468,9 @@ static double care_res_ld(size_t n, size_t m, const double *A, const double *B, 
       XB[i * m + k] = s;
     }
   /* Y = R^-1 (XB)' column by column: L z = y, L' w = z */
-  for (size_t j = 0; j < n; j++) {
-    for (size_t k = 0; k < m; k++) {
-      long double s = XB[j * m + k];
-      for (size_t q = 0; q < k; q++) s -= Lr[k * m + q] * Y[q * n + j];
-      Y[k * n + j] = s / Lr[k * m + k];
-    }
-    for (size_t k = m; k-- > 0;) {
-      long double s = Y[k * n + j];
-      for (size_t q = k + 1; q < m; q++) s -= Lr[q * m + k] * Y[q * n + j];
-      Y[k * n + j] = s / Lr[k * m + k];
-    }
-  }
+  for (size_t k = 0; k < m; k++)
+    for (size_t j = 0; j < n; j++) Y[k * n + j] = XB[j * m + k];
+  flapdyn_mat_cholsolve_ld(m, n, Lr, Y);
   long double n1 = 0, n3 = 0, nq = 0, nr = 0;
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) {

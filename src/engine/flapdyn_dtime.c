@@ -14,21 +14,11 @@
 #include "flapdyn_eig.h"
 #include "flapdyn_expm.h"
 #include "flapdyn_lapack.h"
+#include "flapdyn_mat.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
-
-/* c (r x q) = a (r x k) b (k x q), row-major; c may not alias a or b */
-static void mmul(size_t r, size_t k, size_t q, const double *a, const double *b, double *c) {
-  memset(c, 0, sizeof(double) * r * q);
-  for (size_t i = 0; i < r; i++)
-    for (size_t l = 0; l < k; l++) {
-      double x = a[i * k + l];
-      if (x == 0) continue;
-      for (size_t j = 0; j < q; j++) c[i * q + j] += x * b[l * q + j];
-    }
-}
 
 static double norm1(size_t n, const double *a) {
   double best = 0;
@@ -289,11 +279,11 @@ int flapdyn_logm(size_t n, const double *M, double *L, flapdyn_err *err) {
     goto done;
   }
   lusolve(n, n, Yi, ipiv, 'N', Z);
-  mmul(n, n, n, Z, Z, Zi); /* Z^2 */
+  flapdyn_mat_mul(n, n, n, Z, Z, Zi); /* Z^2 */
   memcpy(P, Z, sizeof(double) * nn);
   memcpy(L, Z, sizeof(double) * nn);
   for (int j = 1; j < 200; j++) {
-    mmul(n, n, n, P, Zi, T);
+    flapdyn_mat_mul(n, n, n, P, Zi, T);
     memcpy(P, T, sizeof(double) * nn);
     double tn = 0, ln = 0;
     for (size_t i = 0; i < nn; i++) {
@@ -572,18 +562,8 @@ static double dare_res_ld(size_t n, size_t m, const double *A, const double *B, 
     }
   }
   /* Y = S^-1 BPA column by column */
-  for (size_t j = 0; j < n; j++) {
-    for (size_t k = 0; k < m; k++) {
-      long double s = BPA[k * n + j];
-      for (size_t q = 0; q < k; q++) s -= S[k * m + q] * Y[q * n + j];
-      Y[k * n + j] = s / S[k * m + k];
-    }
-    for (size_t k = m; k-- > 0;) {
-      long double s = Y[k * n + j];
-      for (size_t q = k + 1; q < m; q++) s -= S[q * m + k] * Y[q * n + j];
-      Y[k * n + j] = s / S[k * m + k];
-    }
-  }
+  memcpy(Y, BPA, sizeof(long double) * m * n);
+  flapdyn_mat_cholsolve_ld(m, n, S, Y);
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) {
       long double s = 0;
@@ -719,7 +699,7 @@ static void dare_newton(dare_ws *w, int steps, int joseph, double rs_cap) {
     /* in the coordinates that balance Ak = A + BK (graded closed loops):
        Ak = T Ab T^-1, Ab' X Ab - X + T Res T = 0, D = T^-1 X T^-1 */
     const double *Res = joseph ? w->ResJ : w->Res;
-    mmul(n, m, n, w->B, w->K, w->Ak);
+    flapdyn_mat_mul(n, m, n, w->B, w->K, w->Ak);
     for (size_t i = 0; i < nn; i++) w->Ak[i] += w->A[i];
     balance_scale(n, w->Ak, w->Pn, w->t);
     for (size_t i = 0; i < n; i++)
@@ -756,7 +736,7 @@ static void dare_newton(dare_ws *w, int steps, int joseph, double rs_cap) {
    eigenvalue routine fails */
 static double dare_rho(size_t n, size_t m, const double *A, const double *B, const double *K,
                        double *Ak, double *wr, double *wi) {
-  mmul(n, m, n, B, K, Ak);
+  flapdyn_mat_mul(n, m, n, B, K, Ak);
   for (size_t i = 0; i < n * n; i++) Ak[i] += A[i];
   flapdyn_err e2;
   if (flapdyn_eig(n, Ak, wr, wi, NULL, NULL, &e2) != FLAPDYN_OK) return -1;
@@ -868,7 +848,7 @@ static int dare_hewer(dare_ws *w, int steps, double target, double *Hx, double *
   w->A = A, w->B = B;
   if (!ok) return 0;
   /* Ak = A + B K0; C = Q + K0' R K0 (in Rn) */
-  mmul(n, m, n, B, w->K, w->Ak);
+  flapdyn_mat_mul(n, m, n, B, w->K, w->Ak);
   for (size_t i = 0; i < nn; i++) w->Ak[i] += A[i];
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) {

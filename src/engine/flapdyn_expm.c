@@ -9,16 +9,7 @@
 
 #include "flapdyn_eig.h"
 #include "flapdyn_lapack.h"
-
-static void matmul(size_t n, const double *a, const double *b, double *c) {
-  memset(c, 0, sizeof(double) * n * n);
-  for (size_t i = 0; i < n; i++)
-    for (size_t k = 0; k < n; k++) {
-      double x = a[i * n + k];
-      if (x == 0) continue;
-      for (size_t j = 0; j < n; j++) c[i * n + j] += x * b[k * n + j];
-    }
-}
+#include "flapdyn_mat.h"
 
 int flapdyn_expm(size_t n, const double *A, double *E, flapdyn_err *err) {
   if (n == 0 || n > FLAPDYN_EXPM_MAXN)
@@ -58,18 +49,18 @@ int flapdyn_expm(size_t n, const double *A, double *E, flapdyn_err *err) {
   }
   double scale = ldexp(1.0, -s);
   for (size_t i = 0; i < nn; i++) As[i] = A[i] * scale;
-  matmul(n, As, As, A2);
-  matmul(n, A2, A2, A4);
-  matmul(n, A4, A2, A6);
+  flapdyn_mat_mul(n, n, n, As, As, A2);
+  flapdyn_mat_mul(n, n, n, A2, A2, A4);
+  flapdyn_mat_mul(n, n, n, A4, A2, A6);
   /* U = As [A6 (b13 A6 + b11 A4 + b9 A2) + b7 A6 + b5 A4 + b3 A2 + b1 I] */
   for (size_t i = 0; i < nn; i++) T[i] = b[13] * A6[i] + b[11] * A4[i] + b[9] * A2[i];
-  matmul(n, A6, T, T2);
+  flapdyn_mat_mul(n, n, n, A6, T, T2);
   for (size_t i = 0; i < nn; i++) T2[i] += b[7] * A6[i] + b[5] * A4[i] + b[3] * A2[i];
   for (size_t i = 0; i < n; i++) T2[i * n + i] += b[1];
-  matmul(n, As, T2, U);
+  flapdyn_mat_mul(n, n, n, As, T2, U);
   /* V = A6 (b12 A6 + b10 A4 + b8 A2) + b6 A6 + b4 A4 + b2 A2 + b0 I */
   for (size_t i = 0; i < nn; i++) T[i] = b[12] * A6[i] + b[10] * A4[i] + b[8] * A2[i];
-  matmul(n, A6, T, V);
+  flapdyn_mat_mul(n, n, n, A6, T, V);
   for (size_t i = 0; i < nn; i++) V[i] += b[6] * A6[i] + b[4] * A4[i] + b[2] * A2[i];
   for (size_t i = 0; i < n; i++) V[i * n + i] += b[0];
   /* (V - U) E = (V + U) */
@@ -89,7 +80,7 @@ int flapdyn_expm(size_t n, const double *A, double *E, flapdyn_err *err) {
     return flapdyn_lapack_check(err, "matrix exponential", "dgesv", info);
   }
   for (int k = 0; k < s; k++) {
-    matmul(n, E, E, T);
+    flapdyn_mat_mul(n, n, n, E, E, T);
     memcpy(E, T, sizeof(double) * nn);
   }
   free(w);
