@@ -457,6 +457,21 @@ static int *rot_checkany(lua_State *L, int idx, const char **name) {
   return closed;
 }
 
+/* The Rot3Model or Rot6Model (metatable mt) at the absolute index idx, or
+   a table built into one by `build` in its place; raises if it was closed.
+   The closed flag is the first member of both (as rot_checkany reads it). */
+static void *rot_for_call(lua_State *L, int idx, lua_CFunction build, const char *mt) {
+  if (lua_istable(L, idx)) {
+    lua_pushcfunction(L, build);
+    lua_pushvalue(L, idx);
+    lua_call(L, 1, 1);
+    lua_replace(L, idx);
+  }
+  int *closed = luaL_checkudata(L, idx, mt);
+  if (*closed) luaL_error(L, "attempt to use a closed rotation model");
+  return closed;
+}
+
 static int rot_close(lua_State *L) {
   const char *name;
   int *closed = rot_checkany(L, 1, &name);
@@ -496,14 +511,7 @@ static int l_rot3_model(lua_State *L) {
    bound to lc. */
 static void rot3_for_call(lua_State *L, int idx, flapdyn_rot3 *m, law_ctx *lc) {
   idx = lua_absindex(L, idx);
-  if (lua_istable(L, idx)) {
-    lua_pushcfunction(L, l_rot3_model);
-    lua_pushvalue(L, idx);
-    lua_call(L, 1, 1);
-    lua_replace(L, idx);
-  }
-  lfd_rot3 *u = luaL_checkudata(L, idx, LFD_ROT3_MT);
-  if (u->closed) luaL_error(L, "attempt to use a closed rotation model");
+  lfd_rot3 *u = rot_for_call(L, idx, l_rot3_model, LFD_ROT3_MT);
   *m = u->m;
   lc->c.errref = LUA_NOREF;
   if (m->law) {
@@ -810,14 +818,7 @@ static int l_rot6_model(lua_State *L) {
    blade-element model it uses, was closed. */
 static void rot6_for_call(lua_State *L, int idx, flapdyn_rot6 *m) {
   idx = lua_absindex(L, idx);
-  if (lua_istable(L, idx)) {
-    lua_pushcfunction(L, l_rot6_model);
-    lua_pushvalue(L, idx);
-    lua_call(L, 1, 1);
-    lua_replace(L, idx);
-  }
-  lfd_rot6 *u = luaL_checkudata(L, idx, LFD_ROT6_MT);
-  if (u->closed) luaL_error(L, "attempt to use a closed rotation model");
+  lfd_rot6 *u = rot_for_call(L, idx, l_rot6_model, LFD_ROT6_MT);
   *m = u->m;
   if (m->loads) {
     lua_getiuservalue(L, idx, 1);
