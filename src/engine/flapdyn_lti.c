@@ -419,6 +419,13 @@ done:
   return st;
 }
 
+/* dst (rows x cols, packed) = the transpose of the leading cols x rows
+   block of src, whose rows are lds apart; dst may not alias src. */
+static void transpose(size_t rows, size_t cols, const double *src, size_t lds, double *dst) {
+  for (size_t i = 0; i < rows; i++)
+    for (size_t j = 0; j < cols; j++) dst[i * cols + j] = src[j * lds + i];
+}
+
 int flapdyn_lti_minreal(size_t n, size_t m, size_t p, double *A, double *B, double *C,
                         double tol, size_t *r, flapdyn_err *err) {
   *r = 0;
@@ -436,21 +443,15 @@ int flapdyn_lti_minreal(size_t n, size_t m, size_t p, double *A, double *B, doub
     free(At), free(Bt), free(Ct);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "minreal: no memory");
   }
-  for (size_t i = 0; i < nc; i++)
-    for (size_t j = 0; j < nc; j++) At[i * nc + j] = A[j * n + i];
-  for (size_t i = 0; i < nc; i++)
-    for (size_t j = 0; j < p; j++) Bt[i * p + j] = C[j * n + i];
-  for (size_t i = 0; i < m; i++)
-    for (size_t j = 0; j < nc; j++) Ct[i * nc + j] = B[j * m + i];
+  transpose(nc, nc, A, n, At);
+  transpose(nc, p, C, n, Bt);
+  transpose(m, nc, B, m, Ct);
   size_t no = 0;
   if (nc > 0) st = staircase(nc, p, m, At, Bt, Ct, thr, &no, err);
   if (st == FLAPDYN_OK) {
-    for (size_t i = 0; i < no; i++)
-      for (size_t j = 0; j < no; j++) A[i * no + j] = At[j * nc + i];
-    for (size_t i = 0; i < no; i++)
-      for (size_t j = 0; j < m; j++) B[i * m + j] = Ct[j * nc + i];
-    for (size_t i = 0; i < p; i++)
-      for (size_t j = 0; j < no; j++) C[i * no + j] = Bt[j * p + i];
+    transpose(no, no, At, nc, A);
+    transpose(no, m, Ct, nc, B);
+    transpose(p, no, Bt, p, C);
     *r = no;
   }
   free(At), free(Bt), free(Ct);
