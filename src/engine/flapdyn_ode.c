@@ -195,6 +195,24 @@ static int fail_f(flapdyn_ode *w, double t, flapdyn_err *err) {
                       flapdyn_strerror(st));
 }
 
+/* After each accepted step to tc (w->y the state): the step hook, whose
+   non-zero return stops the run (EBADFUNC, or the right-hand side's own
+   failure), and a progress report every 64 steps over [t0, t0 + span]. */
+static int after_step(flapdyn_ode *w, double tc, double t0, double span, size_t *since_progress,
+                      flapdyn_ode_stats *stats, flapdyn_progress *progress, flapdyn_err *err) {
+  const flapdyn_ode_opts *o = &w->o;
+  if (o->on_step != NULL && o->on_step(tc, w->y, w->ctx) != 0) {
+    stats->t = tc;
+    if (w->status != FLAPDYN_OK) return fail_f(w, tc, err);
+    return flapdyn_fail(err, FLAPDYN_EBADFUNC, "step hook stopped at t = %.9g s", tc);
+  }
+  if (progress != NULL && progress->fn != NULL && ++*since_progress >= 64) {
+    *since_progress = 0;
+    progress->fn((size_t)(1000.0 * (tc - t0) / span), 1000, progress->ctx);
+  }
+  return FLAPDYN_OK;
+}
+
 /* dst = y + h sum_j a[j] K[j] over the non-zero a[j], j < s, vectorised
    along the state (the K rows are contiguous; GCC's default -O2 cost
    model leaves loops of unknown length scalar); y NULL: 0 */
@@ -363,15 +381,7 @@ static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
     K[12] = f0;
     tc = tnew;
     stats->steps++;
-    if (o->on_step != NULL && o->on_step(tc, y, ctx) != 0) {
-      stats->t = tc;
-      if (w->status != FLAPDYN_OK) return fail_f(w, tc, err);
-      return flapdyn_fail(err, FLAPDYN_EBADFUNC, "step hook stopped at t = %.9g s", tc);
-    }
-    if (progress != NULL && progress->fn != NULL && ++since_progress >= 64) {
-      since_progress = 0;
-      progress->fn((size_t)(1000.0 * (tc - t[0]) / span), 1000, progress->ctx);
-    }
+    if ((st = after_step(w, tc, t[0], span, &since_progress, stats, progress, err))) return st;
     double fac = errn > 0 ? fmin(10.0, 0.9 * pow(errn, -0.125)) : 10.0;
     if (rejected) fac = fmin(fac, 1.0);
     rejected = 0;
@@ -496,15 +506,8 @@ int flapdyn_ode_run(flapdyn_ode *w, flapdyn_ode_fn f, void *ctx, const double *y
                               bad, isfinite(y[bad - 1]) ? "larger than 1e150" : "non-finite",
                               tc, t_before);
         }
-        if (o->on_step != NULL && o->on_step(tc, y, ctx) != 0) {
-          stats->t = tc;
-          if (w->status != FLAPDYN_OK) return fail_f(w, tc, err);
-          return flapdyn_fail(err, FLAPDYN_EBADFUNC, "step hook stopped at t = %.9g s", tc);
-        }
-        if (progress != NULL && progress->fn != NULL && ++since_progress >= 64) {
-          since_progress = 0;
-          progress->fn((size_t)(1000.0 * (tc - t[0]) / span), 1000, progress->ctx);
-        }
+        if ((rc = after_step(w, tc, t[0], span, &since_progress, stats, progress, err)))
+          return rc;
       }
       if (at_break) {
         ib++;
