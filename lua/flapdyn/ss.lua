@@ -430,7 +430,10 @@ function Modes.__tostring(list)
   return table.concat(out, "\n")
 end
 
---- modes:csv(): one row per mode: mode,re,im then re,im of each component.
+--- modes:csv(): one row per mode: mode,re,im then re,im of each component;
+--- the units line gives re in 1/s and im in rad/s (the eigenvalues of a
+--- discrete model are its continuous ones too, s = log(z)/dt: flapdyn.modes);
+--- the components (of a vector of arbitrary scale) have none.
 function Modes.csv(list)
   local h = {"mode", "re", "im"}
   for _, s in ipairs(list.states) do h[#h + 1] = s .. "_re"; h[#h + 1] = s .. "_im" end
@@ -443,7 +446,7 @@ function Modes.csv(list)
     end
     rows[k] = row
   end
-  return output.csv {header = h, rows = rows}
+  return output.csv {header = h, units = {re = "1/s", im = "rad/s"}, rows = rows}
 end
 
 function StateSpace.__tostring(sys)
@@ -653,7 +656,7 @@ flapdyn.paper_gains{k1=, ..., k6=} -> 3x6 Matrix
   The gain matrix of the paper's Eq. 9: rows (dPhi, dTheta, barPhi), columns
   (p, q, r, phi, theta, psi): dPhi = k1 p + k2 phi, dTheta = k5 r + k6 psi,
   barPhi = k3 q + k4 theta.  Gains in rad per (rad/s) or rad per rad.]])
-doc(Modes.csv, "Modes:csv", "modes:csv() -> CSV text: mode,re,im,<state>_re,<state>_im,...")
+doc(Modes.csv, "Modes:csv", "modes:csv() -> CSV text: mode,re,im,<state>_re,<state>_im,...; # units: re=1/s im=rad/s")
 
 doc(M._classify_mode, "flapdyn._classify_mode", [=[
 flapdyn._classify_mode(mode, states) -> name

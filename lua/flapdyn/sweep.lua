@@ -56,6 +56,28 @@ local function gain_direction(sys, fname, name, layout)
   return sys._B * S
 end
 
+-- The unit of a gain: K maps states to inputs (c = K x), so entry (i, j) is
+-- in <input unit>/<state unit> ("rad/(rad/s)", as the scripts write it);
+-- nil when the model does not give both units or the entries of a layout
+-- gain differ in unit (left out of the CSV's units line).
+local function gain_unit(sys, name, layout)
+  local entries = layout and layout[name]
+  if entries == nil then
+    local i, j = ss._gain_entry(sys, name)
+    entries = {{i, j}}
+  end
+  local iu, su, unit = sys.input_units, sys.state_units, nil
+  if not (iu and su) then return nil end
+  for _, e in ipairs(entries) do
+    local a, b = iu[e[1]], su[e[2]]
+    if a == nil or b == nil or a == "" or b == "" then return nil end
+    local u = a .. "/" .. (b:find("[/ ]") and ("(" .. b .. ")") or b)
+    if unit ~= nil and u ~= unit then return nil end
+    unit = u
+  end
+  return unit
+end
+
 -- Grid values from {from, to, n [, "log"]}, {from=, to=, n=, log=}, {values = {...}} or a list.
 local function grid(fname, name, g)
   if type(g) ~= "table" then
@@ -270,9 +292,19 @@ function methods.sweep(sys, spec)
     error(("sweep: stop_on_error is %s, expected a boolean"):format(tostring(spec.stop_on_error)), 2)
   end
   local re, im, ab, info = core._sweep(A0, D, V, threads, spec.general, spec.stop_on_error)
+  -- the units of the CSV's columns: the gains' (parameters have none
+  -- known); eigenvalues in 1/s and rad/s, or z of a discrete model (dt) in 1
+  local units = {}
+  for _, k in ipairs(names) do
+    if gains[k] ~= nil then units[k] = gain_unit(sys, k, spec.layout) end
+  end
+  local ure, uim = "1/s", "rad/s"
+  if sys.dt then ure, uim = "1", "1" end
+  units.abscissa = ure
+  for k = 1, sys.n do units["re" .. k] = ure; units["im" .. k] = uim end
   local res = setmetatable({names = names, values = V, npoints = info.npoints, re = re, im = im,
     abscissa = ab, info = info, states = sys.states, n = sys.n, system = sys, log = LG,
-    failed = info.failed}, Sweep)
+    failed = info.failed, units = units}, Sweep)
   -- failed points are a soft failure: recorded with their parameters, NaN
   -- rows in the result, one warning (stop_on_error = true raises instead)
   if #res.failed > 0 then
@@ -322,7 +354,7 @@ function Sweep.csv(res, file)
     for k = 1, res.n do r[#r + 1] = rr[k]; r[#r + 1] = ii[k] end
     rows[j] = r
   end
-  local text = output.csv {header = h, rows = rows}
+  local text = output.csv {header = h, units = res.units, rows = rows}
   if file ~= nil then atomic_write("csv", file, text) end
   return text
 end
@@ -412,7 +444,7 @@ sys:sweep{gains = {k2 = {from, to, n [, "log"]}, ...} [, params =, K =, layout =
   :point(j), :eigenvalues(j), :csv([file]), :plot{file=}.]=])
 doc(Sweep.point, "Sweep:point", "res:point(j) -> {name = value, ...}: the gains of point j")
 doc(Sweep.eigenvalues, "Sweep:eigenvalues", "res:eigenvalues(j) -> the sorted eigenvalues (complex) of point j")
-doc(Sweep.csv, "Sweep:csv", "res:csv([file]) -> CSV: gains..., abscissa, re1, im1, ..., one row per point")
+doc(Sweep.csv, "Sweep:csv", "res:csv([file]) -> CSV: gains..., abscissa, re1, im1, ..., one row per point; # units: line (gains in input/state units, eigenvalues 1/s, rad/s; 1 for a discrete model)")
 doc(Sweep.plot, "Sweep:plot", [=[
 res:plot{file = "locus.svg"|"locus.png" [, title]} -> file | text
   Root locus: every eigenvalue of every point in the complex plane,

@@ -22,7 +22,7 @@ return function(flapdyn, t)
   end
   local sys = open_loop:feedback {k1 = p.k1, k2 = p.k, k3 = p.k3, k4 = p.k, k5 = p.k5, k6 = p.k}
   local modes = sys:modes()
-  local columns, units = {"mode", "re", "im"}, {"", "1/s", "1/s"}
+  local columns, units = {"mode", "re", "im"}, {"", "1/s", "rad/s"}
   for _, s in ipairs(modes.states) do
     columns[#columns + 1] = s .. "_re"; units[#units + 1] = ""
     columns[#columns + 1] = s .. "_im"; units[#units + 1] = ""

@@ -64,6 +64,56 @@ run "$PY" tests/cli/load_check.py "$OCT" "$TMP" $names
 check_status "load_check (numpy, csv, Octave against json)" 0
 grep FAIL "$OUT" >&2
 p=$(sed -n 's/^load_check: \([0-9]*\) passed.*/\1/p' "$OUT"); PASS=$((PASS + ${p:-0}))
+# the CSVs of objects (Modes:csv, Sweep:csv): numpy.genfromtxt(names=True)
+# takes the header from the first line, the second is the units line, and
+# the eigenvalues equal numpy.linalg.eigvals of the same 2x2 matrices
+cat > "$TMP/objs.lua" <<'LUA'
+local dir = ...
+local sys = flapdyn.ss {A = {{0, 1}, {-4, -0.4}}, B = {{0}, {1}}, states = {"x", "v"},
+  inputs = {"u"}, state_units = {"m", "m/s"}, input_units = {"N"}}
+local f = assert(io.open(dir .. "/modes.csv", "w")); f:write(sys:modes():csv()); f:close()
+sys:sweep {gains = {u_x = {values = {-1, 0, 1.5}}}}:csv(dir .. "/sweep.csv")
+local d = flapdyn.ss {A = {{0.5, 0}, {0, 0.25}}, B = {{1}, {0}}, dt = 0.1}
+d:sweep {gains = {K1_1 = {values = {0, 0.1}}}}:csv(dir .. "/dsweep.csv")
+LUA
+run "$FD" "$TMP/objs.lua" "$TMP"; check_status "Modes:csv, Sweep:csv written" 0
+cat > "$TMP/objs.py" <<'PY'
+import sys, numpy as np
+d = sys.argv[1]
+fails = []
+def load(name, names, units):
+    with open(d + "/" + name) as f:
+        lines = f.read().split("\n")
+    if lines[1] != units:
+        fails.append("%s: units line %r, expected %r" % (name, lines[1], units))
+    a = np.genfromtxt(d + "/" + name, delimiter=",", names=True)
+    if list(a.dtype.names) != names:
+        fails.append("%s: genfromtxt names %r" % (name, a.dtype.names))
+    return np.atleast_1d(a)
+def same(got, want, what):
+    if not np.allclose(np.sort_complex(got), np.sort_complex(want), rtol=0, atol=1e-12):
+        fails.append("%s: %r, numpy %r" % (what, got, want))
+m = load("modes.csv", ["mode", "re", "im", "x_re", "x_im", "v_re", "v_im"],
+         "# units: re=1/s im=rad/s")
+same(m["re"] + 1j * m["im"], np.linalg.eigvals([[0, 1], [-4, -0.4]]), "modes")
+s = load("sweep.csv", ["u_x", "abscissa", "re1", "im1", "re2", "im2"],
+         "# units: u_x=N/m abscissa=1/s re1=1/s im1=rad/s re2=1/s im2=rad/s")
+for r in s:
+    k = r["u_x"]
+    want = np.linalg.eigvals([[0, 1], [-4 + k, -0.4]])
+    same(np.array([r["re1"] + 1j * r["im1"], r["re2"] + 1j * r["im2"]]), want, "sweep k=%g" % k)
+z = load("dsweep.csv", ["K1_1", "abscissa", "re1", "im1", "re2", "im2"],
+         "# units: abscissa=1 re1=1 im1=1 re2=1 im2=1")
+for r in z:
+    want = np.linalg.eigvals(np.diag([0.5, 0.25]) + np.array([[1], [0]]) @ np.array([[r["K1_1"], 0]]))
+    same(np.array([r["re1"] + 1j * r["im1"], r["re2"] + 1j * r["im2"]]), want, "discrete sweep")
+for f in fails:
+    print("FAIL: " + f)
+sys.exit(1 if fails else 0)
+PY
+run "$PY" "$TMP/objs.py" "$TMP"
+check_status "Modes:csv, Sweep:csv load with genfromtxt(names=True), units line, numpy eigvals" 0
+grep FAIL "$OUT" >&2
 # every JSON file written (outputs and manifests) parses with Python's json
 run "$PY" -c '
 import json, sys

@@ -581,12 +581,12 @@ test("sweep: C path equals the dgeev closed loop at every point (second method)"
       T.ok(math.abs(g.re[j][k] - f.re[j][k]) <= 1e-10 * (math.abs(g.re[j][k]) + math.abs(g.im[j][k])) + 1e-12)
     end
   end
-  -- csv: header and one row per point
+  -- csv: header, units line (gains in rad/rad, rad/(m/s)...) and one row per point
   local csv = r:csv()
   local lines = 0
   for _ in csv:gmatch("[^\n]+") do lines = lines + 1 end
-  T.eq(lines, 71)
-  T.ok(csv:match("^k2,k4,k6,abscissa,re1,im1"))
+  T.eq(lines, 72)
+  T.ok(csv:match("^k2,k4,k6,abscissa,re1,im1[^\n]*\n# units: k2=rad/rad k4=rad/rad k6=rad/rad abscissa=1/s re1=1/s im1=rad/s "))
   T.ok(tostring(r):find("Sweep of 70 points", 1, true))
 end)
 

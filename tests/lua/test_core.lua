@@ -155,10 +155,10 @@ test("Table 6: k2 = k4 = k6 = -1", function()
   T.near(m[3].period, 2 * math.pi / 167.172, 1e-5)
   T.near(m[3].zeta, 14.046 / math.sqrt(14.046 ^ 2 + 167.172 ^ 2), 1e-5)
   local csv = m:csv()
-  T.ok(csv:match("^mode,re,im,p_re,p_im,q_re"))
+  T.ok(csv:match("^mode,re,im,p_re,p_im,q_re[^\n]*\n# units: re=1/s im=rad/s\n"))
   local n = 0
   for _ in csv:gmatch("\n") do n = n + 1 end
-  T.eq(n, 7)
+  T.eq(n, 8) -- header, units line, 6 modes
   T.ok(tostring(m):find("-14.05 ± 167.17i", 1, true))
 end)
 
