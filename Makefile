@@ -274,7 +274,7 @@ analyze-cppcheck:
 SAN_FLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # Any report fails the run (exitcode 23 is distinct from a test failure's 1).
 SAN_ASAN_OPTIONS = detect_leaks=1:abort_on_error=0:halt_on_error=1:exitcode=23:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1
-check-sanitize:
+check-sanitize: man
 	$(MAKE) BUILD=build/asan OUT=build/asan/flapdyn CFLAGS="$(SAN_FLAGS)" LDFLAGS="$(SAN_FLAGS)" \
 	  build/asan/flapdyn
 	ASAN_OPTIONS=$(SAN_ASAN_OPTIONS) UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
