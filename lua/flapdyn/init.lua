@@ -31,7 +31,24 @@ flapdyn.rad, flapdyn.deg = base.rad, base.deg
 -- Method tables of the C types
 flapdyn.Matrix, flapdyn.Complex, flapdyn.Progress = base.Matrix, base.Complex, base.Progress
 
--- set before the modules load: the binding reads flapdyn.quiet from here
+-- flapdyn.quiet (set by the user or by -q) lives in this upvalue and is
+-- handed to the core whenever it is assigned (core._set_quiet): the
+-- binding reads no field of this table.
+do
+  local quiet
+  setmetatable(flapdyn, {
+    __index = function(_, k) if k == "quiet" then return quiet end end,
+    __newindex = function(t, k, v)
+      if k == "quiet" then
+        quiet = v
+        core._set_quiet(v)
+      else
+        rawset(t, k, v)
+      end
+    end})
+end
+
+-- set before the modules load, which require "flapdyn"
 package.loaded.flapdyn = flapdyn
 
 -- The modules whose public functions and classes are flapdyn's (their

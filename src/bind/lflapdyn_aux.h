@@ -111,7 +111,7 @@ double lfd_checkfield(lua_State *L, int idx, const char *field);
 
 /* Progress bars (lflapdyn_progress.c).  lfd_progress_init fills p for a loop
    labelled `label` over `total` items: p->fn draws on stderr when stderr is a
-   terminal and flapdyn.quiet is not set, else p->fn is NULL.  Call
+   terminal and quiet is not set (core._set_quiet, from flapdyn.quiet), else p->fn is NULL.  Call
    lfd_progress_done(p) after the loop (clears the bar).  No Lua calls are made
    from p->fn, so it is safe inside engine loops. */
 typedef struct lfd_progress_ctx {

@@ -1,7 +1,8 @@
 /* lflapdyn_progress.c -- a progress bar with a time estimate on stderr.
  *
- * The bar is drawn only when stderr is a terminal and flapdyn.quiet is not
- * set (flapdyn -q, a script's -q), and only for loops longer than 0.5 s;
+ * The bar is drawn only when stderr is a terminal and quiet is not set
+ * (flapdyn.quiet, flapdyn -q, a script's -q: handed down by the library
+ * through core._set_quiet), and only for loops longer than 0.5 s;
  * FLAPDYN_PROGRESS=always draws it anyway (at once on a terminal; in a log a
  * line every 5 s), FLAPDYN_PROGRESS=never never does.  The
  * same drawing serves engine loops (lfd_progress_init/done, via
@@ -101,24 +102,24 @@ static void draw(size_t done, size_t total, void *vctx) {
   fflush(stderr);
 }
 
-/* flapdyn.quiet, from the global or (stock lua5.4) package.loaded.flapdyn */
+/* The quiet flag (flapdyn.quiet, -q), kept in the registry: the library
+   hands it down with core._set_quiet whenever flapdyn.quiet is assigned,
+   so the binding reads no field of the library's table. */
+#define LFD_QUIET_KEY "flapdyn.quiet"
+
 static int is_quiet(lua_State *L) {
-  int quiet = 0;
-  int top = lua_gettop(L);
-  if (lua_getglobal(L, "flapdyn") != LUA_TTABLE) {
-    lua_pop(L, 1);
-    lua_getfield(L, LUA_REGISTRYINDEX, LUA_LOADED_TABLE);
-    if (lua_type(L, -1) == LUA_TTABLE)
-      lua_getfield(L, -1, "flapdyn");
-    else
-      lua_pushnil(L);
-  }
-  if (lua_type(L, -1) == LUA_TTABLE) {
-    lua_getfield(L, -1, "quiet");
-    quiet = lua_toboolean(L, -1);
-  }
-  lua_settop(L, top);
+  lua_getfield(L, LUA_REGISTRYINDEX, LFD_QUIET_KEY);
+  int quiet = lua_toboolean(L, -1);
+  lua_pop(L, 1);
   return quiet;
+}
+
+/* core._set_quiet(b): no progress bars while b is true */
+static int p_set_quiet(lua_State *L) {
+  luaL_checkany(L, 1);
+  lua_pushboolean(L, lua_toboolean(L, 1));
+  lua_setfield(L, LUA_REGISTRYINDEX, LFD_QUIET_KEY);
+  return 0;
 }
 
 static int enabled(lua_State *L) {
@@ -257,7 +258,8 @@ static const luaL_Reg p_meth[] = {
 static const luaL_Reg p_meta[] = {
   {"__gc", p_done}, {"__close", p_done}, {"__tostring", p_tostring}, {NULL, NULL}};
 static const luaL_Reg p_funcs[] = {
-  {"progress", p_new}, {"progress_enabled", p_enabled}, {NULL, NULL}};
+  {"progress", p_new}, {"progress_enabled", p_enabled}, {"_set_quiet", p_set_quiet},
+  {NULL, NULL}};
 
 void lflapdyn_open_progress(lua_State *L) {
   luaL_newmetatable(L, LFD_PROGRESS_MT);

@@ -264,6 +264,8 @@ run "$FD" -q "$SW" --quick --csv
 if [ -s "$ERR" ]; then bad "flapdyn -q still drew: $(cat "$ERR")"; else ok; fi
 run "$FD" -q -e 'print(flapdyn.quiet, flapdyn.progress_enabled())'
 check_out "flapdyn -q sets flapdyn.quiet" "true	false"
+run "$FD" -e 'local a = flapdyn.progress_enabled(); flapdyn.quiet = true; local b = flapdyn.progress_enabled(); flapdyn.quiet = nil; print(a, b, flapdyn.progress_enabled(), flapdyn.quiet, rawget(flapdyn, "quiet"))'
+check_out "flapdyn.quiet = true / nil reaches the binding" "true	false	true	nil	nil"
 unset FLAPDYN_PROGRESS
 cd - >/dev/null || exit 1
 finish test_batch
