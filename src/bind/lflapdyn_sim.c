@@ -472,6 +472,18 @@ static void *rot_for_call(lua_State *L, int idx, lua_CFunction build, const char
   return closed;
 }
 
+/* A new Rot3Model or Rot6Model userdata of size bytes (metatable mt) at
+   index 2, for the table at 1: zeroed, and closed until it is complete. */
+static void *rot_new(lua_State *L, size_t size, const char *mt) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  lua_settop(L, 1);
+  int *closed = lua_newuserdatauv(L, size, 1);
+  memset(closed, 0, size);
+  *closed = 1;
+  luaL_setmetatable(L, mt);
+  return closed;
+}
+
 static int rot_close(lua_State *L) {
   const char *name;
   int *closed = rot_checkany(L, 1, &name);
@@ -491,12 +503,7 @@ static int rot_tostring(lua_State *L) {
 
 /* _rot3_model(table) -> Rot3Model */
 static int l_rot3_model(lua_State *L) {
-  luaL_checktype(L, 1, LUA_TTABLE);
-  lua_settop(L, 1);
-  lfd_rot3 *u = lua_newuserdatauv(L, sizeof *u, 1); /* 2 */
-  memset(u, 0, sizeof *u);
-  u->closed = 1; /* until it is complete */
-  luaL_setmetatable(L, LFD_ROT3_MT);
+  lfd_rot3 *u = rot_new(L, sizeof *u, LFD_ROT3_MT); /* 2 */
   law_ctx lc;
   check_rot3(L, 1, &u->m, &lc); /* pushes the law function, if any */
   if (u->m.law) lua_setiuservalue(L, 2, 1);
@@ -800,12 +807,7 @@ static void check_rot6(lua_State *L, int idx, flapdyn_rot6 *m) {
 
 /* _rot6_model(table) -> Rot6Model */
 static int l_rot6_model(lua_State *L) {
-  luaL_checktype(L, 1, LUA_TTABLE);
-  lua_settop(L, 1);
-  lfd_rot6 *u = lua_newuserdatauv(L, sizeof *u, 1); /* 2 */
-  memset(u, 0, sizeof *u);
-  u->closed = 1; /* until it is complete */
-  luaL_setmetatable(L, LFD_ROT6_MT);
+  lfd_rot6 *u = rot_new(L, sizeof *u, LFD_ROT6_MT); /* 2 */
   check_rot6(L, 1, &u->m); /* pushes the BladeElementModel, if any */
   if (u->m.loads) lua_setiuservalue(L, 2, 1);
   u->closed = 0;
