@@ -128,27 +128,22 @@ function methods.lqr_batch(sys, spec)
   return setmetatable({Ks = K, Ps = P, residual = res, count = (Q:size()), m = sys.m, n = sys.n}, LqrBatch)
 end
 
---- res:K(k) -> the m x n gain of item k
-function LqrBatch.K(res, k)
+-- item k of a batch's packed rows (Ks or Ps) as an r x n matrix
+local function batch_item(res, name, packed, r, k)
   if math.type(k) ~= "integer" or k < 1 or k > res.count then
-    error(("K: k is %s, expected an integer in 1..%d"):format(tostring(k), res.count), 2)
+    error(("%s: k is %s, expected an integer in 1..%d"):format(name, tostring(k), res.count), 3)
   end
-  local M = core.zeros(res.m, res.n)
-  local row = res.Ks:row(k)
-  for i = 1, res.m do for j = 1, res.n do M[i][j] = row[(i - 1) * res.n + j] end end
+  local M = core.zeros(r, res.n)
+  local row = packed:row(k)
+  for i = 1, r do for j = 1, res.n do M[i][j] = row[(i - 1) * res.n + j] end end
   return M
 end
 
+--- res:K(k) -> the m x n gain of item k
+function LqrBatch.K(res, k) return batch_item(res, "K", res.Ks, res.m, k) end
+
 --- res:P(k) -> the n x n Riccati solution of item k
-function LqrBatch.P(res, k)
-  if math.type(k) ~= "integer" or k < 1 or k > res.count then
-    error(("P: k is %s, expected an integer in 1..%d"):format(tostring(k), res.count), 2)
-  end
-  local M = core.zeros(res.n, res.n)
-  local row = res.Ps:row(k)
-  for i = 1, res.n do for j = 1, res.n do M[i][j] = row[(i - 1) * res.n + j] end end
-  return M
-end
+function LqrBatch.P(res, k) return batch_item(res, "P", res.Ps, res.n, k) end
 
 
 doc(StateSpace.lqr_batch, "StateSpace:lqr_batch", [=[
