@@ -42,26 +42,110 @@ local function is_stable(sys)
 end
 M.is_stable = is_stable
 
--- golden-section maximum of f on [a, b] (40 steps: 1e-8 of the bracket)
+-- golden-section maximum of f on [a, b], to 1e-13 of the bracket
 local function golden_max(f, a, b)
   local r = (math.sqrt(5) - 1) / 2
   local c, d = b - r * (b - a), a + r * (b - a)
   local fc, fd = f(c), f(d)
-  for _ = 1, 40 do
+  local fa, fb = f(a), f(b)
+  for _ = 1, 64 do
     if fc >= fd then b, d, fd = d, c, fc; c = b - r * (b - a); fc = f(c)
     else a, c, fc = c, d, fd; d = a + r * (b - a); fd = f(d) end
   end
-  if fc >= fd then return c, fc end
-  return d, fd
+  local t, v = c, fc
+  if fd > v then t, v = d, fd end
+  if fa > v then t, v = a, fa end -- a maximum at an end of the bracket
+  if fb > v then t, v = b, fb end
+  return t, v
 end
 
--- root of g (g(a) < 0 <= g(b)) by bisection to 1e-12 of the bracket
+-- root of g (g(a) < 0 <= g(b)) by bisection to the last bit of the bracket
 local function bisect(g, a, b)
-  for _ = 1, 45 do
+  for _ = 1, 200 do
     local c = 0.5 * (a + b)
+    if c <= a or c >= b then break end
     if g(c) >= 0 then b = c else a = c end
   end
   return b
+end
+
+-- the bracketing grid of a continuous stable system on [0, T]: n uniform
+-- points, and for each pole lambda = -sigma + i omega a step of at most
+-- 0.25 / |lambda| (an oscillation: 0.25 rad per sample) for as long as the
+-- mode lives (sigma t < 40, e^-40 of its start); piecewise uniform (one
+-- step per segment, so _lsim computes few exponentials).  Returns the grid
+-- and whether MAXGRID capped it (then fast oscillations are not resolved).
+local MAXGRID = 100000
+local function step_grid(vals, T, npts)
+  local segs = {} -- {t_end, h}
+  for k = 1, #vals do
+    local v = vals[k]
+    local mag, sig = v:abs(), -v.re
+    if mag > 0 and sig > 0 then segs[#segs + 1] = {math.min(T, 40 / sig), 0.25 / mag} end
+  end
+  local hu = T / (npts - 1)
+  table.sort(segs, function(a, b) return a[1] < b[1] end)
+  -- h(t) = min(hu, min of h over segments alive at t): nondecreasing in t
+  local count, prev = 0, 0
+  local pieces = {}
+  for k = 1, #segs + 1 do
+    local te = segs[k] and segs[k][1] or T
+    local h = hu
+    for q = k, #segs do h = math.min(h, segs[q][2]) end
+    if te > prev then
+      pieces[#pieces + 1] = {prev, te, h}
+      count = count + math.ceil((te - prev) / h)
+      prev = te
+    end
+  end
+  local scale, capped = 1, false
+  if count > MAXGRID then scale, capped = count / MAXGRID, true end
+  -- steps are powers of 2 and each piece ends on a multiple of the next
+  -- piece's step: every difference t[k] - t[k-1] of a piece is exact, so
+  -- _lsim computes one exponential per piece (not one per sample)
+  local function pow2(h) local mnt, ex = math.frexp(h); local _ = mnt; return 2.0 ^ (ex - 1) end
+  local ts, t = {0}, 0
+  for q, pc in ipairs(pieces) do
+    local h = pow2(pc[3] * scale)
+    local nx = pieces[q + 1]
+    local te = pc[2]
+    if nx then
+      local hn = pow2(nx[3] * scale)
+      te = math.ceil(te / hn) * hn
+      if te > T then te = T end
+    end
+    while t + h <= te do t = t + h; ts[#ts + 1] = t end
+    if not nx and t < T then ts[#ts + 1] = T; t = T end
+    if t >= T then break end
+  end
+  return ts, capped
+end
+
+-- the largest maximum of g over the samples k0..nt, refined on the exact
+-- response: every sampled local maximum within `margin` of the largest
+-- sample is refined by golden section between its neighbours (a peak
+-- between samples can exceed a neighbouring sample's value)
+local function refined_max(g, ts, gs, k0, margin)
+  local nt = #ts
+  local best = -math.huge
+  for k = k0, nt do best = math.max(best, gs[k]) end
+  local bt, bv = ts[k0], gs[k0]
+  local cands = {}
+  for k = k0, nt do
+    local isloc = (k == k0 or gs[k] >= gs[k - 1]) and (k == nt or gs[k] >= gs[k + 1])
+    if isloc and gs[k] >= best - margin then cands[#cands + 1] = k end
+  end
+  -- the 32 highest (a flat tail's rounding makes every other sample a local
+  -- maximum: those tie within rounding and are not refined one by one)
+  table.sort(cands, function(a, b) return gs[a] > gs[b] end)
+  for q = 1, math.min(#cands, 32) do
+    local k = cands[q]
+    local t, v
+    if k == k0 and k == nt then t, v = ts[k], gs[k]
+    else t, v = golden_max(g, ts[math.max(k - 1, k0)], ts[math.min(k + 1, nt)]) end
+    if v > bv then bt, bv = t, v end
+  end
+  return bt, bv
 end
 
 local STEPINFO_OPTS = set {"T", "n", "settling", "rise"}
@@ -70,6 +154,8 @@ local StepInfo = {}
 StepInfo.__index = StepInfo
 StepInfo.__name = "flapdyn.StepInfo"
 flapdyn.StepInfo = StepInfo
+
+local warn = require("flapdyn.base").warn
 
 --- sys:stepinfo([{T =, n = 2001, settling = 0.02, rise = {0.1, 0.9}}]) -> StepInfo
 function StateSpace.stepinfo(sys, opts)
@@ -93,15 +179,23 @@ function StateSpace.stepinfo(sys, opts)
   if T ~= nil and not (isnum(T) and T > 0) then
     error(("stepinfo: T is %s, expected a horizon > 0 (s)"):format(show(T)), 2)
   end
+  local userT = T ~= nil
   local A, B, C, D, dt = sys._A, sys._B, sys._C, sys._D, sys.dt
   local stable = is_stable(sys)
+  if not stable then
+    warn(("stepinfo: the system is not stable (a pole %s): its figures are nan (peak inf)")
+      :format(dt and "on or outside the unit circle" or "with Re >= 0"))
+  end
   local G -- p x m steady state
   if stable then
     local ok, X = pcall(core._dcstate, A, B, dt ~= nil)
     if not ok then error("stepinfo: " .. tostring(X):gsub("^[^\n]-:%d+: ", ""), 2) end
     G = C * X + D
   end
-  -- the sampled response (all inputs): Y[j] = nt x p
+  local vals = flapdyn.eig(A, true)
+  local capped = false
+  -- the sampled response (all inputs): Y[j] = nt x p; continuous: the
+  -- bracketing grid (step_grid), values refined on the exact y(t) below
   local function sampled(Tend)
     local ts, Ys = {}, {}
     if dt then
@@ -113,35 +207,71 @@ function StateSpace.stepinfo(sys, opts)
         Ys[j] = core._dlsim(A, B, nil, nt, U) * C:t() + U * D:t()
       end
     else
-      for k = 1, npts do ts[k] = Tend * (k - 1) / (npts - 1) end
+      if stable then ts, capped = step_grid(vals, Tend, npts)
+      else for k = 1, npts do ts[k] = Tend * (k - 1) / (npts - 1) end end
+      local nt = #ts
       for j = 1, sys.m do
-        local U = matrix(npts, sys.m, 0)
-        for k = 1, npts do U[k][j] = 1 end
+        local U = matrix(nt, sys.m, 0)
+        for k = 1, nt do U[k][j] = 1 end
         Ys[j] = core._lsim(A, B, nil, ts, U, false) * C:t() + U * D:t()
       end
     end
     return ts, Ys
   end
+  local Tmax = math.huge
   if T == nil then
     if dt then
       local r = 0
-      local vals = flapdyn.eig(A, true)
       for k = 1, #vals do r = math.max(r, vals[k]:abs()) end
       local steps = r > 0 and r < 1 and math.log(1e-6) / math.log(r) or 100
       T = math.min(math.max(steps, 50), 1e6) * dt
     else
+      -- from the slowest mode: (ln(1/settling) + 10) / min sigma, at least
+      -- twice the horizon, at most 1e6 / max |lambda|
+      local smin, rho = math.huge, 0
+      for k = 1, #vals do
+        smin = math.min(smin, -vals[k].re); rho = math.max(rho, vals[k]:abs())
+      end
       T = 2 * core._horizon(A)
+      if stable and smin > 0 then
+        Tmax = 1e6 / rho
+        T = math.min(math.max(T, (math.log(1 / thr) + 10) / smin), Tmax)
+      end
     end
   end
-  local ts, Ys = sampled(T)
   -- the exact response at time t (continuous): y(t) = C int_0^t e^{As} ds B + D
   local function yat(t)
     if t <= 0 then return D end
     local _, Bd = core._c2d(A, B, nil, nil, t, "zoh", 0)
     return C * Bd + D
   end
+  -- settled within T: every pair's last sample inside a quarter of its band
+  local function settled(ts, Ys)
+    local nt = #ts
+    for i = 1, sys.p do
+      for j = 1, sys.m do
+        local yss, y0 = G[i][j], D[i][j]
+        if math.abs(Ys[j][nt][i] - yss) > 0.25 * thr * math.abs(yss - y0) then return false end
+      end
+    end
+    return true
+  end
+  local ts, Ys = sampled(T)
+  if stable and not dt and not userT then
+    -- the default horizon did not settle (a large residue of a slow mode): longer
+    for _ = 1, 3 do
+      if settled(ts, Ys) or T >= Tmax then break end
+      T = math.min(4 * T, Tmax)
+      ts, Ys = sampled(T)
+    end
+  end
+  if capped then
+    warn(("stepinfo: %d samples do not resolve the oscillations over T = %g s (lightly damped "
+      .. "or stiff system): crossings between samples may be missed; pass a shorter T"):format(MAXGRID, T))
+  end
   local info = setmetatable({outputs = sys.outputs, inputs = sys.inputs, stable = stable,
     settling = thr, rise = {rise[1], rise[2]}, T = T}, StepInfo)
+  local unsettled = {}
   for i = 1, sys.p do
     info[i] = {}
     info[sys.outputs[i]] = info[i]
@@ -152,19 +282,25 @@ function StateSpace.stepinfo(sys, opts)
       for k = 1, nt do y[k] = Y[k][i] end
       local f = function(t) return yat(t)[i][j] end
       local r = {stable = stable}
-      -- peak: max |y| (refined between samples)
-      local kp, vp = 1, -1
-      for k = 1, nt do if math.abs(y[k]) > vp then kp, vp = k, math.abs(y[k]) end end
-      local function refine_max(g, k, v)
-        if dt or k == 1 or k == nt then return ts[k], v end
-        return golden_max(g, ts[k - 1], ts[k + 1])
+      -- the largest of g over the samples from k0 (discrete: the samples);
+      -- continuous: refined on the exact response
+      local function gmax(g, k0)
+        k0 = k0 or 1
+        local gs, lo, hi = {}, math.huge, -math.huge
+        for k = k0, nt do gs[k] = g(y[k]); lo = math.min(lo, gs[k]); hi = math.max(hi, gs[k]) end
+        if dt then
+          local kb = k0
+          for k = k0, nt do if gs[k] > gs[kb] then kb = k end end
+          return ts[kb], gs[kb]
+        end
+        return refined_max(function(t) return g(f(t)) end, ts, gs, k0, 0.05 * (hi - lo))
       end
-      r.peak_time, r.peak = refine_max(function(t) return math.abs(f(t)) end, kp, vp)
       if not stable then
         r.rise_time, r.settling_time, r.settling_min, r.settling_max = nan, nan, nan, nan
         r.overshoot, r.undershoot, r.steady_state = nan, nan, nan
         r.peak, r.peak_time = math.huge, math.huge
       else
+        r.peak_time, r.peak = gmax(math.abs)
         local yss, y0 = G[i][j], D[i][j]
         local delta = yss - y0
         r.steady_state = yss
@@ -174,48 +310,86 @@ function StateSpace.stepinfo(sys, opts)
         else
           local s = delta > 0 and 1 or -1
           local e = function(v) return s * (v - y0) / math.abs(delta) end
-          -- first time e reaches lvl (linear interpolation for discrete)
+          local es = {}
+          for k = 1, nt do es[k] = e(y[k]) end
+          local ef = function(t) return e(f(t)) end
+          -- first time e reaches lvl: the first sample at or above lvl, or
+          -- an earlier sampled local maximum within 5 % of lvl whose refined
+          -- maximum reaches it (discrete: linear interpolation)
           local function reach(lvl)
-            for k = 1, nt do
-              if e(y[k]) >= lvl then
-                if k == 1 then return ts[1] end
+            if es[1] >= lvl then return ts[1] end
+            local tries = 0
+            for k = 2, nt do
+              if es[k] >= lvl then
                 if dt then
-                  local a, b = e(y[k - 1]), e(y[k])
+                  local a, b = es[k - 1], es[k]
                   return ts[k - 1] + (lvl - a) / (b - a) * (ts[k] - ts[k - 1])
                 end
-                return bisect(function(t) return e(f(t)) - lvl end, ts[k - 1], ts[k])
+                return bisect(function(t) return ef(t) - lvl end, ts[k - 1], ts[k])
+              end
+              if not dt and k < nt and tries < 20 and es[k] >= es[k - 1] and es[k] >= es[k + 1] and es[k] >= lvl - 0.05 then
+                tries = tries + 1
+                local tp, vp = golden_max(ef, ts[k - 1], ts[k + 1])
+                if vp >= lvl then return bisect(function(t) return ef(t) - lvl end, ts[k - 1], tp) end
               end
             end
             return nan
           end
           local t_lo, t_hi = reach(rise[1]), reach(rise[2])
           r.rise_time = t_hi - t_lo
-          -- settling: the last time |y - yss| > thr |delta|
+          -- settling: the last time |y - yss| > thr |delta|: after the last
+          -- sample outside the band, a sampled local maximum of |y - yss|
+          -- within 5 % of the band may still leave it between samples
           local band = thr * math.abs(delta)
+          local d = function(v) return math.abs(v - yss) - band end
+          local ds = {}
+          for k = 1, nt do ds[k] = d(y[k]) end
           local last = nil
           for k = nt, 1, -1 do
-            if math.abs(y[k] - yss) > band then last = k; break end
+            if ds[k] > 0 then last = k; break end
+          end
+          local texit = last and ts[last]
+          if not dt then
+            local dfun = function(t) return d(f(t)) end
+            local tries = 0
+            for k = nt - 1, (last or 1) + 1, -1 do
+              if tries < 20 and ds[k] >= ds[k - 1] and ds[k] >= ds[k + 1] and ds[k] >= -0.05 * band then
+                tries = tries + 1
+                local tp, vp = golden_max(dfun, ts[k - 1], ts[k + 1])
+                if vp > 0 then last, texit = k, tp; break end
+              end
+            end
+            if last and last < nt then
+              local tb = ts[last + 1]
+              if texit > ts[last] then tb = ts[last + 1] end
+              r.settling_time = bisect(function(t) return -dfun(t) end, texit, tb)
+            end
           end
           if last == nil then r.settling_time = 0
-          elseif last == nt then r.settling_time = nan -- not settled within T
+          elseif last == nt then
+            r.settling_time = nan -- not settled within T
+            unsettled[#unsettled + 1] = sys.outputs[i] .. " <- " .. sys.inputs[j]
           elseif dt then r.settling_time = ts[last + 1]
+          end
+          if t_hi == t_hi then
+            local khi = nt + 1
+            for k = 1, nt do if ts[k] >= t_hi then khi = k; break end end
+            if khi <= nt then
+              local tmx, vmx = gmax(function(v) return v end, khi)
+              local tmn, vmn = gmax(function(v) return -v end, khi)
+              local yhi = dt and -math.huge or f(t_hi)
+              r.settling_max = math.max(vmx, yhi)
+              r.settling_min = math.min(-vmn, dt and math.huge or yhi)
+              local _ = tmx, tmn
+            else
+              r.settling_min, r.settling_max = nan, nan
+            end
           else
-            r.settling_time = bisect(function(t) return band - math.abs(f(t) - yss) end, ts[last], ts[last + 1])
+            r.settling_min, r.settling_max = nan, nan
           end
-          local lo, hi = math.huge, -math.huge
-          for k = 1, nt do
-            if ts[k] >= t_hi then lo, hi = math.min(lo, y[k]), math.max(hi, y[k]) end
-          end
-          r.settling_min, r.settling_max = lo, hi
           -- overshoot beyond yss and undershoot below y0, in % of |delta|
-          local ko, vo, ku, vu = 1, -math.huge, 1, -math.huge
-          for k = 1, nt do
-            local a, b = s * (y[k] - yss), -s * (y[k] - y0)
-            if a > vo then ko, vo = k, a end
-            if b > vu then ku, vu = k, b end
-          end
-          local _, os = refine_max(function(t) return s * (f(t) - yss) end, ko, vo)
-          local _, us = refine_max(function(t) return -s * (f(t) - y0) end, ku, vu)
+          local _, os = gmax(function(v) return s * (v - yss) end)
+          local _, us = gmax(function(v) return -s * (v - y0) end)
           r.overshoot = 100 * math.max(0, os) / math.abs(delta)
           r.undershoot = 100 * math.max(0, us) / math.abs(delta)
         end
@@ -223,6 +397,10 @@ function StateSpace.stepinfo(sys, opts)
       info[i][j] = r
       info[i][sys.inputs[j]] = r
     end
+  end
+  if #unsettled > 0 then
+    warn(("stepinfo: %s not settled within T = %g s (settling_time nan)%s"):format(
+      table.concat(unsettled, ", "), T, userT and "; pass a longer T" or ""))
   end
   if sys.p == 1 and sys.m == 1 then
     for k, v in pairs(info[1][1]) do if info[k] == nil then info[k] = v end end
@@ -343,10 +521,23 @@ sys:stepinfo([{T =, n = 2001, settling = 0.02, rise = {0.1, 0.9}}]) -> StepInfo
   undershoot    100 max(0, max -s (y - y0)) / |yss - y0|
   peak, peak_time   max |y| and when
   steady_state  yss.
-  Times are found between the samples of the exact response (expm) by
-  bisection and golden-section search on the exact y(t), to ~1e-10 s;
-  discrete systems use their samples (crossings interpolated linearly).
-  T defaults to twice sys:horizon().  Unstable systems: nan (peak inf);
+  Accuracy: the figures are those of the exact response y(t) = C int_0^t
+  e^{As} ds B + D (expm at t), not of samples.  A grid only brackets: n
+  points on [0, T] plus, per pole lambda, a step of 0.25/|lambda| while the
+  mode lives (Re lambda t > -40), so every oscillation and fast transient
+  is resolved (at most 1e5 points, else a warning).  Crossings (rise
+  thresholds, the last exit from the settling band) are refined by
+  bisection to the last bit, maxima (peak, overshoot, undershoot,
+  settling_min/max) by golden section around the 32 highest sampled local maxima
+  within 5 % of the largest: times to ~1e-12 relative (peak_time, at a
+  flat maximum: ~1e-8 relative, sqrt(eps)), values to ~1e-12 of max |y|
+  (times the conditioning of expm(A T) for stiff systems).  Discrete
+  systems use their samples (crossings interpolated linearly).
+  T defaults to max(2 sys:horizon(), (ln(1/settling) + 10)/min sigma)
+  (sigma = -Re lambda, the slowest mode), at most 1e6/max |lambda|; if a
+  pair has not settled there, T is multiplied by 4 (up to 3 times).  Not
+  settled within T: settling_time nan and a warning.  Unstable or marginal
+  systems: nan (peak inf) and a warning;
   a zero DC change (yss = y0): nan.]=])
 doc(StepInfo.__tostring, "StepInfo", "StepInfo: sys:stepinfo()'s result; prints one row per output/input pair")
 doc(StateSpace.damp, "StateSpace:damp", [=[

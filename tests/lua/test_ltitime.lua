@@ -54,6 +54,77 @@ test("stepinfo: first order a/(s+a): rise ln 9 / a, settling ln 50 / a", functio
   T.rel(i.rise_time, (math.log(1 / 0.05) - math.log(1 / 0.95)) / 2, 1e-9, "5-95 % rise")
 end)
 
+-- the first time t >= t0 (scanning by h, then bisection) where g(t) >= 0,
+-- on a closed form: the test's own root finder, independent of flapdyn
+local function first_root(g, t0, h, tend)
+  local a = t0
+  while a < tend do
+    local b = a + h
+    if g(b) >= 0 then
+      for _ = 1, 200 do local c = 0.5 * (a + b); if g(c) >= 0 then b = c else a = c end end
+      return b
+    end
+    a = b
+  end
+  return nil
+end
+
+test("stepinfo: exact figures between samples (lightly damped, stiff)", function()
+  -- first order 1/(tau s + 1): rise tau ln 9, settling tau ln 50, no overshoot
+  local tau = 0.37
+  local i = fd.ss {A = {{-1 / tau}}, B = {{1 / tau}}, C = {{1}}}:stepinfo {n = 10}
+  T.rel(i.rise_time, tau * math.log(9), 1e-11, "first order rise")
+  T.rel(i.settling_time, tau * math.log(50), 1e-11, "first order settling")
+  T.eq(i.overshoot, 0)
+  -- second order, zeta = 0.05 and 0.5: y(t) = 1 - e^{-zeta wn t} (cos wd t
+  -- + zeta / sqrt(1 - zeta^2) sin wd t); settling and rise by a dense scan
+  -- of the closed form from the envelope bound down (the last exit: the
+  -- first time, scanning back from where the envelope is below the band)
+  for _, z in ipairs {0.05, 0.5} do
+    local wn = 7
+    local wd = wn * math.sqrt(1 - z * z)
+    local yc = function(t) return 1 - math.exp(-z * wn * t) * (math.cos(wd * t) + z / math.sqrt(1 - z * z) * math.sin(wd * t)) end
+    local sys = fd.ss {A = {{0, 1}, {-wn * wn, -2 * z * wn}}, B = {{0}, {wn * wn}}, C = {{1, 0}}}
+    local info = sys:stepinfo()
+    local tag = ("zeta %g: "):format(z)
+    T.rel(info.peak_time, math.pi / wd, 1e-7, tag .. "peak time")
+    T.rel(info.overshoot, 100 * math.exp(-z * math.pi / math.sqrt(1 - z * z)), 1e-10, tag .. "overshoot")
+    local h = (2 * math.pi / wd) / 4000
+    local tenv = math.log(1 / (0.02 * math.sqrt(1 - z * z))) / (z * wn) -- e^{-zeta wn t}/sqrt(1-z^2) = 0.02
+    local ts = -first_root(function(t) return math.abs(yc(-t) - 1) - 0.02 end, -tenv, h, 0)
+    T.rel(info.settling_time, ts, 1e-10, tag .. "settling (dense closed form)")
+    local t10 = first_root(function(t) return yc(t) - 0.1 end, 0, h, tenv)
+    local t90 = first_root(function(t) return yc(t) - 0.9 end, 0, h, tenv)
+    T.rel(info.rise_time, t90 - t10, 1e-10, tag .. "rise")
+    -- the same figures when the user's grid is coarse (n = 10)
+    local c = sys:stepinfo {n = 10}
+    T.rel(c.settling_time, ts, 1e-10, tag .. "settling, n = 10")
+    T.rel(c.overshoot, info.overshoot, 1e-10, tag .. "overshoot, n = 10")
+  end
+  -- stiff, poles -1 and -1e4: y = 2 (1 - e^-t) - (1 - e^{-1e4 t}) dips to
+  -- about -1 within 1 ms (between the samples of a uniform grid over T):
+  -- undershoot -100 min y, min where 1e4 e^{-1e4 t} = 2 e^-t (Newton in
+  -- the test); rise ln 9 (10 % at ln(2/0.9), 90 % at ln 20), settling ln 100
+  local st = fd.ss {A = {{-1, 0}, {0, -1e4}}, B = {{1}, {1e4}}, C = {{2, -1}}}
+  local si = st:stepinfo()
+  local t = 1e-3
+  for _ = 1, 50 do
+    local g = 1e4 * math.exp(-1e4 * t) - 2 * math.exp(-t)
+    local dg = -1e8 * math.exp(-1e4 * t) + 2 * math.exp(-t)
+    t = t - g / dg
+  end
+  local ymin = 2 * (1 - math.exp(-t)) - (1 - math.exp(-1e4 * t))
+  T.rel(si.undershoot, -100 * ymin, 1e-10, "stiff undershoot")
+  T.rel(si.rise_time, math.log(9), 1e-9, "stiff rise")
+  T.rel(si.settling_time, math.log(100), 1e-9, "stiff settling")
+  T.rel(si.steady_state, 1, 1e-12, "stiff steady state")
+  -- a horizon too short to settle: nan (and a warning); default T settles
+  local sh = fd.ss {A = {{-1}}, B = {{1}}, C = {{1}}}:stepinfo {T = 2}
+  T.ok(sh.settling_time ~= sh.settling_time, "T = 2 < ln 50: not settled, nan")
+  local sl = fd.ss {A = {{-1e-3, 0}, {0, -1}}, B = {{1}, {1}}, C = {{1e-3 * 1e3, 1}}}:stepinfo()
+  T.ok(sl.settling_time == sl.settling_time and sl.T > 3.9e3, "default T from the slowest mode")
+end)
+
 test("stepinfo: undershoot of a non-minimum-phase zero, per output/input, errors", function()
   -- G(s) = (1 - s)/(s + 1)^2: y = 1 - e^-t - 2 t e^-t... min at t = 0.5:
   -- y(t) = 1 - (1 + 2t... closed form y(t) = 1 - e^-t (1 + 2 t) + ... ; use the

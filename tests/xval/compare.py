@@ -888,11 +888,11 @@ def chk_margin(case, fd, ref, c, refname):
 def chk_stepinfo(case, fd, ref, c, refname):
     """stepinfo of the pair (1, 1) of a stable case against the
     definitions evaluated by scipy on the exact response (ref_scipy
-    step_ref, on flapdyn's horizon T and sample grid): times to 1e-7 T
-    (peak time plus 10 sqrt(2 eps |y| / |y''|)), values to 1e-7 of max |y|
-    (settling_min/max, over the samples: plus twice the responses' error
-    bound dy); a peak or settling time that may jump between extrema within
-    2 dy of each other (or of the band) is not compared."""
+    step_ref, on flapdyn's horizon T, bracketed on a grid of its own that
+    resolves every mode): times to 1e-7 T (peak time plus 10 sqrt(2 eps |y|
+    / |y''|)), values to 1e-7 of max |y| (settling_min/max plus twice the
+    values' error bound dy); a peak or settling time that may jump between
+    extrema within 2 dy of each other (or of the band) is not compared."""
     if fd_error(fd) or ref.get("dc") is None:
         # a stable case whose A is too ill conditioned for its steady state
         # (freq's dcgain criterion): flapdyn may refuse
@@ -902,21 +902,20 @@ def chk_stepinfo(case, fd, ref, c, refname):
             c.bad("stepinfo raised: %s" % fd["error"][:150])
         return
     A, B = mat(case["A"]), mat(case["B"])
-    # flapdyn brackets on its 2001 samples: an oscillation of more than
-    # pi/4 rad per sample is not resolved (the figures then depend on
-    # aliased samples: not well posed for the method; see its man page)
-    if float(fd["T"]) / 2000 * float(np.max(np.abs(np.linalg.eigvals(A).imag))) > math.pi / 4:
-        c.illposed = True
-        return
     try:
         r = R.step_ref(A, B, case["tasks"]["freq"], float(fd["T"]))
     except Exception as e:
         c.illposed = True
         return
+    if r["unresolved"]:
+        # the reference's grid would exceed 2e5 points (very lightly damped
+        # fast modes over a long T): no reference
+        c.illposed = True
+        return
     T, sc = float(fd["T"]), r["scale"]
     if not r["dy"] < 1e-3 * sc:
-        # the responses' error bound exceeds 0.1 % of the response (stiff,
-        # kappa_exp(A T) large): the sampled figures are not determined
+        # the exact response's error bound exceeds 0.1 % of it (kappa_exp(A T)
+        # large): the figures are not determined
         c.illposed = True
         return
     if r["flat"]:

@@ -582,89 +582,155 @@ def freqsig_ref(A, B, t):
 def step_ref(A, B, t, T):
     """stepinfo of the pair (1, 1) from the exact step response y(t) = c
     int_0^t e^{As} ds b + d (expm of [A b; 0 0] t), by the definitions of
-    flapdyn's man page: its grid (2001 points on [0, T], flapdyn's T) brackets
-    the crossings and extrema (settling_min/max: over the samples), crossings
-    by brentq and extrema by bounded minimisation on the exact y."""
+    flapdyn's man page on [0, T] (flapdyn's T), on a grid of its own: 4001
+    points and, per pole, a step of 0.1 / |lambda| while sigma t < 45
+    (propagated by one step's exponential per segment; the grid only
+    brackets).  Every sampled local extremum within 10 % of the range of the
+    largest is refined by bounded minimisation on the exact y, crossings by
+    brentq; r["unresolved"] when the grid would exceed 2e5 points."""
     from scipy.optimize import brentq, minimize_scalar
     C, D = np.array(t["C"], float)[:1], np.array(t["D"], float)[:1, :1]
     b = B[:, :1]
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n], M[:n, n:] = A, b
+    c, d0 = C[0], float(D[0, 0])
 
     def y(tt):
+        if tt <= 0:
+            return d0
         E = sl.expm(M * tt)
-        return float(C @ E[:n, n:] + D)
+        return float(c @ E[:n, n] + d0)
     yss = float(D - C @ np.linalg.solve(A, b))
-    y0 = float(D[0, 0])
-    ts = np.linspace(0, T, 2001)
-    # y on the grid by powers of one step's exponential (the grid only
-    # brackets the crossings and extrema; values come from expm at t)
-    E = sl.expm(M[None] * ts[:, None, None])          # batched: every sample exactly
-    ys = (C[None] @ E[:, :n, n:])[:, 0, 0] + D[0, 0]
-    ys[0] = y0
-    # the error level of flapdyn's samples (the responses' bound, README):
-    # extrema within it of each other cannot be told apart
+    y0 = d0
+    # the grid: breakpoints where a mode dies, step the smallest alive
+    ev = np.linalg.eigvals(A)
+    life = [(min(T, 45 / -l.real), 0.1 / abs(l)) for l in ev if l.real < 0 and abs(l) > 0]
+    life.sort()
+    hu = T / 4000
+    pieces, prev = [], 0.0
+    for k in range(len(life) + 1):
+        te = life[k][0] if k < len(life) else T
+        h = min([hu] + [q[1] for q in life[k:]])
+        if te > prev:
+            pieces.append((prev, te, h))
+            prev = te
+    count = sum(math.ceil((b_ - a_) / h) for a_, b_, h in pieces)
+    r = {"steady_state": yss, "T": T, "unresolved": count > 200000, "npts": count}
+    if r["unresolved"]:
+        return r
+    ts, ys = [0.0], [y0]
+    for a_, b_, h in pieces:
+        m = max(1, math.ceil((b_ - a_) / h))
+        h = (b_ - a_) / m
+        E = sl.expm(M * h)
+        Ea, Eb = E[:n, :n], E[:n, n]
+        E0 = sl.expm(M * a_)
+        x = E0[:n, n].copy()
+        for q in range(1, m + 1):
+            x = Ea @ x + Eb
+            ts.append(a_ + q * h)
+            ys.append(float(c @ x + d0))
+    ts, ys = np.array(ts), np.array(ys)
     try:
         kx = expm_cond(M * T)
     except Exception:
         kx = 1e300
-    dy = 1e2 * (n + 1) * EPS * len(ts) * max(1.0, kx) * float(np.max(np.abs(ys)))
+    # the error level of values from expm at t: extrema within it of each
+    # other (or of the band) cannot be told apart
+    dy = 1e2 * (n + 1) * EPS * max(1.0, kx) * float(np.max(np.abs(ys)))
     delta = yss - y0
     sg = 1.0 if delta > 0 else -1.0
     e = lambda v: sg * (v - y0) / abs(delta)
-    r = {"steady_state": yss, "T": T}
+    nt = len(ts)
+
+    def refmax(g, k, k0=0):
+        lo, hi = ts[max(k - 1, k0)], ts[min(k + 1, nt - 1)]
+        o = minimize_scalar(lambda tt: -g(tt), bounds=(lo, hi), method="bounded",
+                            options={"xatol": 1e-13 * max(hi, 1e-300)})
+        cands = [(float(o.x), -float(o.fun)), (lo, g(lo)), (hi, g(hi))]
+        return max(cands, key=lambda p: p[1])
+
+    def locmax(gs, k0=0):
+        """sampled local maxima of gs from k0 within 10 % of the range"""
+        g = gs[k0:]
+        if len(g) == 0:
+            return []
+        top, rng = float(np.max(g)), float(np.max(g) - np.min(g))
+        out = []
+        for k in range(k0, nt):
+            if (k == k0 or gs[k] >= gs[k - 1]) and (k == nt - 1 or gs[k] >= gs[k + 1]) and gs[k] >= top - 0.1 * rng:
+                out.append(k)
+        return out
+
+    def gmax(g, k0=0):
+        gs = np.array([g(v) for v in ys])
+        best = (ts[k0], gs[k0])
+        allv = []
+        for k in locmax(gs, k0):
+            p = refmax(lambda tt: g(y(tt)), k, k0)
+            allv.append(p)
+            if p[1] > best[1]:
+                best = p
+        return best, allv
+    es = np.array([e(v) for v in ys])
 
     def reach(lvl):
-        for k in range(len(ts)):
-            if e(ys[k]) >= lvl:
-                if k == 0:
-                    return 0.0
-                return brentq(lambda tt: e(y(tt)) - lvl, ts[k - 1], ts[k], xtol=1e-14 * T)
+        if es[0] >= lvl:
+            return 0.0
+        for k in range(1, nt):
+            if es[k] >= lvl:
+                return brentq(lambda tt: e(y(tt)) - lvl, ts[k - 1], ts[k], xtol=1e-15 * ts[k])
+            if k < nt - 1 and es[k] >= es[k - 1] and es[k] >= es[k + 1] and es[k] >= lvl - 0.1:
+                tp, vp = refmax(lambda tt: e(y(tt)), k)
+                if vp >= lvl:
+                    return brentq(lambda tt: e(y(tt)) - lvl, ts[k - 1], tp, xtol=1e-15 * tp)
         return float("nan")
     tlo, thi = reach(0.1), reach(0.9)
     r["rise_time"] = thi - tlo
     band = 0.02 * abs(delta)
-    out = np.nonzero(np.abs(ys - yss) > band)[0]
-    if len(out) == 0:
+    dd = np.abs(ys - yss) - band
+    out = np.nonzero(dd > 0)[0]
+    last = int(out[-1]) if len(out) else None
+    texit = ts[last] if last is not None else None
+    near = []   # refined local maxima of |y - yss| - band after the last sample out
+    for k in range(nt - 2, (last if last is not None else 0), -1):
+        if dd[k] >= dd[k - 1] and dd[k] >= dd[k + 1] and dd[k] >= -0.1 * band:
+            tp, vp = refmax(lambda tt: abs(y(tt) - yss) - band, k)
+            near.append(vp)
+            if vp > 0:
+                last, texit = k, tp
+                break
+    if last is None:
         r["settling_time"] = 0.0
-    elif out[-1] == len(ts) - 1:
+    elif last == nt - 1:
         r["settling_time"] = float("nan")
     else:
-        k = out[-1]
-        r["settling_time"] = brentq(lambda tt: band - abs(y(tt) - yss), ts[k], ts[k + 1], xtol=1e-14 * T)
-
-    def refmax(g, k):
-        if k == 0 or k == len(ts) - 1:
-            return ts[k], g(ts[k])
-        o = minimize_scalar(lambda tt: -g(tt), bounds=(ts[k - 1], ts[k + 1]), method="bounded",
-                            options={"xatol": 1e-12 * T})
-        return float(o.x), -float(o.fun)
-    kp = int(np.argmax(np.abs(ys)))
-    r["peak_time"], r["peak"] = refmax(lambda tt: abs(y(tt)), kp)
-    # an extremum's time is determined to sqrt(2 eps |y| / |y''|) by values
-    # accurate to eps |y| (f' = 0 there)
+        r["settling_time"] = brentq(lambda tt: band - abs(y(tt) - yss), texit, ts[last + 1],
+                                    xtol=1e-15 * ts[last + 1])
+    (tpk, pk), pks = gmax(abs)
+    r["peak_time"], r["peak"] = tpk, pk
     h = 1e-4 * T
     tp = min(max(r["peak_time"], h), T - h)
     y2 = abs(y(tp + h) - 2 * y(tp) + y(tp - h)) / (h * h)
     r["peak_time_tol"] = float(math.sqrt(2 * EPS * abs(r["peak"]) / y2)) if y2 > 0 else float(T)
-    ko = int(np.argmax(sg * (ys - yss)))
-    ku = int(np.argmax(-sg * (ys - y0)))
-    r["overshoot"] = 100 * max(0.0, refmax(lambda tt: sg * (y(tt) - yss), ko)[1]) / abs(delta)
-    r["undershoot"] = 100 * max(0.0, refmax(lambda tt: -sg * (y(tt) - y0), ku)[1]) / abs(delta)
-    after = ys[ts >= thi] if np.isfinite(thi) else ys[:0]
-    r["settling_min"] = float(np.min(after)) if len(after) else float("nan")
-    r["settling_max"] = float(np.max(after)) if len(after) else float("nan")
-    # ill-posed figures: a second local maximum of |y| (or of the overshoot)
-    # within 1e-6 relative of the largest (the peak time may jump), a local
-    # extremum of |y - yss| within 1e-6 of the band (settling may jump)
-    ay = np.abs(ys)
-    # peak: another sample (not a neighbour of the largest) within 2 dy of it
-    far = np.ones(len(ys), bool)
-    far[max(kp - 1, 0):kp + 2] = False
-    r["peak_ambiguous"] = bool(np.any(ay[far] >= ay[kp] - 2 * dy))
-    dv = np.abs(ys - yss)
-    r["settle_ambiguous"] = bool(np.any(np.abs(dv - band) <= 2 * dy))
+    r["overshoot"] = 100 * max(0.0, gmax(lambda v: sg * (v - yss))[0][1]) / abs(delta)
+    r["undershoot"] = 100 * max(0.0, gmax(lambda v: -sg * (v - y0))[0][1]) / abs(delta)
+    if np.isfinite(thi) and thi <= T:
+        khi = int(np.searchsorted(ts, thi))
+        yh = y(thi)
+        if khi < nt:
+            r["settling_max"] = max(gmax(lambda v: v, khi)[0][1], yh)
+            r["settling_min"] = min(-gmax(lambda v: -v, khi)[0][1], yh)
+        else:
+            r["settling_max"] = r["settling_min"] = yh
+    else:
+        r["settling_min"] = r["settling_max"] = float("nan")
+    # ill-posed figures: another refined local maximum of |y| within 2 dy of
+    # the largest (the peak time may jump), a refined local extremum of
+    # |y - yss| within 2 dy of the band (settling may jump)
+    r["peak_ambiguous"] = bool(sum(1 for q in pks if q[1] >= pk - 2 * dy and abs(q[0] - tpk) > 1e-6 * T) > 0)
+    r["settle_ambiguous"] = bool(np.any(np.abs(dd) <= 2 * dy) or any(abs(v) <= 2 * dy for v in near))
     r["dy"] = float(dy)
     r["flat"] = bool(abs(delta) <= 1e-12 * max(abs(yss), abs(y0)))
     r["scale"] = float(max(np.max(np.abs(ys)), abs(yss)))
