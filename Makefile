@@ -99,6 +99,8 @@ $(CMOD): $(BIND_OBJ) $(ENGINE_OBJ)
 # fused multiply-adds in the series (ISO C mode turns contraction off)
 $(BUILD)/engine/flapdyn_bem_strips.o: ALL_CFLAGS += -fno-math-errno -fno-trapping-math \
   -ffinite-math-only -ffp-contract=fast
+# the lockstep eigenvalue kernel: vector square roots need -fno-math-errno
+$(BUILD)/engine/flapdyn_eig8.o: ALL_CFLAGS += -fno-math-errno
 $(BUILD)/engine/%.o: src/engine/%.c
 	@mkdir -p $(@D)
 	$(CC) $(ALL_CFLAGS) $(CPPFLAGS_ALL) $(LAPACK_CFLAGS) -c -o $@ $<

@@ -5,8 +5,11 @@
  * The sweep splits the states into blocks no entry of A0 or D_i couples
  * (for the paper's Eq. 9 gain layout: pitch (q, theta) and roll/yaw (p, r,
  * phi, psi)), so a 6x6 closed loop costs a 2x2 closed form and one 4x4
- * Francis QR (flapdyn_small_eig of flapdyn_eig.h) in a per-thread workspace
- * that never allocates.
+ * Francis QR in a per-thread workspace that never allocates.  The sweep
+ * takes the points in groups of FLAPDYN_EIG8_LANES: the blocks of order 3
+ * and 4 of a group are reduced in lockstep, one point per vector lane
+ * (flapdyn_eig8.h); a lane that fails there is redone by flapdyn_small_eig
+ * and, failing that, dgeev (block_eig), as a single point always was.
  */
 #include "flapdyn_sweep.h"
 
@@ -24,6 +27,7 @@
 #include <gsl/gsl_roots.h>
 
 #include "flapdyn_eig.h"
+#include "flapdyn_eig8.h"
 #include "flapdyn_lapack.h"
 #include "flapdyn_par.h"
 
@@ -127,23 +131,29 @@ static int plan_make(plan *pl, size_t n, const double *A0, size_t ndir, const do
   return FLAPDYN_OK;
 }
 
+#define NL FLAPDYN_EIG8_LANES
+
 /* Per-thread workspace. */
 typedef struct work {
   double *a;        /* largest^2 */
   double *lwr, *lwi;
+  double *a8, *wr8, *wi8; /* a group's blocks, lane-interleaved (flapdyn_eig8) */
   int fallbacks;
 } work;
 
 static int work_init(work *w, const plan *pl) {
-  size_t L = pl->largest;
+  size_t L = pl->largest, L8 = L <= FLAPDYN_SMALL_EIG_MAXN ? L : 0;
   /* block_eig sets a[0 .. sz*sz - 1] before every read; GCC 12's analyzer
      (-O1) cannot follow that loop to its end and reports a[1..3] unset in
      flapdyn_small_eig.  Zeroing the workspace once costs nothing. */
-  w->a = calloc(L * L + 2 * L, sizeof(double));
+  w->a = calloc(L * L + 2 * L + (L8 * L8 + 2 * L8) * NL, sizeof(double));
   w->fallbacks = 0;
   if (!w->a) return FLAPDYN_ENOMEM;
   w->lwr = w->a + L * L;
   w->lwi = w->lwr + L;
+  w->a8 = w->lwi + L;
+  w->wr8 = w->a8 + L8 * L8 * NL;
+  w->wi8 = w->wr8 + L8 * NL;
   return FLAPDYN_OK;
 }
 
@@ -198,18 +208,6 @@ static int block_eig(const plan *pl, work *w, size_t b, const double *p, double 
   return FLAPDYN_OK;
 }
 
-/* All eigenvalues of A(p), sorted, into wr/wi (n); returns status. */
-static int point_eig(const plan *pl, work *w, const double *p, double *wr, double *wi) {
-  size_t k = 0;
-  for (size_t b = 0; b < pl->nblocks; b++) {
-    int st = block_eig(pl, w, b, p, wr + k, wi + k);
-    if (st) return st;
-    k += pl->bstart[b + 1] - pl->bstart[b];
-  }
-  flapdyn_eig_sort(pl->n, wr, wi);
-  return FLAPDYN_OK;
-}
-
 /* ------------------------------------------------------------ sweep */
 
 #define CHUNK 512
@@ -257,16 +255,73 @@ static void sweep_fini(void *local, void *v) {
   free(w);
 }
 
-/* Points [j0, j1) on one thread (flapdyn_par_for's body). */
+/* The points j0 .. j0 + cnt - 1 (cnt <= NL) of one group: their sorted
+   eigenvalues into sh->wr/wi, their statuses into st (the first failing block's code;
+   later blocks of a failed point are not computed).
+   Blocks of order 3 .. FLAPDYN_SMALL_EIG_MAXN go through flapdyn_eig8 (the
+   lanes past cnt repeat the last point), the others through block_eig. */
+static void group_eig(shared *sh, work *w, size_t j0, size_t cnt, int *st) {
+  const plan *pl = sh->pl;
+  const size_t n = pl->n, nd = pl->ndir;
+  double p[NL][FLAPDYN_SWEEP_MAXDIR] = {{0}};
+  for (size_t l = 0; l < NL; l++) {
+    if (l < cnt) point_params(sh->spec, j0 + l, p[l]);
+    else memcpy(p[l], p[cnt - 1], sizeof p[l]);
+    st[l] = FLAPDYN_OK;
+  }
+  size_t k = 0;
+  for (size_t b = 0; b < pl->nblocks; b++) {
+    size_t off = pl->boff[b], sz = pl->bstart[b + 1] - pl->bstart[b], nn = sz * sz;
+    if (sz < 3 || sz > FLAPDYN_SMALL_EIG_MAXN || pl->general) {
+      for (size_t l = 0; l < cnt; l++)
+        if (st[l] == FLAPDYN_OK)
+          st[l] = block_eig(pl, w, b, p[l], sh->wr + (j0 + l) * n + k, sh->wi + (j0 + l) * n + k);
+      k += sz;
+      continue;
+    }
+    /* A(p) of each lane, summed as block_eig sums it */
+    const double *a0 = pl->A0b + off, *d0 = pl->Db[0] + off;
+    const double *d1 = nd > 1 ? pl->Db[1] + off : NULL, *d2 = nd > 2 ? pl->Db[2] + off : NULL;
+    double *a8 = w->a8;
+    for (size_t i = 0; i < nn; i++)
+      for (size_t l = 0; l < NL; l++) {
+        double x = a0[i] + p[l][0] * d0[i];
+        if (d1) x += p[l][1] * d1[i];
+        if (d2) x += p[l][2] * d2[i];
+        a8[i * NL + l] = x;
+      }
+    int st8[NL];
+    if (flapdyn_eig8(sz, a8, w->wr8, w->wi8, st8) != FLAPDYN_OK)
+      for (size_t l = 0; l < NL; l++) st8[l] = FLAPDYN_EINVAL;
+    for (size_t l = 0; l < cnt; l++) {
+      if (st[l] != FLAPDYN_OK) continue;
+      double *wr = sh->wr + (j0 + l) * n + k, *wi = sh->wi + (j0 + l) * n + k;
+      if (st8[l] == FLAPDYN_OK) {
+        for (size_t i = 0; i < sz; i++) {
+          wr[i] = w->wr8[i * NL + l];
+          wi[i] = w->wi8[i * NL + l];
+          if (!isfinite(wr[i]) || !isfinite(wi[i])) st[l] = FLAPDYN_ENONFINITE;
+        }
+      } else /* this lane alone, by the scalar path and its dgeev fallback */
+        st[l] = block_eig(pl, w, b, p[l], wr, wi);
+    }
+    k += sz;
+  }
+  for (size_t l = 0; l < cnt; l++)
+    if (st[l] == FLAPDYN_OK) flapdyn_eig_sort(n, sh->wr + (j0 + l) * n, sh->wi + (j0 + l) * n);
+}
+
+/* Points [j0, j1) on one thread (flapdyn_par_for's body), in groups of NL. */
 static int sweep_chunk(size_t j0, size_t j1, void *local, flapdyn_err *err, void *v) {
   shared *sh = v;
   work *w = local;
   const size_t n = sh->pl->n;
-  double p[FLAPDYN_SWEEP_MAXDIR] = {0, 0, 0};
+  int gst[NL];
   for (size_t j = j0; j < j1; j++) {
-    point_params(sh->spec, j, p);
+    size_t l = (j - j0) % NL;
+    if (l == 0) group_eig(sh, w, j, j1 - j < NL ? j1 - j : NL, gst);
     double *wr = sh->wr + j * n, *wi = sh->wi + j * n;
-    int st = point_eig(sh->pl, w, p, wr, wi);
+    int st = gst[l];
     if (sh->spec->point_status) sh->spec->point_status[j] = st;
     if (st && sh->spec->stop_on_error) return point_failed(sh->spec, j, st, err);
     if (st) { /* record and go on: NaN row, counted */

@@ -9,8 +9,9 @@
  * A model parameter that enters A affinely (e.g. the hinge offset l1 of the
  * hover model) gives a direction D as well.
  *
- * Eigenvalues come from flapdyn_small_eig (blocks up to
- * FLAPDYN_SMALL_EIG_MAXN) or dgeev, in the ordering of flapdyn_eig.h.
+ * Eigenvalues come from flapdyn_eig8 (8 points in lockstep) and
+ * flapdyn_small_eig (blocks up to FLAPDYN_SMALL_EIG_MAXN) or dgeev, in the
+ * ordering of flapdyn_eig.h.
  */
 #ifndef FLAPDYN_SWEEP_H
 #define FLAPDYN_SWEEP_H
