@@ -17,6 +17,9 @@
 #include <float.h>
 #include <math.h>
 #include <string.h>
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#include <immintrin.h>
+#endif
 
 #include "flapdyn_eig.h"
 
@@ -32,7 +35,7 @@ static int eig8_cpu_ok(void) {
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx512f");
 }
-#elif defined(__AVX512F__)
+#elif defined(__AVX512F__) && defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define EIG8_KERNEL 1
 #define EIG8_TARGET
 static int eig8_cpu_ok(void) { return 1; }
@@ -65,14 +68,17 @@ static inline AI vd vsqrt(vd x) {
 }
 /* |a| with the sign of b (b >= 0: +) */
 static inline AI vd vsign(vd a, vd b) { return sel(b >= 0, vabs(a), -vabs(a)); }
-static inline AI int any(vm m) {
-  long long r = 0;
-  UNROLL for (int l = 0; l < NL; l++) r |= m[l];
-  return r != 0;
-}
+
 static inline AI vd splat(double x) { return (vd){0} + x; }
 
 #if EIG8_KERNEL
+/* everything from here to the instances is AVX-512 code */
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+
+/* any lane set: one test into a mask register (an OR over the lanes was
+   13 % of the kernel's time) */
+static inline AI int any(vm m) { return _mm512_test_epi64_mask((__m512i)m, (__m512i)m) != 0; }
 
 #define H(i, j) h[(i) * n + (j)]
 
@@ -370,6 +376,7 @@ static inline AI void eig8_body(const int n, vd *h, const double *a, double *wr,
 EIG8_INSTANCE(3)
 EIG8_INSTANCE(4)
 
+#pragma GCC pop_options
 #endif /* EIG8_KERNEL */
 
 int flapdyn_eig8_lockstep(void) {
