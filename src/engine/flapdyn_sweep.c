@@ -8,7 +8,7 @@
  * Francis QR in a per-thread workspace that never allocates.  The sweep
  * takes the points in groups of FLAPDYN_EIG8_LANES: the blocks of order 3
  * and 4 of a group are reduced in lockstep, one point per vector lane
- * (flapdyn_eig8.h); a lane that fails there is redone by flapdyn_small_eig
+ * (flapdyn_eig8.h, on AVX-512); a lane that fails there is redone by flapdyn_small_eig
  * and, failing that, dgeev (block_eig), as a single point always was.
  */
 #include "flapdyn_sweep.h"
@@ -142,7 +142,7 @@ typedef struct work {
 } work;
 
 static int work_init(work *w, const plan *pl) {
-  size_t L = pl->largest, L8 = L <= FLAPDYN_SMALL_EIG_MAXN ? L : 0;
+  size_t L = pl->largest, L8 = L < 4 ? L : 4; /* group_eig: blocks of order 3, 4 */
   /* block_eig sets a[0 .. sz*sz - 1] before every read; GCC 12's analyzer
      (-O1) cannot follow that loop to its end and reports a[1..3] unset in
      flapdyn_small_eig.  Zeroing the workspace once costs nothing. */
@@ -258,11 +258,13 @@ static void sweep_fini(void *local, void *v) {
 /* The points j0 .. j0 + cnt - 1 (cnt <= NL) of one group: their sorted
    eigenvalues into sh->wr/wi, their statuses into st (the first failing block's code;
    later blocks of a failed point are not computed).
-   Blocks of order 3 .. FLAPDYN_SMALL_EIG_MAXN go through flapdyn_eig8 (the
-   lanes past cnt repeat the last point), the others through block_eig. */
+   Blocks of order 3 and 4 go through flapdyn_eig8 where it runs them in
+   lockstep (the lanes past cnt repeat the last point), the others through
+   block_eig point by point. */
 static void group_eig(shared *sh, work *w, size_t j0, size_t cnt, int *st) {
   const plan *pl = sh->pl;
   const size_t n = pl->n, nd = pl->ndir;
+  const int lockstep = !pl->general && flapdyn_eig8_lockstep();
   double p[NL][FLAPDYN_SWEEP_MAXDIR] = {{0}};
   for (size_t l = 0; l < NL; l++) {
     if (l < cnt) point_params(sh->spec, j0 + l, p[l]);
@@ -272,7 +274,7 @@ static void group_eig(shared *sh, work *w, size_t j0, size_t cnt, int *st) {
   size_t k = 0;
   for (size_t b = 0; b < pl->nblocks; b++) {
     size_t off = pl->boff[b], sz = pl->bstart[b + 1] - pl->bstart[b], nn = sz * sz;
-    if (sz < 3 || sz > FLAPDYN_SMALL_EIG_MAXN || pl->general) {
+    if (!lockstep || sz < 3 || sz > 4) {
       for (size_t l = 0; l < cnt; l++)
         if (st[l] == FLAPDYN_OK)
           st[l] = block_eig(pl, w, b, p[l], sh->wr + (j0 + l) * n + k, sh->wi + (j0 + l) * n + k);
