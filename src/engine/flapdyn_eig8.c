@@ -56,7 +56,6 @@ static int eig8_cpu_ok(void) { return 1; }
 typedef double vd __attribute__((vector_size(NL * sizeof(double))));
 typedef long long vm __attribute__((vector_size(NL * sizeof(double))));
 
-static inline AI vd sel(vm m, vd a, vd b) { return (vd)(((vm)a & m) | ((vm)b & ~m)); }
 static inline AI vd vabs(vd x) {
   const vm mag = (vm){0} + 0x7fffffffffffffffLL;
   return (vd)((vm)x & mag);
@@ -66,8 +65,6 @@ static inline AI vd vsqrt(vd x) {
   UNROLL for (int l = 0; l < NL; l++) r[l] = sqrt(x[l]);
   return r;
 }
-/* |a| with the sign of b (b >= 0: +) */
-static inline AI vd vsign(vd a, vd b) { return sel(b >= 0, vabs(a), -vabs(a)); }
 
 static inline AI vd splat(double x) { return (vd){0} + x; }
 
@@ -76,9 +73,22 @@ static inline AI vd splat(double x) { return (vd){0} + x; }
 #pragma GCC push_options
 #pragma GCC target("avx512f")
 
-/* any lane set: one test into a mask register (an OR over the lanes was
-   13 % of the kernel's time) */
-static inline AI int any(vm m) { return _mm512_test_epi64_mask((__m512i)m, (__m512i)m) != 0; }
+/* Lane masks live in mask registers: comparisons into them, selects by
+   masked blends (vector masks and an OR over the lanes for any() were a
+   quarter of the kernel's time). */
+typedef __mmask8 km;
+#define KALL ((km)0xff)
+static inline AI km LT(vd a, vd b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
+static inline AI km LE(vd a, vd b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
+static inline AI km GT(vd a, vd b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
+static inline AI km GE(vd a, vd b) { return _mm512_cmp_pd_mask(a, b, _CMP_GE_OQ); }
+static inline AI km EQ(vd a, vd b) { return _mm512_cmp_pd_mask(a, b, _CMP_EQ_OQ); }
+static inline AI km NE(vd a, vd b) { return _mm512_cmp_pd_mask(a, b, _CMP_NEQ_UQ); }
+static inline AI km KN(km m) { return (km)~m; }
+static inline AI int lane(km m, int l) { return (m >> l) & 1; }
+static inline AI vd sk(km m, vd a, vd b) { return _mm512_mask_blend_pd(m, b, a); }
+/* |a| with the sign of b (b >= 0: +) */
+static inline AI vd vsignk(vd a, vd b) { return sk(GE(b, splat(0)), vabs(a), -vabs(a)); }
 
 #define H(i, j) h[(i) * n + (j)]
 
@@ -86,7 +96,7 @@ static inline AI int any(vm m) { return _mm512_test_epi64_mask((__m512i)m, (__m5
    gets the same scaling as the scalar code. */
 static inline AI void balance8(const int n, vd *h) {
   for (int sweep = 0; sweep < 100; sweep++) {
-    vm changed = (vm){0};
+    km changed = 0;
     UNROLL for (int i = 0; i < n; i++) {
       vd c = splat(0), r = splat(0);
       UNROLL for (int j = 0; j < n; j++)
@@ -94,31 +104,31 @@ static inline AI void balance8(const int n, vd *h) {
           c += vabs(H(j, i));
           r += vabs(H(i, j));
         }
-      vm ok = (c != 0) & (r != 0) & (vabs(c + r) <= DBL_MAX);
-      if (!any(ok)) continue;
+      km ok = NE(c, splat(0)) & NE(r, splat(0)) & LE(vabs(c + r), splat(DBL_MAX));
+      if (!ok) continue;
       vd g = r / 2, f = splat(1), s = c + r;
-      vm mk = ok & (c < g);
-      while (any(mk)) {
-        f = sel(mk, f * 2, f);
-        c = sel(mk, c * 4, c);
-        mk &= c < g;
+      km mk = ok & LT(c, g);
+      while (mk) {
+        f = sk(mk, f * 2, f);
+        c = sk(mk, c * 4, c);
+        mk &= LT(c, g);
       }
       g = r * 2;
-      mk = ok & (c > g);
-      while (any(mk)) {
-        f = sel(mk, f / 2, f);
-        c = sel(mk, c / 4, c);
-        mk &= c > g;
+      mk = ok & GT(c, g);
+      while (mk) {
+        f = sk(mk, f / 2, f);
+        c = sk(mk, c / 4, c);
+        mk &= GT(c, g);
       }
       vd finv = 1 / f; /* a power of 2: (c + r) * finv is (c + r) / f exactly */
-      vm sc = ok & ((c + r) * finv < 0.95 * s);
-      if (!any(sc)) continue;
+      km sc = ok & LT((c + r) * finv, 0.95 * s);
+      if (!sc) continue;
       changed |= sc;
-      vd gi = sel(sc, finv, splat(1)), fj = sel(sc, f, splat(1));
+      vd gi = sk(sc, finv, splat(1)), fj = sk(sc, f, splat(1));
       UNROLL for (int j = 0; j < n; j++) H(i, j) *= gi;
       UNROLL for (int j = 0; j < n; j++) H(j, i) *= fj;
     }
-    if (!any(changed)) break;
+    if (!changed) break;
   }
 }
 
@@ -128,18 +138,18 @@ static inline AI void hessenberg8(const int n, vd *h) {
   UNROLL for (int k = 0; k + 2 < n; k++) {
     vd scale = splat(0);
     UNROLL for (int i = k + 1; i < n; i++) scale += vabs(H(i, k));
-    vm zero = scale == 0; /* nothing to do in this lane */
-    if (!any(~zero)) continue;
-    vd sc = sel(zero, splat(1), scale), hh = splat(0), rsc = 1 / sc;
+    km zero = EQ(scale, splat(0)); /* nothing to do in this lane */
+    if (zero == KALL) continue;
+    vd sc = sk(zero, splat(1), scale), hh = splat(0), rsc = 1 / sc;
     UNROLL for (int i = k + 1; i < n; i++) {
       v[i] = H(i, k) * rsc;
       hh += v[i] * v[i];
     }
     vd sq = vsqrt(hh);
-    vd g = sel(v[k + 1] >= 0, -sq, sq);
+    vd g = sk(GE(v[k + 1], splat(0)), -sq, sq);
     hh -= v[k + 1] * g;
     v[k + 1] -= g;
-    vd rh = 1 / sel(zero, splat(1), hh);
+    vd rh = 1 / sk(zero, splat(1), hh);
     UNROLL for (int j = k; j < n; j++) {
       vd f = splat(0);
       UNROLL for (int i = k + 1; i < n; i++) f += v[i] * H(i, j);
@@ -152,7 +162,7 @@ static inline AI void hessenberg8(const int n, vd *h) {
       f *= rh;
       UNROLL for (int j = k + 1; j < n; j++) H(i, j) -= f * v[j];
     }
-    H(k + 1, k) = sel(zero, H(k + 1, k), sc * g);
+    H(k + 1, k) = sk(zero, H(k + 1, k), sc * g);
     UNROLL for (int i = k + 2; i < n; i++) H(i, k) = splat(0);
   }
 }
@@ -179,29 +189,29 @@ static inline AI void hqr8(const int n, vd *h, double *wr, double *wi, int *st) 
   vd anorm = splat(0);
   UNROLL for (int i = 0; i < n; i++)
     UNROLL for (int j = i > 0 ? i - 1 : 0; j < n; j++) anorm += vabs(H(i, j));
-  vm run = (vm){0};
+  km run = 0;
   for (int l = 0; l < NL; l++) {
     if (st[l] == FLAPDYN_OK && !(anorm[l] <= DBL_MAX)) st[l] = FLAPDYN_ENONFINITE;
-    run[l] = st[l] == FLAPDYN_OK ? -1 : 0;
+    if (st[l] == FLAPDYN_OK) run |= (km)(1u << l);
   }
   vd nnv = splat(n - 1), itsv = splat(0), tv = splat(0), lv = splat(0);
   /* each round deflates or takes a QR step in every running lane; a lane
      takes at most 30 steps per eigenvalue */
-  for (int round = 0; round < 32 * n + 8 && any(run); round++) {
+  for (int round = 0; round < 32 * n + 8 && run; round++) {
     /* the split point l of every lane */
     lv = splat(0);
     UNROLL for (int l = 1; l < n; l++) {
       vd s = vabs(H(l - 1, l - 1)) + vabs(H(l, l));
-      s = sel(s == 0, anorm, s);
-      vm sm = (vabs(H(l, l - 1)) <= DBL_EPSILON * 0.5 * s) & (splat(l) <= nnv);
-      lv = sel(sm, splat(l), lv);
+      s = sk(EQ(s, splat(0)), anorm, s);
+      km sm = LE(vabs(H(l, l - 1)), DBL_EPSILON * 0.5 * s) & LE(splat(l), nnv);
+      lv = sk(sm, splat(l), lv);
     }
-    UNROLL for (int l = 1; l < n; l++) H(l, l - 1) = sel(run & (lv == l), splat(0), H(l, l - 1));
+    UNROLL for (int l = 1; l < n; l++) H(l, l - 1) = sk(run & EQ(lv, splat(l)), splat(0), H(l, l - 1));
     /* deflations, lane by lane, until the lane needs a QR step or is done */
-    vm defl = run & (lv >= nnv - 1);
-    if (any(defl)) {
+    km defl = run & GE(lv, nnv - 1);
+    if (defl) {
       for (int ln = 0; ln < NL; ln++) {
-        if (!defl[ln]) continue;
+        if (!lane(defl, ln)) continue;
         int nn = (int)nnv[ln], l = (int)lv[ln];
         double t = tv[ln];
         while (nn >= 0 && l >= nn - 1) {
@@ -231,43 +241,43 @@ static inline AI void hqr8(const int n, vd *h, double *wr, double *wi, int *st) 
         nnv[ln] = nn;
         lv[ln] = l;
         itsv[ln] = 0;
-        if (nn < 0) run[ln] = 0;
+        if (nn < 0) run &= (km)~(1u << ln);
       }
     }
-    vm qr = run;
-    vm fail = qr & (itsv == 30);
-    if (any(fail)) {
+    km qr = run;
+    km fail = qr & EQ(itsv, splat(30));
+    if (fail) {
       for (int ln = 0; ln < NL; ln++)
-        if (fail[ln]) st[ln] = FLAPDYN_ENOCONV;
-      run &= ~fail;
-      qr &= ~fail;
+        if (lane(fail, ln)) st[ln] = FLAPDYN_ENOCONV;
+      run &= KN(fail);
+      qr &= KN(fail);
     }
-    if (!any(qr)) continue;
+    if (!qr) continue;
     /* shifts from the trailing 2 x 2 of each lane's window (nn >= 2 here) */
     vd x = splat(0), y = splat(0), w = splat(0), es = splat(0);
     UNROLL for (int i = 2; i < n; i++) {
-      vm at = nnv == i;
-      x = sel(at, H(i, i), x);
-      y = sel(at, H(i - 1, i - 1), y);
-      w = sel(at, H(i, i - 1) * H(i - 1, i), w);
+      km at = EQ(nnv, splat(i));
+      x = sk(at, H(i, i), x);
+      y = sk(at, H(i - 1, i - 1), y);
+      w = sk(at, H(i, i - 1) * H(i - 1, i), w);
     }
-    vm ex = qr & ((itsv == 10) | (itsv == 20));
-    if (any(ex)) { /* exceptional shift */
-      tv = sel(ex, tv + x, tv);
-      UNROLL for (int i = 0; i < n; i++) H(i, i) = sel(ex & (splat(i) <= nnv), H(i, i) - x, H(i, i));
+    km ex = qr & (EQ(itsv, splat(10)) | EQ(itsv, splat(20)));
+    if (ex) { /* exceptional shift */
+      tv = sk(ex, tv + x, tv);
+      UNROLL for (int i = 0; i < n; i++) H(i, i) = sk(ex & LE(splat(i), nnv), H(i, i) - x, H(i, i));
       UNROLL for (int i = 2; i < n; i++)
-        es = sel(nnv == i, vabs(H(i, i - 1)) + vabs(H(i - 1, i - 2)), es);
-      x = sel(ex, 0.75 * es, x);
-      y = sel(ex, 0.75 * es, y);
-      w = sel(ex, -0.4375 * es * es, w);
+        es = sk(EQ(nnv, splat(i)), vabs(H(i, i - 1)) + vabs(H(i - 1, i - 2)), es);
+      x = sk(ex, 0.75 * es, x);
+      y = sk(ex, 0.75 * es, y);
+      w = sk(ex, -0.4375 * es * es, w);
     }
-    itsv = sel(qr, itsv + 1, itsv);
+    itsv = sk(qr, itsv + 1, itsv);
     /* the start m of the sweep: two consecutive small subdiagonals */
     vd mv = lv, pm = splat(0), qm = splat(0), rm = splat(0);
-    vm found = ~qr;
+    km found = KN(qr);
     UNROLL for (int m = n - 3; m >= 0; m--) {
-      vm cand = ~found & (splat(m) <= nnv - 2) & (splat(m) >= lv);
-      if (!any(cand)) continue;
+      km cand = KN(found) & LE(splat(m), nnv - 2) & GE(splat(m), lv);
+      if (!cand) continue;
       vd z = H(m, m), r = x - z, s = y - z;
       vd p = (r * s - w) / H(m + 1, m) + H(m, m + 1);
       vd q = H(m + 1, m + 1) - z - r - s;
@@ -276,17 +286,17 @@ static inline AI void hqr8(const int n, vd *h, double *wr, double *wi, int *st) 
       p *= s;
       q *= s;
       r *= s;
-      vm take = lv == m;
+      km take = EQ(lv, splat(m));
       if (m >= 1) {
         vd u = vabs(H(m, m - 1)) * (vabs(q) + vabs(r));
         vd v = vabs(p) * (vabs(H(m - 1, m - 1)) + vabs(z) + vabs(H(m + 1, m + 1)));
-        take |= u <= DBL_EPSILON * 0.5 * v;
+        take |= LE(u, DBL_EPSILON * 0.5 * v);
       }
       take &= cand;
-      pm = sel(take, p, pm);
-      qm = sel(take, q, qm);
-      rm = sel(take, r, rm);
-      mv = sel(take, splat(m), mv);
+      pm = sk(take, p, pm);
+      qm = sk(take, q, qm);
+      rm = sk(take, r, rm);
+      mv = sk(take, splat(m), mv);
       found |= take;
     }
     /* below the subdiagonal: zeros (stale bulge entries of the last step) */
@@ -294,38 +304,38 @@ static inline AI void hqr8(const int n, vd *h, double *wr, double *wi, int *st) 
     /* the double-shift sweep, reflectors k = m .. nn-1 of each lane, on
        whole rows and columns */
     UNROLL for (int k = 0; k + 1 < n; k++) {
-      vm act = qr & (splat(k) >= mv) & (splat(k) <= nnv - 1);
-      if (!any(act)) continue;
-      vm ism = mv == k, last = nnv - 1 == k;
+      km act = qr & GE(splat(k), mv) & LE(splat(k), nnv - 1);
+      if (!act) continue;
+      km ism = EQ(mv, splat(k)), last = EQ(nnv - 1, splat(k));
       vd p, q, r, xs = splat(0);
       if (k == 0) {
         p = pm;
         q = qm;
         r = rm;
       } else {
-        p = sel(ism, pm, H(k, k - 1));
-        q = sel(ism, qm, H(k + 1, k - 1));
-        r = k + 2 < n ? sel(ism, rm, sel(last, splat(0), H(k + 2, k - 1))) : splat(0);
+        p = sk(ism, pm, H(k, k - 1));
+        q = sk(ism, qm, H(k + 1, k - 1));
+        r = k + 2 < n ? sk(ism, rm, sk(last, splat(0), H(k + 2, k - 1))) : splat(0);
         xs = vabs(p) + vabs(q) + vabs(r);
-        vd d = 1 / sel(~ism & (xs != 0), xs, splat(1));
+        vd d = 1 / sk(KN(ism) & NE(xs, splat(0)), xs, splat(1));
         p *= d;
         q *= d;
         r *= d;
       }
-      vd s = vsign(vsqrt(p * p + q * q + r * r), p);
-      act &= s != 0;
+      vd s = vsignk(vsqrt(p * p + q * q + r * r), p);
+      act &= NE(s, splat(0));
       if (k >= 1) {
         vd hk = H(k, k - 1);
-        hk = sel(act & ism & (lv != mv), -hk, hk);
-        H(k, k - 1) = sel(act & ~ism, -s * xs, hk);
+        hk = sk(act & ism & NE(lv, mv), -hk, hk);
+        H(k, k - 1) = sk(act & KN(ism), -s * xs, hk);
       }
       p += s;
       /* reciprocals (three divisions instead of eight; LAPACK's dlarfg
          scales by reciprocals too) */
-      vd s1 = 1 / sel(act, s, splat(1)), p1 = 1 / sel(act, p, splat(1));
-      vd xx = sel(act, p * s1, splat(0)), yy = sel(act, q * s1, splat(0));
-      vd zz = sel(act, r * s1, splat(0));
-      vd qq = sel(act, q * p1, splat(0)), rr = sel(act, r * p1, splat(0));
+      vd s1 = 1 / sk(act, s, splat(1)), p1 = 1 / sk(act, p, splat(1));
+      vd xx = sk(act, p * s1, splat(0)), yy = sk(act, q * s1, splat(0));
+      vd zz = sk(act, r * s1, splat(0));
+      vd qq = sk(act, q * p1, splat(0)), rr = sk(act, r * p1, splat(0));
       UNROLL for (int j = k; j < n; j++) {
         vd pj = H(k, j) + qq * H(k + 1, j);
         if (k + 2 < n) {
@@ -348,19 +358,19 @@ static inline AI void hqr8(const int n, vd *h, double *wr, double *wi, int *st) 
     }
   }
   for (int l = 0; l < NL; l++)
-    if (run[l]) st[l] = FLAPDYN_ENOCONV; /* the round limit (not reached by hqr's own) */
+    if (lane(run, l)) st[l] = FLAPDYN_ENOCONV; /* the round limit (not reached by hqr's own) */
 }
 
 static inline AI void eig8_body(const int n, vd *h, const double *a, double *wr, double *wi,
                                 int *st) {
-  vm bad = (vm){0};
+  km bad = 0;
   for (int i = 0; i < n * n; i++) {
     memcpy(&h[i], a + (size_t)i * NL, sizeof h[i]);
-    bad |= ~(vabs(h[i]) <= DBL_MAX);
+    bad |= KN(LE(vabs(h[i]), splat(DBL_MAX)));
   }
-  if (any(bad))
-    for (int i = 0; i < n * n; i++) h[i] = sel(bad, splat(0), h[i]);
-  for (int l = 0; l < NL; l++) st[l] = bad[l] ? FLAPDYN_ENONFINITE : FLAPDYN_OK;
+  if (bad)
+    for (int i = 0; i < n * n; i++) h[i] = sk(bad, splat(0), h[i]);
+  for (int l = 0; l < NL; l++) st[l] = lane(bad, l) ? FLAPDYN_ENONFINITE : FLAPDYN_OK;
   balance8(n, h);
   hessenberg8(n, h);
   hqr8(n, h, wr, wi, st);
