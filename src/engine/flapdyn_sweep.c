@@ -11,17 +11,22 @@
  * (flapdyn_eig8.h, on AVX-512); a lane that fails there is redone by flapdyn_small_eig
  * and, failing that, dgeev (block_eig), as a single point always was.
  */
+#define _DEFAULT_SOURCE /* madvise, MADV_HUGEPAGE */
 #include "flapdyn_sweep.h"
 
 #include <float.h>
 #include <lapacke.h>
 #include <math.h>
 #include <stdatomic.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_roots.h>
@@ -337,6 +342,22 @@ static int sweep_chunk(size_t j0, size_t j1, void *local, flapdyn_err *err, void
   return FLAPDYN_OK;
 }
 
+/* Ask for transparent huge pages on a large output before the threads
+   write it first: one page fault per 2 MB instead of per 4 kB.  With THP in
+   "madvise" mode (Debian's default) the 4 kB faults on the W1 sweep's 11 MB
+   of fresh results cost more CPU than its eigenvalues (0.25 vs 0.20 us per
+   point).  A hint: the contents are unchanged and a failure is ignored. */
+static void advise_huge(void *p, size_t len) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  const uintptr_t pg = 4096;
+  uintptr_t a = ((uintptr_t)p + pg - 1) & ~(pg - 1), b = ((uintptr_t)p + len) & ~(pg - 1);
+  if (len >= ((size_t)4 << 20) && b > a) (void)madvise((void *)a, b - a, MADV_HUGEPAGE);
+#else
+  (void)p;
+  (void)len;
+#endif
+}
+
 int flapdyn_sweep(const flapdyn_sweep_spec *s, double *wr, double *wi, double *abscissa,
                   flapdyn_sweep_info *info, const flapdyn_progress *progress, flapdyn_err *err) {
   if (s == NULL || wr == NULL || wi == NULL || abscissa == NULL)
@@ -373,6 +394,9 @@ int flapdyn_sweep(const flapdyn_sweep_spec *s, double *wr, double *wi, double *a
   sh.absc = abscissa;
   atomic_init(&sh.fallbacks, 0);
   atomic_init(&sh.nfailed, 0);
+  advise_huge(wr, sizeof(double) * npts * s->n);
+  advise_huge(wi, sizeof(double) * npts * s->n);
+  advise_huge(abscissa, sizeof(double) * npts);
   flapdyn_par_spec ps = {npts, CHUNK, s->threads, sweep_init, sweep_chunk, sweep_fini, &sh,
                          progress};
   int nth = 0;

@@ -54,8 +54,9 @@ typedef struct flapdyn_sweep_info {
 /* Eigenvalues of A(p) for every grid point.  Point index
    j = ((i_1 * nval[1]) + i_2) * nval[2] + i_3  (the first parameter varies
    slowest).  Outputs: wr, wi (npoints * n, row j holds the sorted
-   eigenvalues of point j), abscissa (npoints: max real part).  info may be
-   NULL.  Polls flapdyn_interrupted() (FLAPDYN_EINTR), reports progress from
+   eigenvalues of point j), abscissa (npoints: max real part); outputs of 4 MB
+   or more are advised for transparent huge pages (madvise, Linux) before
+   the threads write them.  info may be NULL.  Polls flapdyn_interrupted() (FLAPDYN_EINTR), reports progress from
    the calling thread.  Errors: EINVAL/EDIM/EDOM on bad specs, ENOMEM.
    A point whose matrix is not finite (ENONFINITE) or whose QR iteration does
    not converge (ENOCONV) gets NaN eigenvalues and abscissa, its code in
