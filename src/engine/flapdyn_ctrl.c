@@ -286,6 +286,7 @@ static lapack_logical sel_inside_gen(const double *ar, const double *ai, const d
 int flapdyn_riccati_subspace(size_t n, size_t m, const double *Hx, const double *Jx, int discrete,
                              double *X, flapdyn_err *err) {
   size_t N2 = 2 * n, N3 = N2 + m, nn = n * n;
+  for (size_t i = 0; i < nn; i++) X[i] = NAN; /* until dgesvx writes it */
   double *w = malloc(sizeof(double) * (N3 * N3 + N3 + 4 * N2 * N2 + 3 * N2 + 4 * nn + 4 * n));
   lapack_int *ipiv = malloc(sizeof(lapack_int) * n);
   if (!w || !ipiv) {
@@ -677,22 +678,183 @@ static double care_newton_ld(size_t n, size_t m, const double *A, const double *
   return best;
 }
 
+/* Pointers into flapdyn_care's workspace (n x n: nn, m x n: mn doubles). */
+typedef struct care_ws {
+  double *X, *Rr, *Pn, *Ac, *As, *Gs, *Qs, *W2; /* n x n */
+  double *t;                                   /* n */
+  double *Fs, *V;                              /* m x n */
+} care_ws;
+
+/* The stable deflating subspace of the extended pencil (Van Dooren 1981,
+   Arnold & Laub 1984; as scipy's solve_continuous_are and SLICOT SB02OD):
+     H = [A 0 B; -Q -A' 0; 0 B' R],  J = diag(I, I, 0)   (2n+m square),
+   which keeps B and R apart (G is never formed), built in the coordinates
+   x = T0 x^ (T0 = diag(t0), powers of 2; t0 NULL: T0 = I), i.e. from
+   (T0^-1 A T0, T0^-1 B, T0 Q T0, R).  Scaling, undone at the end exactly
+   (powers of 2): dgebal on |H| + |J| without the diagonal gives d; the
+   states get the symplectic part x^ = T x~, T = diag(t), t_i =
+   2^-round((log2 d_{n+i} - log2 d_i) / 2) (Benner 1997), the inputs
+   d_{2n+k}.  Then flapdyn_riccati_subspace (QR compression, ordered QZ,
+   X = U21 U11^-1), up to `refine` Newton steps on the scaled equation (its
+   Lyapunov equations are balanced), and the unscaling P = beta (T0 T)^-1 X
+   (T0 T)^-1.  G = B R^-1 B', F = L^-1 B' (R = L L').  dg (n) gets the
+   diagonal of the subspace's P before the Newton steps (care_rescale),
+   also when U11 is ill-conditioned (ENOCONV; NaN where there is no X). */
+static int care_pencil(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                       const double *R, const double *G, const double *F, const double *t0, int refine,
+                       double *P, double *dg, const care_ws *w, flapdyn_err *err) {
+  size_t N2 = 2 * n, N3 = N2 + m;
+  double *X = w->X, *Rr = w->Rr, *Pn = w->Pn, *Ac = w->Ac, *As = w->As, *Gs = w->Gs, *Qs = w->Qs;
+  double *W2 = w->W2, *t = w->t, *Fs = w->Fs, *V = w->V;
+  double *pw = malloc(sizeof(double) * (3 * N3 * N3 + N3));
+  if (!pw) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
+  double *Hx = pw, *Jx = Hx + N3 * N3, *qf = Jx + N3 * N3, *qtau = qf + N3 * N3;
+#define S0(i) (t0 ? t0[i] : 1.0)
+  /* P = beta P^ with beta = 4^round(log4 sqrt(||Q|| / ||G||)): the pencil of
+     (Q/beta, R/beta), whose solution is P/beta (the equation is homogeneous
+     in (P, Q, R)), keeps U11 well-conditioned when R or Q is huge. */
+  double beta = 1.0;
+  {
+    double sg = 0, sq = 0;
+    for (size_t i = 0; i < n; i++)
+      for (size_t j = 0; j < n; j++) {
+        double g = G[i * n + j] / (S0(i) * S0(j)), q = Q[i * n + j] * S0(i) * S0(j);
+        sg += g * g;
+        sq += q * q;
+      }
+    if (sg > 0 && sq > 0) beta = ldexp(1.0, 2 * (int)lround(0.125 * (log2(sqrt(sq)) - log2(sqrt(sg)))));
+  }
+  memset(Hx, 0, sizeof(double) * 2 * N3 * N3);
+  for (size_t i = 0; i < n; i++) {
+    for (size_t j = 0; j < n; j++) {
+      Hx[i * N3 + j] = A[i * n + j] * S0(j) / S0(i);
+      Hx[(n + i) * N3 + j] = -Q[i * n + j] * S0(i) * S0(j) / beta;
+      Hx[(n + i) * N3 + n + j] = -A[j * n + i] * S0(i) / S0(j);
+    }
+    for (size_t k = 0; k < m; k++) {
+      Hx[i * N3 + N2 + k] = B[i * m + k] / S0(i);
+      Hx[(N2 + k) * N3 + n + i] = B[i * m + k] / S0(i);
+    }
+  }
+  for (size_t k = 0; k < m; k++)
+    for (size_t l = 0; l < m; l++) Hx[(N2 + k) * N3 + N2 + l] = R[k * m + l] / beta;
+  for (size_t i = 0; i < N2; i++) Jx[i * N3 + i] = 1;
+  double *dsc = qtau; /* N3 scale factors (qtau is free until the QR) */
+  {
+    for (size_t i = 0; i < N3; i++)
+      for (size_t j = 0; j < N3; j++) qf[i * N3 + j] = i == j ? 0 : fabs(Hx[i * N3 + j]) + fabs(Jx[i * N3 + j]);
+    lapack_int ilo, ihi;
+    if (LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', (lapack_int)N3, qf, (lapack_int)N3, &ilo, &ihi, dsc) != 0)
+      for (size_t i = 0; i < N3; i++) dsc[i] = 1;
+    for (size_t i = 0; i < N3; i++)
+      if (!(dsc[i] > 0) || !isfinite(dsc[i])) dsc[i] = 1;
+    for (size_t i = 0; i < n; i++) {
+      double ti = ldexp(1.0, -(int)lround(0.5 * (log2(dsc[n + i]) - log2(dsc[i]))));
+      dsc[i] = 1 / ti;
+      dsc[n + i] = ti;
+      t[i] = ti * S0(i); /* the whole state scaling T0 T */
+    }
+    /* H <- D H D^-1 with D = diag(1/t, t, d_inputs), J likewise */
+    for (size_t i = 0; i < N3; i++)
+      for (size_t j = 0; j < N3; j++) {
+        Hx[i * N3 + j] *= dsc[i] / dsc[j];
+        Jx[i * N3 + j] *= dsc[i] / dsc[j];
+      }
+  }
+#undef S0
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      As[i * n + j] = A[i * n + j] * t[j] / t[i];
+      Gs[i * n + j] = beta * G[i * n + j] / (t[i] * t[j]);
+      Qs[i * n + j] = Q[i * n + j] * t[i] * t[j] / beta;
+    }
+  for (size_t k = 0; k < m; k++)
+    for (size_t j = 0; j < n; j++) Fs[k * n + j] = sqrt(beta) * F[k * n + j] / t[j];
+  int st = flapdyn_riccati_subspace(n, m, Hx, Jx, 0, X, err);
+  free(pw);
+  for (size_t i = 0; i < n; i++) dg[i] = beta * X[i * n + i] / (t[i] * t[i]); /* NaN if no X */
+  if (st) return st;
+  double res = care_res(n, m, As, Fs, Qs, X, V, W2, Rr);
+  care_newton(n, m, As, Fs, Qs, X, refine, res, Ac, Pn, V, W2, Rr);
+  /* unscale: P = beta T^-1 X T^-1 (exact) */
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) P[i * n + j] = beta * X[i * n + j] / (t[i] * t[j]);
+  return FLAPDYN_OK;
+}
+
+/* From care_pencil's P: Newton on the original equation (in double, then
+   with the residual in long double: the residual reported is that of the P
+   returned, in the user's coordinates), K = -R^-1 B' P rounded once from
+   long double (R^-1 applied by the long double Cholesky factor Lr: the Y
+   of care_res_ld at the returned P), and the closed-loop eigenvalues. */
+static int care_finish(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                       const double *F, const double *RB, const long double *Lr, int refine, double *P,
+                       double *K, double *wr, double *wi, double *resid, const care_ws *w,
+                       long double *wl, flapdyn_err *err) {
+  double *Rr = w->Rr, *Pn = w->Pn, *Ac = w->Ac, *W2 = w->W2, *V = w->V;
+  care_newton(n, m, A, F, Q, P, refine, care_res(n, m, A, F, Q, P, V, W2, Rr), Ac, Pn, V, W2, Rr);
+  *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, 2 * refine + 4, Ac, Pn, V, Rr, wl);
+  (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr, NULL);
+  for (size_t i = 0; i < m; i++)
+    for (size_t j = 0; j < n; j++) K[i * n + j] = -(double)wl[n * m + i * n + j];
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double s = A[i * n + j];
+      for (size_t k = 0; k < m; k++) s += B[i * m + k] * K[k * n + j];
+      Ac[i * n + j] = s;
+    }
+  return flapdyn_eig(n, Ac, wr, wi, NULL, NULL, err);
+}
+
+/* The state scaling of a further attempt of care_pencil: t0_i = 2^-round(
+   log2 |dg_i| / 2), dg the diagonal of the previous attempt's subspace
+   solution (before its Newton steps; t0_i = 1 where dg_i is 0 or not
+   finite), so that the scaled solution T0 P T0 has a diagonal near 1
+   (returns 0 when T0 = I: nothing to gain).  The
+   pencil's balancing sees the size of A, B, Q, R, not that of P: a fast
+   unstable mode a reached only through tiny B entries b has P_ii ~ 2 a r /
+   b^2 (2.4e20 in xval case 354), far from the sqrt(q r) / b that balancing
+   the pencil assumes; the subspace is then inaccurate and its closed loop
+   unstable, but its P_ii have the right magnitude.  (Newton steps from it
+   may converge to a non-stabilising solution, whose P_ii do not.) */
+#define CARE_RESCALE_MAX 2
+static int care_rescale(size_t n, const double *dg, double *t0) {
+  int any = 0;
+  for (size_t i = 0; i < n; i++) {
+    double d = fabs(dg[i]);
+    int e = d > 0 && isfinite(d) ? -(int)lround(0.5 * log2(d)) : 0;
+    t0[i] = ldexp(1.0, e < -480 ? -480 : e > 480 ? 480 : e);
+    any |= e != 0;
+  }
+  return any;
+}
+
 int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
                  const double *R, int refine, double *P, double *K, double *wr,
                  double *wi, double *resid, flapdyn_err *err) {
   int st = checkdims(n, m, err);
   if (st) return st;
   if ((st = flapdyn_riccati_check(n, m, A, B, Q, R, err))) return st;
-  size_t N2 = 2 * n, nn = n * n;
-  size_t need = m * m + m * n + 9 * nn + n + 3 * m * n;
+  size_t nn = n * n;
+  size_t need = m * m + m * n + 9 * nn + 2 * n + 3 * m * n;
   double *Rc = malloc(sizeof(double) * need);
   if (!Rc) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
-  double *RB = Rc + m * m;          /* R^-1 B'  (m x n) */
-  double *G = RB + m * n;           /* B R^-1 B' */
-  double *X = G + nn, *Rr = X + nn, *Pn = Rr + nn, *Ac = Pn + nn;
-  double *As = Ac + nn, *Gs = As + nn, *Qs = Gs + nn, *W2 = Qs + nn;
-  double *t = W2 + nn;
-  double *F = t + n, *Fs = F + m * n, *V = Fs + m * n; /* F = L^-1 B' (m x n), scaled Fs, scratch */
+  double *RB = Rc + m * m; /* R^-1 B'  (m x n) */
+  double *G = RB + m * n;  /* B R^-1 B' */
+  care_ws w;
+  w.X = G + nn;
+  w.Rr = w.X + nn;
+  w.Pn = w.Rr + nn;
+  w.Ac = w.Pn + nn;
+  w.As = w.Ac + nn;
+  w.Gs = w.As + nn;
+  w.Qs = w.Gs + nn;
+  w.W2 = w.Qs + nn;
+  w.t = w.W2 + nn;
+  double *F = w.t + n; /* F = L^-1 B' (m x n) */
+  w.Fs = F + m * n;
+  w.V = w.Fs + m * n;
+  double *dg = w.V + m * n; /* the subspace solution's diagonal (care_pencil) */
   memcpy(Rc, R, sizeof(double) * m * m);
   flapdyn_lapack_reset(); /* the Hamiltonian's dgees check below reports any rejection */
   lapack_int info = LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'L', (lapack_int)m, Rc, (lapack_int)m);
@@ -712,97 +874,13 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
     }
   for (size_t i = 0; i < n; i++)
     for (size_t j = i + 1; j < n; j++) G[i * n + j] = G[j * n + i] = 0.5 * (G[i * n + j] + G[j * n + i]);
-  /* The stable deflating subspace of the extended pencil (Van Dooren 1981,
-     Arnold & Laub 1984; as scipy's solve_continuous_are and SLICOT SB02OD):
-       H = [A 0 B; -Q -A' 0; 0 B' R],  J = diag(I, I, 0)   (2n+m square),
-     which keeps B and R apart (G is never formed).  Scaling, undone at the
-     end exactly (powers of 2): dgebal on |H| + |J| without the diagonal
-     gives d; the states get the symplectic part x = T x~, T = diag(t),
-     t_i = 2^-round((log2 d_{n+i} - log2 d_i) / 2) (Benner 1997), the inputs
-     d_{2n+k}; so P = T^-1 X T^-1.  Then a QR factorisation of the last m
-     columns compresses the pencil to 2n x 2n, and the ordered QZ (dgges,
-     stable eigenvalues first) gives [U11; U21]. */
-  size_t N3 = N2 + m;
-  double *pw = malloc(sizeof(double) * (3 * N3 * N3 + N3));
-  if (!pw) {
-    free(Rc);
-    return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
-  }
-  double *Hx = pw, *Jx = Hx + N3 * N3, *qf = Jx + N3 * N3, *qtau = qf + N3 * N3;
-  /* P = beta P^ with beta = 4^round(log4 sqrt(||Q|| / ||G||)): the pencil of
-     (Q/beta, R/beta), whose solution is P/beta (the equation is homogeneous
-     in (P, Q, R)), keeps U11 well-conditioned when R or Q is huge. */
-  double beta = 1.0;
-  {
-    double nG = fro(nn, G), nQ = fro(nn, Q);
-    if (nG > 0 && nQ > 0) beta = ldexp(1.0, 2 * (int)lround(0.125 * (log2(nQ) - log2(nG))));
-  }
-  memset(Hx, 0, sizeof(double) * 2 * N3 * N3);
-  for (size_t i = 0; i < n; i++) {
-    for (size_t j = 0; j < n; j++) {
-      Hx[i * N3 + j] = A[i * n + j];
-      Hx[(n + i) * N3 + j] = -Q[i * n + j] / beta;
-      Hx[(n + i) * N3 + n + j] = -A[j * n + i];
-    }
-    for (size_t k = 0; k < m; k++) {
-      Hx[i * N3 + N2 + k] = B[i * m + k];
-      Hx[(N2 + k) * N3 + n + i] = B[i * m + k];
-    }
-  }
-  for (size_t k = 0; k < m; k++)
-    for (size_t l = 0; l < m; l++) Hx[(N2 + k) * N3 + N2 + l] = R[k * m + l] / beta;
-  for (size_t i = 0; i < N2; i++) Jx[i * N3 + i] = 1;
-  double *dsc = qtau; /* N3 scale factors (qtau is free until the QR) */
-  {
-    for (size_t i = 0; i < N3; i++)
-      for (size_t j = 0; j < N3; j++) qf[i * N3 + j] = i == j ? 0 : fabs(Hx[i * N3 + j]) + fabs(Jx[i * N3 + j]);
-    lapack_int ilo, ihi;
-    if (LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', (lapack_int)N3, qf, (lapack_int)N3, &ilo, &ihi, dsc) != 0)
-      for (size_t i = 0; i < N3; i++) dsc[i] = 1;
-    for (size_t i = 0; i < N3; i++)
-      if (!(dsc[i] > 0) || !isfinite(dsc[i])) dsc[i] = 1;
-    for (size_t i = 0; i < n; i++) {
-      t[i] = ldexp(1.0, -(int)lround(0.5 * (log2(dsc[n + i]) - log2(dsc[i]))));
-      dsc[i] = 1 / t[i];
-      dsc[n + i] = t[i];
-    }
-    /* H <- D H D^-1 with D = diag(1/t, t, d_inputs), J likewise */
-    for (size_t i = 0; i < N3; i++)
-      for (size_t j = 0; j < N3; j++) {
-        Hx[i * N3 + j] *= dsc[i] / dsc[j];
-        Jx[i * N3 + j] *= dsc[i] / dsc[j];
-      }
-  }
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      As[i * n + j] = A[i * n + j] * t[j] / t[i];
-      Gs[i * n + j] = beta * G[i * n + j] / (t[i] * t[j]);
-      Qs[i * n + j] = Q[i * n + j] * t[i] * t[j] / beta;
-    }
-  for (size_t k = 0; k < m; k++)
-    for (size_t j = 0; j < n; j++) Fs[k * n + j] = sqrt(beta) * F[k * n + j] / t[j];
-  st = flapdyn_riccati_subspace(n, m, Hx, Jx, 0, X, err);
-  free(pw);
-  if (st) {
-    free(Rc);
-    return st;
-  }
-  /* Newton refinement, on the scaled equation (its Lyapunov equations are
-     balanced), then on the original one (whose residual is the one reported:
-     a diagonal scaling changes which entries the norms weigh). */
-  double res = care_res(n, m, As, Fs, Qs, X, V, W2, Rr);
-  care_newton(n, m, As, Fs, Qs, X, refine, res, Ac, Pn, V, W2, Rr);
-  /* unscale: P = beta T^-1 X T^-1 (exact) */
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) P[i * n + j] = beta * X[i * n + j] / (t[i] * t[j]);
-  /* Newton on the original equation, residual in long double: the
-     residual reported is that of the P returned, in the user's coordinates */
+  /* long double workspace of the Newton steps and Cholesky factor of R */
   long double *wl = calloc(2 * n * m + nn + m * m, sizeof(long double));
   if (!wl) {
     free(Rc);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
   }
-  long double *Lr = wl + 2 * n * m + nn; /* Cholesky factor of R in long double */
+  long double *Lr = wl + 2 * n * m + nn;
   for (size_t i = 0; i < m; i++)
     for (size_t j = 0; j < m; j++) {
       long double s = j <= i ? (long double)R[i * m + j] : 0;
@@ -812,21 +890,40 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
       }
       Lr[i * m + j] = s;
     }
-  care_newton(n, m, A, F, Q, P, refine, care_res(n, m, A, F, Q, P, V, W2, Rr), Ac, Pn, V, W2, Rr);
-  *resid = care_newton_ld(n, m, A, B, RB, Lr, Q, P, 2 * refine + 4, Ac, Pn, V, Rr, wl);
-  /* K = -R^-1 B' P, rounded once from long double (R^-1 applied by the
-     long double Cholesky factor: the Y of care_res_ld at the returned P) */
-  (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr, NULL);
-  for (size_t i = 0; i < m; i++)
-    for (size_t j = 0; j < n; j++) K[i * n + j] = -(double)wl[n * m + i * n + j];
-  free(wl);
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = A[i * n + j];
-      for (size_t k = 0; k < m; k++) s += B[i * m + k] * K[k * n + j];
-      Ac[i * n + j] = s;
+  int st0 = care_pencil(n, m, A, B, Q, R, G, F, NULL, refine, P, dg, &w, err);
+  st = st0;
+  if (st == FLAPDYN_OK) st = care_finish(n, m, A, B, Q, F, RB, Lr, refine, P, K, wr, wi, resid, &w, wl, err);
+#define CARE_BAD (st == FLAPDYN_OK ? wr[n - 1] >= 0 || !(*resid <= FLAPDYN_CARE_RESID_TOL) : st0 == FLAPDYN_ENOCONV)
+  if (CARE_BAD) {
+    /* up to CARE_RESCALE_MAX more attempts, each in coordinates scaled by
+       the previous attempt's subspace solution (care_rescale; also after an
+       ill-conditioned U11, whose X is still a guide); one is kept if it is
+       stabilising and its residual smaller than the one kept so far (or
+       that one's closed loop unstable, or there is none) */
+    double *w2 = malloc(sizeof(double) * (nn + m * n + 3 * n));
+    if (w2) {
+      double *P2 = w2, *K2 = P2 + nn, *wr2 = K2 + m * n, *wi2 = wr2 + n, *t0 = wi2 + n, res2 = 0;
+      for (int a = 0; a < CARE_RESCALE_MAX && CARE_BAD && care_rescale(n, dg, t0); a++) {
+        flapdyn_err e2;
+        int s2 = care_pencil(n, m, A, B, Q, R, G, F, t0, refine, P2, dg, &w, &e2);
+        if (s2 == FLAPDYN_ENOCONV) continue; /* dg may still guide the next attempt */
+        if (s2 != FLAPDYN_OK ||
+            care_finish(n, m, A, B, Q, F, RB, Lr, refine, P2, K2, wr2, wi2, &res2, &w, wl, &e2) != FLAPDYN_OK)
+          break;
+        if (wr2[n - 1] < 0 && (st != FLAPDYN_OK || wr[n - 1] >= 0 || res2 < *resid)) {
+          memcpy(P, P2, sizeof(double) * nn);
+          memcpy(K, K2, sizeof(double) * m * n);
+          memcpy(wr, wr2, sizeof(double) * n);
+          memcpy(wi, wi2, sizeof(double) * n);
+          *resid = res2;
+          st = FLAPDYN_OK;
+        }
+      }
+      free(w2);
     }
-  st = flapdyn_eig(n, Ac, wr, wi, NULL, NULL, err);
+  }
+#undef CARE_BAD
+  free(wl);
   free(Rc);
   if (st == FLAPDYN_OK && wr[n - 1] >= 0)
     return flapdyn_fail(err, FLAPDYN_ENOCONV,

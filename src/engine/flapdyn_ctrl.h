@@ -47,7 +47,13 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
    2 refine + 4 Newton steps on the original equation with the residual
    evaluated in long double (the best iterate kept; they stop after 3 steps
    without a new best: near the accuracy floor of double the residual
-   jitters instead of falling).
+   jitters instead of falling).  If that result is not stabilising, its
+   residual above FLAPDYN_CARE_RESID_TOL, or U11 ill-conditioned, the whole
+   solve is repeated (at most twice) in states rescaled by powers of 2 so
+   that the previous subspace solution's diagonal becomes 1, and the
+   stabilising attempt of least residual is kept (a fast unstable mode
+   reached through tiny B entries: P_ii ~ 2 a r / b^2, which the pencil's
+   balancing cannot see).
    Outputs P (n x n, symmetric), K (m x n) = -R^-1 B' P (rounded once from
    long double; c = K x gives A + B K), wr/wi (closed-loop eigenvalues,
    sorted), and the relative (normwise backward-error) residual of the P
@@ -75,7 +81,10 @@ int flapdyn_riccati_check(size_t n, size_t m, const double *A, const double *B, 
    QR factorisation of the last m columns compresses the pencil to 2n x 2n,
    the ordered QZ (dgges) gives the subspace, dgesvx (equilibrated, its
    reciprocal condition checked) solves for X.  Errors: ENOCONV (not n such
-   eigenvalues, U11 singular), EINTERNAL, ENOMEM. */
+   eigenvalues, U11 singular), EINTERNAL, ENOMEM; on an error X is NaN,
+   except after an ill-conditioned (not exactly singular) U11, where it
+   holds dgesvx's unsymmetrised X (flapdyn_care's rescaling reads its
+   diagonal). */
 int flapdyn_riccati_subspace(size_t n, size_t m, const double *Hx, const double *Jx, int discrete,
                              double *X, flapdyn_err *err);
 

@@ -866,6 +866,83 @@ test("lqr: xval case 636 (km/mm position states, closed loop -1.3e10..-1.3e-6): 
   T.ok(Kerr(b:K(1), Kref) <= 1e-10, ("lqr_batch K error %.3g"):format(Kerr(b:K(1), Kref)))
 end)
 
+test("lqr: xval case 354 (unstable mode 1.65e6 reached through B ~3e-5, P 1e-9..2.4e20): P, K (mpmath)", function()
+  -- tests/xval/gen.py case 354 (N = 1050, seed 1); reference: the
+  -- Hamiltonian's eigenvectors at 100 digits then Newton-Kleinman
+  -- (care_mp_ham in tests/ref/care_place_ref.py; scipy fails on it).  The
+  -- pencil's balancing cannot see P33 ~ 2 a r / b^2: the first subspace's
+  -- closed loop is unstable (eigenvalue 2.4e6, residual 1) and lqr raised;
+  -- the second attempt, in states scaled by that subspace's diagonal, solves it.
+  local sys = fd.ss {A = {
+    {-0.002958981991893037, 0, 0, 0, 0},
+    {-5.872393057483718e-09, -0.017937190842731245, -10101.712877976446, -0.007022052083470524, 0},
+    {0, 0.6560932554387297, 599.3112335525171, 0, 0},
+    {0, 0, 0, 1634076.0796391934, 86585.74645810996}, {0, 0, 0, 367408.4968682625, -345.28486669530923}},
+    B = {{-0.0007609088029587495}, {-14264.896577348489}, {-74857.71046899202}, {2.6837627245229922e-05},
+      {6.731354192252737e-06}}}
+  local Q = {0.08022708855472693, 0.10895056771736772, 67.8384781833416, 0.0016519920997131933, 3.4446176721652058}
+  local R = {53030.70167677562}
+  local Kref = {-1.1738848227393566e-9, 1.4239818525788362e-3, -4.9951192017570841e-2, -1.2188492559880945e+11,
+    -6.3819069334389653e+9}
+  local Pref = {1.3556535452810901e+1, -8.3392180988999223e-9, -1.3537412747977333e-7, 4.589312295182153,
+    2.4029685223539851e-1,
+    -8.3392180988999223e-9, 3.120811096947164e-4, -1.0728114328134834e-3, -5.5671462031844763e+6,
+    -2.9149633376745041e+5,
+    -1.3537412747977333e-7, -1.0728114328134834e-3, 3.5711915324085293e-2, 1.9517982728943541e+8,
+    1.0219635339860556e+7,
+    4.589312295182153, -5.5671462031844763e+6, 1.9517982728943541e+8, 2.3825505629746179e+20, 1.2475058652589559e+19,
+    2.4029685223539851e-1, -2.9149633376745041e+5, 1.0219635339860556e+7, 1.2475058652589559e+19,
+    6.5319532271016726e+17}
+  local K, P, poles, res = sys:lqr {Q = Q, R = R}
+  T.ok(res <= 1e3 * 5 * 2.220446049250313e-16, "residual " .. res)
+  T.ok(relres(sys, Q, R, P) <= 1e-12, ("residual recomputed %.3g"):format(relres(sys, Q, R, P)))
+  T.ok(Kerr(P, Pref) <= 1e-12, ("P error %.3g"):format(Kerr(P, Pref)))
+  T.ok(Kerr(K, Kref) <= 1e-12, ("K error %.3g"):format(Kerr(K, Kref)))
+  -- the slow states' block (entries 1e-9..14, 20 orders below P33): to 1e-6
+  local Pb, Pbref = fd.zeros(3), {}
+  for i = 1, 3 do for j = 1, 3 do Pb[i][j] = P[i][j]; Pbref[#Pbref + 1] = Pref[(i - 1) * 5 + j] end end
+  T.ok(Kerr(Pb, Pbref) <= 1e-6, ("P(1:3, 1:3) error %.3g"):format(Kerr(Pb, Pbref)))
+  -- closed loop: the unstable modes mirrored (-1.65e6, -2711, -404), the stable ones kept
+  local want = {-1653313.625, -19582.83063, -2711.324473, -404.2885423, -0.002958981992}
+  for k, z in ipairs(poles) do
+    T.ok(math.abs(z.re - want[k]) <= 1e-6 * math.abs(want[k]) and z.im == 0, ("pole %d: %.10g"):format(k, z.re))
+  end
+  local b = sys:lqr_batch {Q = {Q}, R = {R}}
+  T.ok(Kerr(b:K(1), Kref) <= 1e-12, ("lqr_batch K error %.3g"):format(Kerr(b:K(1), Kref)))
+end)
+
+test("lqr: a variant of xval case 354 whose first subspace has an ill-conditioned U11: P, K (mpmath)", function()
+  -- case 354 with A[4][4] = 1.8e5, B[4:5] 0.83 times, other Q, R: lqr raised
+  -- "U11 ... singular (reciprocal condition 1.45e-16)"; the rescaled attempt
+  -- starts from that X's diagonal.  Reference: care_mp_ham (tests/ref/care_place_ref.py).
+  local sys = fd.ss {A = {
+    {-0.002958981991893037, 0, 0, 0, 0},
+    {-5.872393057483718e-09, -0.017937190842731245, -10101.712877976446, -0.007022052083470524, 0},
+    {0, 0.6560932554387297, 599.3112335525171, 0, 0},
+    {0, 0, 0, 180431.4235258286, 86585.74645810996}, {0, 0, 0, 367408.4968682625, -345.28486669530923}},
+    B = {{-0.0007609088029587495}, {-14264.896577348489}, {-74857.71046899202}, {2.2241155645565795e-05},
+      {5.578477371613942e-06}}}
+  local Q = {57.37602137027342, 4.588337735864567e-05, 7.907355589740569, 3.4428468666759554e-06, 0.3777497611557147}
+  local R = {168197.9195019879}
+  local Kref = {-2.0344166998885741e-5, 9.647329808988227e-6, -1.8754865267228355e-2, -2.4380081410052936e+10,
+    -7.2705656917435255e+9}
+  local Pref = {9.6952181380037374e+3, -9.3557763394455618e-6, -5.0613509542008629e-5, 2.8767300831073929e+5,
+    8.5789110769838479e+4,
+    -9.3557763394455618e-6, 4.4053263004268833e-6, -2.2916707968885574e-5, -1.3701506600541159e+5,
+    -4.0860283499305886e+4,
+    -5.0613509542008629e-5, -2.2916707968885574e-5, 4.237566218383809e-2, 2.6464807863550126e+8,
+    7.8922674971860988e+7,
+    2.8767300831073929e+5, -1.3701506600541159e+5, 2.6464807863550126e+8, 1.7237106072991985e+20,
+    5.1404058063384206e+19,
+    8.5789110769838479e+4, -4.0860283499305886e+4, 7.8922674971860988e+7, 5.1404058063384206e+19,
+    1.5329587079144288e+19}
+  local K, P, poles, res = sys:lqr {Q = Q, R = R}
+  T.ok(res <= 1e3 * 5 * 2.220446049250313e-16, "residual " .. res)
+  T.ok(Kerr(P, Pref) <= 1e-12, ("P error %.3g"):format(Kerr(P, Pref)))
+  T.ok(Kerr(K, Kref) <= 1e-12, ("K error %.3g"):format(Kerr(K, Kref)))
+  for _, z in ipairs(poles) do T.ok(z.re < 0) end
+end)
+
 test("lqr: xval case 557 (mixed units, R 1e-2..1e11): P, K and the reported residual (mpmath reference)", function()
   -- tests/xval/gen.py case 557 (N = 1050, seed 1); reference: 50-digit
   -- Newton-Kleinman, tests/ref/care_place_ref.py.  Before the fix lqr

@@ -17,6 +17,9 @@ own K error against this solution, for the report.
 place: scipy.signal.place_poles(method='YT') on the attitude model, and the
 condition number of its eigenvector matrix X (numpy.linalg.cond, 2-norm).
 
+Case 354 (scipy fails on it) comes from care_mp_ham: mpmath's eigenvectors
+of the Hamiltonian at 100 digits, then Newton-Kleinman, no double start.
+
 Matrices: the pitch/forward subsystem as typed in issue 11; the drosophila
 and a hawkmoth-sized hover model and the paper's attitude model as flapdyn
 built them (printed with %.17g on 2026-12-18, the inputs of the tests).
@@ -101,6 +104,30 @@ Q_636 = [501.63627433611964, 260.161559867885, 0.0034221985377639124, 0.00172688
 R_636 = [77.0021316256519, 0.026138770183240366, 0.9979887368855415]
 
 
+# xval case 354 (tests/xval/gen.py, N = 1050, seed 1; family wide: an
+# unstable mode at 1.65e6 reached only through B entries ~3e-5, P spanning
+# 1e-9..2.4e20), printed by Python repr.  scipy fails on it ("Failed to find a
+# finite solution"): care_mp_ham below needs no start.
+A_354 = [[-0.002958981991893037, 0.0, 0.0, 0.0, 0.0],
+         [-5.872393057483718e-09, -0.017937190842731245, -10101.712877976446, -0.007022052083470524, 0.0],
+         [0.0, 0.6560932554387297, 599.3112335525171, 0.0, 0.0],
+         [0.0, 0.0, 0.0, 1634076.0796391934, 86585.74645810996],
+         [0.0, 0.0, 0.0, 367408.4968682625, -345.28486669530923]]
+B_354 = [[-0.0007609088029587495], [-14264.896577348489], [-74857.71046899202], [2.6837627245229922e-05],
+         [6.731354192252737e-06]]
+Q_354 = [0.08022708855472693, 0.10895056771736772, 67.8384781833416, 0.0016519920997131933, 3.4446176721652058]
+R_354 = [53030.70167677562]
+# a variant of case 354 on which the first subspace's U11 is ill-conditioned
+# (reciprocal condition 1.5e-16: lqr raised "U11 ... singular"): A[3][3],
+# B[3:5], Q and R changed, printed by Python repr
+A_354v = [r[:] for r in A_354]
+A_354v[3][3] = 180431.4235258286
+B_354v = [[-0.0007609088029587495], [-14264.896577348489], [-74857.71046899202], [2.2241155645565795e-05],
+          [5.578477371613942e-06]]
+Q_354v = [57.37602137027342, 4.588337735864567e-05, 7.907355589740569, 3.4428468666759554e-06, 0.3777497611557147]
+R_354v = [168197.9195019879]
+
+
 def lyap_mp(Ac, C):
     """Ac' X + X Ac + C = 0 by the Kronecker system, in mpmath."""
     n = Ac.rows
@@ -157,6 +184,47 @@ def care_mp(A, B, Q, R, Kstart=None, want_p=False):
     return Kf, rel, scipy_err, it
 
 
+def care_mp_ham(A, B, Q, R, dps=100):
+    """Independent of any double-precision solver: the stable invariant
+    subspace of the Hamiltonian [A -G; -Q -A'] (G = B R^-1 B') from mpmath's
+    eigenvectors at `dps` digits, P = U21 U11^-1, then Newton-Kleinman steps
+    (Kronecker Lyapunov solves in mpmath) until the step is below 1e-60 of P.
+    Returns K (flapdyn's sign), P, the relative residual, the Newton steps and
+    the closed-loop eigenvalues."""
+    with mp.workdps(dps):
+        Am, Bm, Qm, Rm = (mp.matrix(x) for x in (A, B, Q, R))
+        n = Am.rows
+        Ri = mp.inverse(Rm)
+        G = Bm * Ri * Bm.T
+        H = mp.zeros(2 * n, 2 * n)
+        for i in range(n):
+            for j in range(n):
+                H[i, j], H[i, n + j] = Am[i, j], -G[i, j]
+                H[n + i, j], H[n + i, n + j] = -Qm[i, j], -Am[j, i]
+        E, V = mp.eig(H)
+        idx = [k for k in range(2 * n) if mp.re(E[k]) < 0]
+        assert len(idx) == n, "Hamiltonian eigenvalues on the imaginary axis"
+        U = mp.matrix(2 * n, n)
+        for c, k in enumerate(idx):
+            for i in range(2 * n):
+                U[i, c] = V[i, k]
+        X = U[n:, :] * mp.inverse(U[:n, :])
+        P = mp.matrix([[mp.re(X[i, j] + X[j, i]) / 2 for j in range(n)] for i in range(n)])
+        it = 0
+        for it in range(1, 30):
+            K = Ri * Bm.T * P
+            Pn = lyap_mp(Am - Bm * K, Qm + K.T * Rm * K)
+            step = mp.mnorm(Pn - P, 'f')
+            P = Pn
+            if step <= mp.mpf(10) ** -60 * mp.mnorm(P, 'f'):
+                break
+        K = Ri * Bm.T * P
+        Res = Am.T * P + P * Am - P * G * P + Qm
+        rel = mp.mnorm(Res, 'f') / (mp.mnorm(Qm, 'f') + 2 * mp.mnorm(Am.T * P, 'f') + mp.mnorm(P * G * P, 'f'))
+        cl = mp.eig(Am - Bm * K)[0]
+        return -K, P, rel, it, cl
+
+
 def fmt(K):
     """17 digits; entries below 1e-60 of the largest are structural zeros
     (the hover model's decoupled heave state w) and print as 0."""
@@ -192,6 +260,16 @@ def main():
     K, rel, se, it, P = care_mp(A_636, B_636, np.diag(Q_636), np.diag(R_636), want_p=True)
     print("/* xval case 636 item 2: K (3x6) and P (6x6) row by row; NK its %d, mp residual %.1e, scipy K err %.1e */"
           % (it, float(rel), se))
+    print("  K = {%s}" % fmt(K))
+    print("  P = {%s}" % fmt(P))
+    K, P, rel, it, cl = care_mp_ham(A_354, B_354, np.diag(Q_354), np.diag(R_354))
+    print("/* xval case 354: K (1x5) and P (5x5) row by row; Hamiltonian eigenvectors at 100 digits + NK its %d,"
+          " mp residual %.1e, closed loop max re %.6g */" % (it, float(rel), float(max(mp.re(z) for z in cl))))
+    print("  K = {%s}" % fmt(K))
+    print("  P = {%s}" % fmt(P))
+    K, P, rel, it, cl = care_mp_ham(A_354v, B_354v, np.diag(Q_354v), np.diag(R_354v))
+    print("/* case 354 variant (U11 ill-conditioned at first): K (1x5) and P (5x5); NK its %d, mp residual %.1e,"
+          " closed loop max re %.6g */" % (it, float(rel), float(max(mp.re(z) for z in cl))))
     print("  K = {%s}" % fmt(K))
     print("  P = {%s}" % fmt(P))
     poles = [-1, -2, -1e3, -2e3, -1e5 + 1e4j, -1e5 - 1e4j]
