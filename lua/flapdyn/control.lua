@@ -61,6 +61,25 @@ function methods.place(sys, poles, opts)
   return K, base.record({poles = achieved, cond = cond}, "PlaceInfo")
 end
 
+-- the cross weight N of lqr/dlqr (cost x'Qx + u'Ru + 2x'Nu): nil, or an
+-- n x m matrix (states x inputs); its [Q N; N' R] >= 0 is the engine's check
+function M._cross_weight(fname, x, n, m)
+  if x == nil then return nil end
+  local ok, W = pcall(matrix, x)
+  local r, c = 0, 0
+  if ok then r, c = W:size() end
+  if not ok or r ~= n or c ~= m then
+    error(("%s: N is %s, expected a %dx%d matrix (states x inputs: the cross weight of 2x'Nu)")
+      :format(fname, ok and (r .. "x" .. c) or base.showv(x), n, m), 2)
+  end
+  for i = 1, n do for j = 1, m do
+    if not isnum(W[i][j]) then
+      error(("%s: N[%d][%d] is %s, expected a finite number"):format(fname, i, j, tostring(W[i][j])), 2)
+    end
+  end end
+  return W
+end
+
 -- a Riccati failure from the engine, raised at the caller's line and
 -- named by the method (Ctrl-C passes through unchanged)
 local function riccati_error(what, e)
@@ -70,7 +89,7 @@ end
 
 function methods.lqr(sys, spec)
   checksys(sys, "lqr")
-  checkspec("lqr", spec, set {"Q", "R", "refine"})
+  checkspec("lqr", spec, set {"Q", "R", "N", "refine"})
   if sys._B == nil then error("lqr: the system has no inputs (B is missing)", 2) end
   local function weight(name, x, n)
     if x == nil then return core.eye(n) end
@@ -91,11 +110,12 @@ function methods.lqr(sys, spec)
   end
   local Q = weight("Q", spec.Q, sys.n)
   local R = weight("R", spec.R, sys.m)
+  local N = M._cross_weight("lqr", spec.N, sys.n, sys.m)
   local refine = spec.refine or 4
   if math.type(refine) ~= "integer" or refine < 0 or refine > 50 then
     error(("lqr: refine is %s, expected an integer 0..50"):format(tostring(refine)), 2)
   end
-  local ok, P, K, poles, res = pcall(core._care, sys._A, sys._B, Q, R, refine)
+  local ok, P, K, poles, res = pcall(core._care, sys._A, sys._B, Q, R, refine, N)
   if not ok then riccati_error("lqr", P) end
   return K, P, poles, res
 end
@@ -174,7 +194,7 @@ sys:place(poles [, {maxiter = 50}]) -> K, info
   poles: numbers or complex numbers, complex ones in conjugate pairs.
   info: poles (achieved, sorted), cond (eigenvector condition number).]=])
 doc(StateSpace.lqr, "StateSpace:lqr", [=[
-sys:lqr{Q = , R = [, refine = 4]} -> K, P, poles, residual
+sys:lqr{Q = , R = [, N = , refine = 4]} -> K, P, poles, residual
   Linear-quadratic regulator: P solves A'P + PA - P G P + Q = 0, G = B R^-1 B'
   (the stabilising solution: ordered QZ of the balanced and scaled pencil
   [A 0 B; -Q -A' 0; 0 B' R], then Newton steps, the last ones with the
@@ -182,7 +202,13 @@ sys:lqr{Q = , R = [, refine = 4]} -> K, P, poles, residual
   c = K x.  Q, R: matrices or diagonals (sequences of numbers); default
   identities.  residual: the relative residual of the P returned (long
   double) ||A'P + PA - PGP + Q||_F / (||A'P||_F + ||PA||_F + ||PGP||_F +
-  ||Q||_F); above 1e-8 it is an error.]=])
+  ||Q||_F); above 1e-8 it is an error.
+  N (n x m): the cross weight of the cost x'Qx + u'Ru + 2x'Nu: then
+  A'P + PA - (PB + N) R^-1 (B'P + N') + Q = 0 and K = -R^-1 (B'P + N')
+  (python-control's and MATLAB's lqr(A, B, Q, R, N)), by the change of
+  variables A - B R^-1 N', Q - N R^-1 N' (R by Cholesky) and Newton steps
+  on the equation with N, whose residual is the one returned; [Q N; N' R]
+  must be positive semidefinite (Q itself need not be).]=])
 doc(core.lyap, "flapdyn.lyap", [=[
 flapdyn.lyap(A, C) -> X
   The solution of the Lyapunov equation A'X + XA + C = 0 (Bartels-Stewart).]=])

@@ -150,7 +150,7 @@ local function refine_arg(fname, r, default)
   return r
 end
 
-local DLQR_OPTS = set {"Q", "R", "refine"}
+local DLQR_OPTS = set {"Q", "R", "N", "refine"}
 
 --- flapdyn.dlqr(sys | A, B, {Q =, R =, refine =}) -> K, P, poles, residual
 function flapdyn.dlqr(a, b, spec)
@@ -171,7 +171,8 @@ function flapdyn.dlqr(a, b, spec)
   local _, m = B:size()
   local Q = weight("dlqr", "Q", spec.Q, n)
   local R = weight("dlqr", "R", spec.R, m)
-  local P, K, poles, res = call("dlqr", core._dare, A, B, Q, R, refine_arg("dlqr", spec.refine, 8))
+  local N = require("flapdyn.control")._cross_weight("dlqr", spec.N, n, m)
+  local P, K, poles, res = call("dlqr", core._dare, A, B, Q, R, refine_arg("dlqr", spec.refine, 8), N)
   return K, P, poles, res
 end
 function StateSpace.dlqr(sys, spec)
@@ -353,7 +354,7 @@ sys:d2c([method] [, {prewarp = w0}]) -> continuous StateSpace
   prewarp) default to those the system was made with (else "zoh").  A pole
   on the negative real axis (z <= 0) has no zoh or foh counterpart: an error.]=])
 doc(flapdyn.dlqr, "flapdyn.dlqr", [=[
-flapdyn.dlqr(sys, {Q =, R = [, refine = 8]}) or flapdyn.dlqr(A, B, {...}) -> K, P, poles, residual
+flapdyn.dlqr(sys, {Q =, R = [, N =, refine = 8]}) or flapdyn.dlqr(A, B, {...}) -> K, P, poles, residual
   Discrete LQR: P solves the DARE A'PA - P - A'PB (R + B'PB)^-1 B'PA + Q = 0
   (stabilising solution: ordered QZ of the extended symplectic pencil
   [A 0 B; -Q I 0; 0 0 R] - z [I 0 0; 0 A' 0; 0 -B' 0], then up to `refine`
@@ -361,8 +362,13 @@ flapdyn.dlqr(sys, {Q =, R = [, refine = 8]}) or flapdyn.dlqr(A, B, {...}) -> K, 
   (inside the unit circle).  residual (relative) = ||Res||_F / || |Q| + |P|
   + |A'||P||A| + |A'PB| |S^-1| |B'PA| ||_F (S = R + B'PB); above 1e-8 it is
   an error.  Q, R: matrices or diagonals; default identities.  Also
-  sys:dlqr{...}.]=])
-doc(StateSpace.dlqr, "StateSpace:dlqr", "sys:dlqr{Q =, R =} -> K, P, poles, residual   (flapdyn.dlqr on a discrete system)")
+  sys:dlqr{...}.  N (n x m): the cross weight of the cost x'Qx + u'Ru +
+  2x'Nu (MATLAB's dlqr(A, B, Q, R, N)): A'PA - P - (A'PB + N) S^-1 (B'PA
+  + N') + Q = 0, K = -S^-1 (B'PA + N'), by the change of variables
+  A - B R^-1 N', Q - N R^-1 N' (R by Cholesky) and Newton steps on the
+  equation with N, whose residual is the one returned; [Q N; N' R] must be
+  positive semidefinite.]=])
+doc(StateSpace.dlqr, "StateSpace:dlqr", "sys:dlqr{Q =, R = [, N =]} -> K, P, poles, residual   (flapdyn.dlqr on a discrete system)")
 doc(StateSpace.lqe, "StateSpace:lqe", [=[
 sys:lqe{G = I, QN = I, RN = I [, NN = 0] [, refine = 4]} -> L, P, poles, residual
   Kalman gain for x' = A x + B u + G w, y = C x + D u + v, E ww' = QN,

@@ -198,13 +198,14 @@ void lfd_pushcvec(lua_State *L, const double *wr, const double *wi, size_t n) {
 }
 
 int lfd_riccati(lua_State *L, lfd_riccati_fn solve, int refine_def) {
-  lua_settop(L, 5); /* fixed arity: converted tables are pushed above */
+  lua_settop(L, 6); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows;
   lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
   size_t m = B->cols;
   const double *Q = lfd_checkdims(L, 3, "Q", n, n), *R = lfd_checkdims(L, 4, "R", m, m);
   int refine = lfd_optrefine(L, 5, refine_def);
+  const double *N = lua_isnil(L, 6) ? NULL : lfd_checkdims(L, 6, "N", n, m);
   lfd_matrix *P = lfd_newmatrix(L, n, n);
   int iP = lua_gettop(L);
   lfd_matrix *K = lfd_newmatrix(L, m, n);
@@ -212,7 +213,7 @@ int lfd_riccati(lua_State *L, lfd_riccati_fn solve, int refine_def) {
   double *w = lfd_newbuf(L, 2 * n);
   double resid = 0;
   flapdyn_err err;
-  int st = solve(n, m, A->d, B->d, Q, R, refine, P->d, K->d, w, w + n, &resid, &err);
+  int st = solve(n, m, A->d, B->d, Q, R, N, refine, P->d, K->d, w, w + n, &resid, &err);
   if (st) return lfd_error(L, st, &err);
   lua_pushvalue(L, iP);
   lua_pushvalue(L, iK);

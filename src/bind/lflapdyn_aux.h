@@ -80,13 +80,15 @@ lfd_matrix *lfd_checksquare(lua_State *L, int idx, const char *what);
 lfd_matrix *lfd_checkrows(lua_State *L, int idx, const char *what, size_t n);
 const double *lfd_checkdims(lua_State *L, int idx, const char *what, size_t r, size_t c);
 int lfd_optrefine(lua_State *L, int idx, int def);
-/* The Riccati solvers' signature (flapdyn_care, flapdyn_dare). */
+/* The Riccati solvers' signature with the cross weight N (NULL: none;
+   flapdyn_lqrn_care, flapdyn_lqrn_dare). */
 typedef int (*lfd_riccati_fn)(size_t n, size_t m, const double *A, const double *B,
-                              const double *Q, const double *R, int refine, double *P,
-                              double *K, double *wr, double *wi, double *resid,
+                              const double *Q, const double *R, const double *N, int refine,
+                              double *P, double *K, double *wr, double *wi, double *resid,
                               flapdyn_err *err);
-/* The body of _care and _dare: (A, B, Q, R, refine [default refine_def]) ->
-   P, K, closed-loop eigenvalues, residual, solved by `solve`. */
+/* The body of _care and _dare: (A, B, Q, R, refine [default refine_def]
+   [, N (n x m) or nil]) -> P, K, closed-loop eigenvalues, residual, solved
+   by `solve`. */
 int lfd_riccati(lua_State *L, lfd_riccati_fn solve, int refine_def);
 /* Push a Lua array of n Complex wr[k] + i wi[k]. */
 void lfd_pushcvec(lua_State *L, const double *wr, const double *wi, size_t n);

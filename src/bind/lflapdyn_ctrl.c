@@ -14,6 +14,7 @@
 #include "flapdyn_ctrl.h"
 #include "flapdyn_dtime.h"
 #include "flapdyn_eig.h"
+#include "flapdyn_lqrn.h"
 #include "flapdyn_sweep.h"
 
 /* _sweep(A0, {D1..Dk}, {values1..valuesk}, threads, general, stop_on_error)
@@ -165,8 +166,8 @@ static int l_pbh(lua_State *L) {
   return 3;
 }
 
-/* _care(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */
-static int l_care(lua_State *L) { return lfd_riccati(L, flapdyn_care, 2); }
+/* _care(A, B, Q, R, refine [, N]) -> P, K, closed-loop eigenvalues, residual */
+static int l_care(lua_State *L) { return lfd_riccati(L, flapdyn_lqrn_care, 2); }
 
 /* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads) -> K (count x m*n),
    resid (count x 1), P (count x n*n) */

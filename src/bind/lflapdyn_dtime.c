@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "flapdyn_dtime.h"
+#include "flapdyn_lqrn.h"
 
 /* an optional r x c matrix (nil: absent, NULL) */
 static const double *optm(lua_State *L, int idx, const char *what, size_t r, size_t c) {
@@ -67,8 +68,8 @@ static int l_logm(lua_State *L) {
   return 1;
 }
 
-/* _dare(A, B, Q, R, refine) -> P, K, closed-loop eigenvalues, residual */
-static int l_dare(lua_State *L) { return lfd_riccati(L, flapdyn_dare, 8); }
+/* _dare(A, B, Q, R, refine [, N]) -> P, K, closed-loop eigenvalues, residual */
+static int l_dare(lua_State *L) { return lfd_riccati(L, flapdyn_lqrn_dare, 8); }
 
 /* _dcstate(A, B, discrete) -> X (n x m), the steady state of unit inputs */
 static int l_dcstate(lua_State *L) {

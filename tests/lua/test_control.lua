@@ -981,6 +981,57 @@ test("lqr: diagonals as any Lua sequence of numbers, JSON-decoded ones included 
   T.err("lqr: Q[2] is", di.lqr, di, {Q = fd.json_decode('[4, "x"]')})
 end)
 
+test("lqr with a cross weight N: scalar closed forms, scipy solve_continuous_are(s = N), Octave lqr(A, B, Q, R, N)", function()
+  -- scalar 2aP - (bP + n)^2 / r + q = 0, a = b = q = r = 1, n = 0.5:
+  -- P^2 - P - 3/4 = 0, P = 3/2, K = -(P + n) / r = -2, closed loop -1
+  local s1 = fd.ss {A = {{1}}, B = {{1}}}
+  local K, P, poles, res = s1:lqr {Q = {{1}}, R = {{1}}, N = {{0.5}}}
+  T.rel(P[1][1], 1.5, 1e-15); T.rel(K[1][1], -2, 1e-15); T.rel(poles[1].re, -1, 1e-15)
+  T.ok(res <= 1e-15, "residual " .. res)
+  -- [Q N; N' R] singular (q = n^2 / r: Q - N R^-1 N' = 0) is accepted: then
+  -- 2 (a - n) P - P^2 = 0, stabilising P = 2 (a - n) = 1, K = -(P + n) = -1.5
+  K, P, poles = s1:lqr {Q = {0.25}, R = {1}, N = {{0.5}}}
+  T.rel(P[1][1], 1, 1e-15); T.rel(K[1][1], -1.5, 1e-15); T.rel(poles[1].re, -0.5, 1e-15)
+  -- the same for a matrix N with Q = N N' (rounded): A - B N' is stable, so
+  -- P = 0 and K = -N'
+  local Nn = fd.matrix {{1 / 3}, {2 / 3}}
+  local di = fd.ss {A = {{0, 1}, {0, 0}}, B = {{0}, {1}}}
+  K, P = di:lqr {Q = Nn * Nn:t(), R = {1}, N = Nn}
+  T.ok(P:norm() <= 1e-15, "P = 0: " .. P:norm())
+  T.near(K[1][1], -1 / 3, 1e-15); T.near(K[1][2], -2 / 3, 1e-15)
+  -- 2 states, unstable A; scipy 1.10 solve_continuous_are(A, B, Q, R, s = N),
+  -- K = -R^-1 (B'P + N'); Octave control 3.4 lqr(A, B, Q, R, N) agrees to 1e-15
+  local s2 = fd.ss {A = {{0, 1}, {2, -1}}, B = {{0}, {1}}}
+  local N = {{0.3}, {-0.4}}
+  K, P, poles, res = s2:lqr {Q = {{2, 0.5}, {0.5, 1}}, R = {{0.5}}, N = N}
+  local Pr = {{2.9363836552432505, 1.8832159566199267}, {1.8832159566199267, 1.394394846290608}}
+  for i = 1, 2 do for j = 1, 2 do T.rel(P[i][j], Pr[i][j], 1e-14) end end
+  T.rel(K[1][1], -4.366431913239853, 1e-14); T.rel(K[1][2], -1.9887896925812159, 1e-14)
+  T.ok(res <= 1e-15, "residual " .. res)
+  for k = 1, #poles do T.ok(poles[k].re < 0, "stable") end
+  -- the residual of the equation with N, recomputed in Lua
+  local A, B, Nm = s2:A(), s2:B(), fd.matrix(N)
+  local Res = A:t() * P + P * A - (P * B + Nm) * (1 / 0.5) * (B:t() * P + Nm:t()) + fd.matrix {{2, 0.5}, {0.5, 1}}
+  T.ok(Res:norm() <= 1e-14 * P:norm(), "CARE residual with N " .. Res:norm())
+  -- N = 0 is the problem without N
+  local K0 = s2:lqr {Q = {{2, 0.5}, {0.5, 1}}, R = {{0.5}}}
+  local Kz = s2:lqr {Q = {{2, 0.5}, {0.5, 1}}, R = {{0.5}}, N = {{0}, {0}}}
+  T.ok((K0 - Kz):norm() <= 1e-14 * K0:norm(), "N = 0")
+end)
+
+test("lqr with N: bad N named (shape, [Q N; N' R] indefinite, R singular)", function()
+  local s2 = fd.ss {A = {{0, 1}, {2, -1}}, B = {{0}, {1}}}
+  T.err("lqr: N is 1x2, expected a 2x1 matrix (states x inputs", s2.lqr, s2, {N = {{1, 2}}})
+  T.err("lqr: N is 'x', expected a 2x1 matrix", s2.lqr, s2, {N = "x"})
+  -- q r - n^2 < 0: Q - N R^-1 N' = 1 - 1.5^2 = -1.25
+  local s1 = fd.ss {A = {{1}}, B = {{1}}}
+  local msg = T.err("lqr: N is too large for Q and R: Q - N R^-1 N' has the eigenvalue -1.25", s1.lqr, s1,
+    {Q = {1}, R = {1}, N = {{1.5}}})
+  T.ok(msg:find("expected [Q N; N' R] positive semidefinite", 1, true), msg)
+  T.err("lqr: R is not positive definite", s1.lqr, s1, {Q = {1}, R = {{0}}, N = {{0.5}}})
+  T.err("lqr: N[2][1] is", s2.lqr, s2, {N = {{1}, {0 / 0}}})
+end)
+
 test("export: csv, octave, numpy, json carry the exact matrices", function()
   local sys = fd.attitude_model(PAPER)
   local A, B = sys:A(), sys:B()

@@ -342,7 +342,42 @@ test("dlqr vs scipy solve_discrete_are and Octave dlqr; scalar closed form", fun
   T.ok(Kx:norm() > 0)
   T.err("not be stabilisable", function() fd.dlqr({{2, 0}, {0, 0.5}}, {{0}, {1}}, {}) end)
   T.err("is continuous", function() fd.dlqr(sys_of(ref.s3), {}) end)
-  T.err("unknown field 'N'", function() fd.dlqr(d3, {N = 1}) end)
+  T.err("unknown field 'S'", function() fd.dlqr(d3, {S = 1}) end)
+end)
+
+test("dlqr with a cross weight N vs scipy solve_discrete_are(s = N), Octave dlqr(A, B, Q, R, N); closed form", function()
+  -- scipy 1.10 solve_discrete_are(A, B, Q, R, s = N), K = -(R + B'PB)^-1 (B'PA + N');
+  -- Octave control 3.4 dlqr(A, B, Q, R, N) agrees to 1e-15
+  local A, B = {{1.1, 0.2}, {0, 0.9}}, {{1, 0}, {0.5, 1}}
+  local Q, R, N = {{2, 0.5}, {0.5, 1}}, {{1, 0.2}, {0.2, 2}}, {{0.3, 0.1}, {-0.2, 0.4}}
+  local K, P, poles, res = fd.dlqr(A, B, {Q = Q, R = R, N = N})
+  close(P, {{2.3855638174208558, 0.657165777259394}, {0.657165777259394, 1.3673672556568106}}, 1e-13, "P")
+  close(K, {{-0.7906021043264494, -0.20201187293173045}, {0.11739629126082096, -0.4308391990443881}}, 1e-13, "K")
+  T.ok(res <= 1e-14, "residual " .. res)
+  for k = 1, #poles do T.ok(poles[k]:abs() < 1, "inside the unit circle") end
+  -- the same through sys:dlqr on a discrete system
+  local d = fd.ss {A = A, B = B, dt = 0.01}
+  local K2 = d:dlqr {Q = Q, R = R, N = N}
+  close(K2, K, 1e-15, "sys:dlqr")
+  -- scalar a = 1.2, b = q = r = 1, n = 0.5: 0.44 p - (1.2 p + 0.5)^2 / (1 + p) + 1 = 0,
+  -- i.e. p^2 - 0.24 p - 0.75 = 0; k = -(1.2 p + 0.5) / (1 + p)
+  local K1, P1 = fd.dlqr({{1.2}}, {{1}}, {Q = {1}, R = {1}, N = {{0.5}}})
+  local p = (0.24 + math.sqrt(0.24 ^ 2 + 3)) / 2
+  T.rel(P1[1][1], p, 1e-14)
+  T.rel(K1[1][1], -(1.2 * p + 0.5) / (1 + p), 1e-14)
+  -- the residual is that of the equation with N, recomputed here in Lua
+  local Am, Bm, Qm, Rm, Nm = fd.matrix(A), fd.matrix(B), fd.matrix(Q), fd.matrix(R), fd.matrix(N)
+  local S = Rm + Bm:t() * P * Bm
+  local V = Bm:t() * P * Am + Nm:t()
+  local Si = fd.matrix{{S[2][2], -S[1][2]}, {-S[2][1], S[1][1]}} * (1 / (S[1][1] * S[2][2] - S[1][2] * S[2][1]))
+  local Res = Am:t() * P * Am - P - V:t() * Si * V + Qm
+  T.ok(Res:norm() <= 1e-14 * P:norm(), "DARE residual with N " .. Res:norm())
+  T.ok((K + Si * V):norm() <= 1e-14 * K:norm(), "K = -S^-1 (B'PA + N')")
+  -- errors: the shape, [Q N; N' R] indefinite, R singular
+  T.err("dlqr: N is 2x1, expected a 2x2 matrix (states x inputs", fd.dlqr, A, B, {N = {{1}, {1}}})
+  T.err("dlqr: N is too large for Q and R", fd.dlqr, A, B, {Q = Q, R = R, N = {{2, 0}, {0, 0}}})
+  T.err("expected [Q N; N' R] positive semidefinite", fd.dlqr, A, B, {Q = Q, R = R, N = {{2, 0}, {0, 0}}})
+  T.err("dlqr: R is not positive definite", fd.dlqr, A, B, {Q = Q, R = {{1, 0}, {0, 0}}, N = N})
 end)
 
 ----------------------------------------------------------------- discrete responses
