@@ -212,7 +212,7 @@ def chk_lyap(case, fd, ref, c, refname, sep=None, nA=None):
         c.cmp("Lyapunov residual (long double)", float(np.sqrt(np.sum(res * res))), 1e2 * n * EPS * den, den)
 
 
-def care_rounding_floor(A, B, Q, Rm, P):
+def care_rounding_floor(A, B, Q, Rm, P, N=None):
     """rho_fl: a bound on the relative CARE residual of the exact solution
     P* rounded to double, fl(P*) = P* + E with |E| <= (eps/2) |P*|
     elementwise.  Since Res(P*) = 0 and the Riccati operator is quadratic,
@@ -225,18 +225,21 @@ def care_rounding_floor(A, B, Q, Rm, P):
     reference's P.  When the terms of Res cancel (graded, mixed-unit
     models) this is far above n eps: there even the correctly rounded
     exact solution cannot reach 1e3 n eps."""
-    _, _, s = R.care_residual(A, B, Q, Rm, P)
+    _, _, s = R.care_residual(A, B, Q, Rm, P, N)
     if not s > 0:
         return 0.0
     G = B @ np.linalg.solve(Rm, B.T)
-    Acl = A - G @ P
+    # with the cross weight N the same holds with Acl = A - B R^-1 (B'P* + N')
+    # (the equation is that of A - B R^-1 N', Q - N R^-1 N' without N)
+    Acl = A - G @ P if N is None else A - B @ np.linalg.solve(Rm, B.T @ P + N.T)
     aP, aA = np.abs(P), np.abs(Acl)
     M = 0.5 * EPS * (aA.T @ aP + aP @ aA) + 0.25 * EPS * EPS * (aP @ np.abs(G) @ aP)
     return float(np.linalg.norm(M)) / s
 
 
-def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
-    """fd: {K, P} from flapdyn or {error}; ref: a refined reference solution."""
+def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag="", N=None):
+    """fd: {K, P} from flapdyn or {error}; ref: a refined reference solution;
+    N: the task's cross weight (the residual is that of the equation with N)."""
     n = A.shape[0]
     Q, Rm = np.diag(Qd), np.diag(Rd)
     ref_ok = "error" not in ref and ref.get("stable") and ref["res"] <= CARE_C * n * EPS
@@ -248,7 +251,7 @@ def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
             c.illposed = True
         return
     P, K = mat(fd["P"]), mat(fd["K"])
-    _, r, s = R.care_residual(A, B, Q, Rm, P)
+    _, r, s = R.care_residual(A, B, Q, Rm, P, N)
     # c n eps, or 10 times what the refined reference reaches when even it
     # cannot get there (then the problem is ill-conditioned in double)
     tres = CARE_C * n * EPS
@@ -260,7 +263,7 @@ def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
     # |P - P*| <= eps |P*| (one rounding more) up to 2 rho_fl to first
     # order.  rho_fl at the (stabilising) reference's P, else at flapdyn's
     Pb = mat(ref["P"]) if "error" not in ref and ref.get("stable") else P
-    tres = max(tres, CARE_FLOOR_C * care_rounding_floor(A, B, Q, Rm, Pb))
+    tres = max(tres, CARE_FLOOR_C * care_rounding_floor(A, B, Q, Rm, Pb, N))
     c.cmp("%sCARE residual of P (long double, relative)" % tag, r, tres * s, s)
     ev = np.linalg.eigvals(A + B @ K)
     if not np.max(ev.real) < 0:
@@ -280,7 +283,7 @@ def care_judge(case, A, B, Qd, Rd, fd, ref, c, tag=""):
 def chk_lqr(case, fd, ref, c, refname):
     A, B = mat(case["A"]), mat(case["B"])
     t = case["tasks"]["lqr"]
-    care_judge(case, A, B, np.array(t["Q"]), np.array(t["R"]), fd, ref, c)
+    care_judge(case, A, B, np.array(t["Q"]), np.array(t["R"]), fd, ref, c, N=R.lqr_N(t, A, B))
 
 
 def chk_lqr_batch(case, fd, ref, c, refname):
@@ -590,7 +593,9 @@ def chk_gram(case, fd, ref, c, refname):
 
 
 def chk_dlqr(case, fd, ref, c, refname):
-    """dlqr{} (Q = I, R = I) of the zoh discretisation.  The reference is
+    """dlqr{} (Q = I, R = I; a cross weight N on a third of the tasks, then
+    every residual is that of the equation with N) of the zoh
+    discretisation.  The reference is
     scipy's solve_discrete_are refined by Newton steps on flapdyn's own Ad,
     Bd (the same equation; residuals in long double, or mpmath when S = R +
     B'PB is ill-conditioned).  Backward error <= 1e3 n eps, closed loop
@@ -602,12 +607,14 @@ def chk_dlqr(case, fd, ref, c, refname):
     n = case["n"]
     tres = 1e3 * n * EPS
     rr = None
+    t = case["tasks"]["dlqr"]
+    N = np.array(t["N"], float).reshape(n, case["m"]) if "N" in t else None  # the cross weight
     if not fd_error(fd):
         Ad, Bd = mat(fd["Ad"]), mat(fd["Bd"])
         I, Im = np.eye(n), np.eye(Bd.shape[1])
     if "P" in ref and not fd_error(fd):
         try:
-            rr = R.dare_ref(Ad, Bd, I, Im, mat(ref["P"]))
+            rr = R.dare_ref(Ad, Bd, I, Im, np.atleast_2d(mat(ref["P"])), N=N)
         except Exception:
             rr = None
     if fd_error(fd):
@@ -617,7 +624,7 @@ def chk_dlqr(case, fd, ref, c, refname):
         if "Ad" in fd:
             try:
                 A1, B1 = mat(fd["Ad"]), mat(fd["Bd"])
-                ref = R.dare_ref(A1, B1, np.eye(n), np.eye(B1.shape[1]))
+                ref = R.dare_ref(A1, B1, np.eye(n), np.eye(B1.shape[1]), N=N)
             except Exception as e:
                 ref = {"error": str(e)}
         if ref.get("rho", 2) < 1 - 1e-8 and ref.get("res", 1) <= tres and ref.get("condS", 1) * EPS < 1:
@@ -631,7 +638,7 @@ def chk_dlqr(case, fd, ref, c, refname):
             c.illposed = True
         return
     P, K = mat(fd["P"]), mat(fd["K"])
-    _, r, s = R.dare_residual(Ad, Bd, I, Im, P)
+    _, r, s = R.dare_residual(Ad, Bd, I, Im, P, N=N)
     c.cmp("DARE backward error (long double)", r, tres * s, s)
     rho = float(np.max(np.abs(np.linalg.eigvals(Ad + Bd @ K))))
     if not rho < 1:
@@ -641,10 +648,10 @@ def chk_dlqr(case, fd, ref, c, refname):
     Pr, Kr = mat(rr["P"]), mat(rr["K"])
     npr, nk = np.linalg.norm(Pr), np.linalg.norm(Kr)
     tolP = 4 * (r + rr["resabs"]) / rr["sep"] + 1e2 * n * EPS * npr
-    c.cmp("P vs refined scipy", np.linalg.norm(P - Pr), tolP, max(npr, 1e-300))
+    c.cmp("P vs refined %s" % refname, np.linalg.norm(P - Pr), tolP, max(npr, 1e-300))
     tolK = (rr["SiBt"] * np.linalg.norm(Ad, 2) + rr["BPA"] * np.linalg.norm(Bd, 2)) * tolP \
         + 1e2 * n * EPS * nk
-    c.cmp("K vs refined scipy", np.linalg.norm(K - Kr), tolK, max(nk, 1e-300))
+    c.cmp("K vs refined %s" % refname, np.linalg.norm(K - Kr), tolK, max(nk, 1e-300))
 
 
 def chk_freq(case, fd, ref, c, refname):
@@ -1013,14 +1020,19 @@ def octave_ref(case, name, oc, sc):
         A, B = mat(case["A"]), mat(case["B"])
         t = case["tasks"]["lqr"]
         Qd, Rd = np.array(t["Q"]), np.array(t["R"])
+        N = R.lqr_N(t, A, B)
         P0 = np.atleast_2d(mat(oc["lqr"]["P"]))
-        P, r, s = R.refine_care(A, B, np.diag(Qd), np.diag(Rd), P0)
-        K = -np.diag(1 / Rd) @ B.T @ P
+        P, r, s = R.refine_care(A, B, np.diag(Qd), np.diag(Rd), P0, N=N)
+        K = -np.diag(1 / Rd) @ (B.T @ P + (0 if N is None else N.T))
         Acl = A + B @ K
         return {"P": P, "K": K, "res": r / s, "resabs": r, "sep": R.sep_lyap(Acl),
                 "stable": bool(np.max(np.linalg.eigvals(Acl).real) < 0),
                 "RiBt": float(np.linalg.norm(np.diag(1 / Rd) @ B.T, 2)),
                 "raw_K": oc["lqr"]["K"]}
+    if name == "dlqr":
+        # Octave's P (on its own zoh model); chk_dlqr refines it on
+        # flapdyn's Ad, Bd, as scipy's
+        return {"P": np.atleast_2d(mat(oc["dlqr"]["P"]))}
     if name == "resp":
         r = {"kexp": sc["resp"].get("kexp", 1.0)}
         for k in ("initial", "lsim"):
@@ -1073,7 +1085,7 @@ def main(argv):
         fd, sc, oc = fdr.get(cid, {}), scr.get(cid, {}), ocr.get(cid)
         for name in case["tasks"]:
             refs = [("scipy", sc.get(REF_TASK.get(name, name)))]
-            if oc is not None and name in ("eig", "expm", "lyap", "lqr", "resp") and name in oc:
+            if oc is not None and name in ("eig", "expm", "lyap", "lqr", "resp", "dlqr") and name in oc:
                 refs.append(("octave", None))
             if oc is not None and name in ("zeros", "margin", "minreal") and "lti" in oc:
                 refs.append(("octave", None))

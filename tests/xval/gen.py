@@ -315,6 +315,7 @@ def gen_case(seed, cid, fam, exact=None):
     tasks["freq"] = {"C": tolist(rf.standard_normal((p, n))), "D": tolist(rf.standard_normal((p, m))),
                      "w": [float(rho * 10 ** x) for x in rf.uniform(-2, 2, 5)]}
     lti_tasks(seed, cid, tasks, ev, alpha)
+    cross_tasks(seed, cid, tasks, n, m, exact)
     case = {"id": cid, "family": fam, "n": n, "m": m, "A": tolist(A), "B": tolist(B),
             "tasks": tasks}
     case.update(extra)
@@ -339,6 +340,24 @@ def lti_tasks(seed, cid, tasks, ev, alpha):
     tasks["margin"] = {"tau": tau, "w": [1e-2 * lo, 1e2 * rho]}
     if alpha < 0:
         tasks["stepinfo"] = {}
+
+
+def cross_tasks(seed, cid, tasks, n, m, exact):
+    """issue 14: the LQR cross weight N (cost x'Qx + u'Ru + 2x'Nu) on a
+    third of the lqr tasks (cid % 3 == 1, not the issue's exact cases) and a
+    third of the dlqr tasks (cid % 3 == 2): N = diag(sqrt q) C diag(sqrt r)
+    with ||C||_2 = c in U(0.1, 0.95), so [Q N; N' R] = D [I C; C' I] D is
+    positive definite and Q - N R^-1 N' >= (1 - c^2) Q.  Its own stream,
+    so that no other task's draws change."""
+    rn = np.random.default_rng([seed, cid, 16])
+    C = rn.standard_normal((n, m))
+    c = rn.uniform(0.1, 0.95)
+    C *= c / max(np.linalg.norm(C, 2), 1e-300)
+    if cid % 3 == 1 and exact is None and "lqr" in tasks:
+        q, r = np.array(tasks["lqr"]["Q"]), np.array(tasks["lqr"]["R"])
+        tasks["lqr"]["N"] = tolist(np.sqrt(q)[:, None] * C * np.sqrt(r)[None, :])
+    if cid % 3 == 2 and "dlqr" in tasks:
+        tasks["dlqr"]["N"] = tolist(C)    # Q = I, R = I
 
 
 def main(argv):

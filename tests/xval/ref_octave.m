@@ -2,7 +2,8 @@
 % process over a whole corpus (octave-cli start-up is slow).
 %   octave-cli --no-gui -q tests/xval/ref_octave.m CORPUS.json OUT.json [EVERY]
 % Runs every EVERY-th case (default 1): eig (values), expm, lyap (SLICOT via
-% control's lyap), lqr (control's lqr: u = -K x, so flapdyn's K is -K),
+% control's lyap), lqr (control's lqr: u = -K x, so flapdyn's K is -K;
+% with the cross weight N where the task has one), dlqr with N,
 % initial (expm of A t) and lsim with a linearly interpolated input
 % (control 3.4's lsim discretises with foh).
 % A failing call is recorded as {"error": message}.
@@ -18,7 +19,19 @@ function out = try_call(f)
   end
 end
 function r = do_lqr(A, B, t)
-  [K, P] = lqr(A, B, diag(t.Q(:)), diag(t.R(:)));
+  if isfield(t, 'N')   % the cross weight (issue 14): lqr(A, B, Q, R, N)
+    [K, P] = lqr(A, B, diag(t.Q(:)), diag(t.R(:)), reshape(t.N, rows(A), columns(B)));
+  else
+    [K, P] = lqr(A, B, diag(t.Q(:)), diag(t.R(:)));
+  end
+  r = struct('K', {-K}, 'P', {P});
+end
+% dlqr with the cross weight N (issue 14) on Octave's own zoh model (Q = R =
+% I); the comparer refines its P on flapdyn's Ad, Bd (the same equation)
+function r = do_dlqr(A, B, t)
+  n = rows(A); m = columns(B);
+  sd = c2d(ss(A, B, eye(n), zeros(n, m)), t.dt);
+  [K, P] = dlqr(sd.a, sd.b, eye(n), eye(m), reshape(t.N, n, m));
   r = struct('K', {-K}, 'P', {P});
 end
 function r = do_resp(A, B, t)
@@ -97,6 +110,9 @@ for q = 1:numel(cases)
   end
   if isfield(t, 'lqr')
     r.lqr = try_call(@() do_lqr(A, B, t.lqr));
+  end
+  if isfield(t, 'dlqr') && isfield(t.dlqr, 'N')
+    r.dlqr = try_call(@() do_dlqr(A, B, t.dlqr));
   end
   if isfield(t, 'resp')
     r.resp = try_call(@() do_resp(A, B, t.resp));

@@ -80,13 +80,14 @@ def ld(M):
     return np.asarray(M, dtype=np.longdouble)
 
 
-def care_residual(A, B, Q, R, P):
-    """||A'P + PA - P B R^-1 B' P + Q||_F in long double (64-bit mantissa),
-    and the sum of the norms of the four terms."""
+def care_residual(A, B, Q, R, P, N=None):
+    """||A'P + PA - (PB + N) R^-1 (B'P + N') + Q||_F in long double (64-bit
+    mantissa), and the sum of the norms of the four terms (N = None: 0)."""
     Al, Bl, Ql, Pl = ld(A), ld(B), ld(Q), ld(P)
     Ril = ld(np.diag(1 / np.diag(R))) if np.all(R == np.diag(np.diag(R))) else ld(np.linalg.inv(R))
     T1, T2 = Al.T @ Pl, Pl @ Al
-    T3 = Pl @ Bl @ Ril @ Bl.T @ Pl
+    PBN = Pl @ Bl if N is None else Pl @ Bl + ld(N)
+    T3 = PBN @ Ril @ PBN.T
     Rs = T1 + T2 - T3 + Ql
     f = lambda X: float(np.sqrt(np.sum(X * X)))
     return Rs, f(Rs), f(T1) + f(T2) + f(T3) + f(Ql)
@@ -96,8 +97,9 @@ def care_residual(A, B, Q, R, P):
 EPS_LD = float(np.finfo(np.longdouble).eps) / 2
 
 
-def dare_residual(A, B, Q, R, P, _mp=False):
-    """Res = A'PA - P - (A'PB) S^-1 (B'PA) + Q, S = R + B'PB, evaluated in
+def dare_residual(A, B, Q, R, P, _mp=False, N=None):
+    """Res = A'PA - P - (A'PB + N) S^-1 (B'PA + N') + Q, S = R + B'PB (N =
+    None: 0), evaluated in
     long double (S^-1 by a long double Cholesky factor), or with mpmath at
     40 digits when S is ill-conditioned (cond > 1e6: long double's S^-1
     would err by cond(S) 1e-19 relative) or when the long double value is
@@ -114,6 +116,8 @@ def dare_residual(A, B, Q, R, P, _mp=False):
         PA, PB = Pm * Am, Pm * Bm
         S = Rm + Bm.T * PB
         V = Bm.T * PA
+        if N is not None:
+            V = V + mp.matrix(np.asarray(N, float).T.tolist())
         try:
             Y = mp.inverse(S) * V
         except ZeroDivisionError:
@@ -126,7 +130,7 @@ def dare_residual(A, B, Q, R, P, _mp=False):
     Al, Bl, Ql, Rl, Pl = ld(A), ld(B), ld(Q), ld(R), ld(P)
     PA = Pl @ Al
     S = Rl + Bl.T @ Pl @ Bl
-    V = Bl.T @ PA
+    V = Bl.T @ PA if N is None else Bl.T @ PA + ld(N).T
     L = np.zeros((m, m), dtype=np.longdouble)
     for j in range(m):
         d = S[j, j] - np.sum(L[j, :j] ** 2)
@@ -146,7 +150,7 @@ def dare_residual(A, B, Q, R, P, _mp=False):
     f = lambda X: float(np.sqrt(np.sum(X * X)))
     r, s = f(Rs), f(T1) + f(Pl) + f(G) + f(Ql)
     if r <= n * EPS_LD * s:
-        return dare_residual(A, B, Q, R, P, _mp=True)
+        return dare_residual(A, B, Q, R, P, _mp=True, N=N)
     return np.asarray(Rs, float), r, s
 
 
@@ -156,29 +160,31 @@ def sep_stein(Acl):
     return float(sl.svdvals(np.kron(Acl.T, Acl.T) - np.eye(n * n))[-1])
 
 
-def dare_ref(A, B, Q, R, P0=None):
-    """scipy's solve_discrete_are (or P0), refined by Newton (Hewer) steps
-    whose residual is evaluated by dare_residual; with its backward error,
-    the Stein separation of the closed loop and ||S^-1 B'|| (the K bound)."""
+def dare_ref(A, B, Q, R, P0=None, N=None):
+    """scipy's solve_discrete_are (or P0; with the cross weight s = N),
+    refined by Newton (Hewer) steps whose residual is evaluated by
+    dare_residual; with its backward error, the Stein separation of the
+    closed loop and ||S^-1 B'|| (the K bound)."""
     if P0 is None:
-        P0 = sl.solve_discrete_are(A, B, Q, R)
+        P0 = sl.solve_discrete_are(A, B, Q, R, s=N)
+    Nt = 0 if N is None else N.T
     best = (P0 + P0.T) / 2
-    Rs, r, s = dare_residual(A, B, Q, R, best)
+    Rs, r, s = dare_residual(A, B, Q, R, best, N=N)
     r0 = r / s
     for _ in range(4):
-        K = -np.linalg.solve(R + B.T @ best @ B, B.T @ best @ A)
+        K = -np.linalg.solve(R + B.T @ best @ B, B.T @ best @ A + Nt)
         Acl = A + B @ K
         try:
             dP = sl.solve_discrete_lyapunov(Acl.T, Rs)
         except Exception:
             break
         Pn = best + (dP + dP.T) / 2
-        Rn, rn, sn = dare_residual(A, B, Q, R, Pn)
+        Rn, rn, sn = dare_residual(A, B, Q, R, Pn, N=N)
         if not rn < r:
             break
         best, Rs, r, s = Pn, Rn, rn, sn
     S = R + B.T @ best @ B
-    K = -np.linalg.solve(S, B.T @ best @ A)
+    K = -np.linalg.solve(S, B.T @ best @ A + Nt)
     Acl = A + B @ K
     return {"P": ml(best), "K": ml(K), "rho": float(np.max(np.abs(np.linalg.eigvals(Acl)))),
             "res": r / s, "resabs": r, "res_raw": r0, "sep": sep_stein(Acl),
@@ -187,37 +193,42 @@ def dare_ref(A, B, Q, R, P0=None):
             "BPA": float(np.linalg.norm(np.linalg.solve(S, B.T @ A), 2))}
 
 
-def refine_care(A, B, Q, R, P, steps=4):
-    """Newton refinement of a CARE solution: residual in long double,
-    correction from Acl' dP + dP Acl = -Res (scipy Lyapunov)."""
+def refine_care(A, B, Q, R, P, steps=4, N=None):
+    """Newton refinement of a CARE solution (with the cross weight N):
+    residual in long double, correction from Acl' dP + dP Acl = -Res (scipy
+    Lyapunov), Acl = A - B R^-1 (B'P + N')."""
     Ri = np.linalg.inv(R)
+    Nt = 0 if N is None else N.T
     best = P
-    Rs, r, s = care_residual(A, B, Q, R, P)
+    Rs, r, s = care_residual(A, B, Q, R, P, N)
     for _ in range(steps):
-        Acl = A - B @ Ri @ B.T @ best
+        Acl = A - B @ Ri @ (B.T @ best + Nt)
         dP = sl.solve_continuous_lyapunov(Acl.T, -np.asarray(Rs, float))
         Pn = best + dP
         Pn = (Pn + Pn.T) / 2
-        Rn, rn, sn = care_residual(A, B, Q, R, Pn)
+        Rn, rn, sn = care_residual(A, B, Q, R, Pn, N)
         if not (rn < r):
             break
         best, Rs, r, s = Pn, Rn, rn, sn
     return best, r, s
 
 
-def lqr_ref(A, B, Qd, Rd):
+def lqr_ref(A, B, Qd, Rd, N=None):
+    """scipy's CARE (with s = N when the task has a cross weight), refined;
+    K = -R^-1 (B'P + N')."""
     Q, R = np.diag(Qd), np.diag(Rd)
+    Nt = 0 if N is None else N.T
     out = {}
     try:
-        P0 = sl.solve_continuous_are(A, B, Q, R)
+        P0 = sl.solve_continuous_are(A, B, Q, R, s=N)
     except Exception as e:
         return {"error": "solve_continuous_are: %s" % e}
-    _, r0, s0 = care_residual(A, B, Q, R, P0)
-    P, r, s = refine_care(A, B, Q, R, P0)
-    K = -np.diag(1 / Rd) @ B.T @ P
+    _, r0, s0 = care_residual(A, B, Q, R, P0, N)
+    P, r, s = refine_care(A, B, Q, R, P0, N=N)
+    K = -np.diag(1 / Rd) @ (B.T @ P + Nt)
     Acl = A + B @ K
     ev = np.linalg.eigvals(Acl)
-    out.update(P_raw=ml(P0), K_raw=ml(-np.diag(1 / Rd) @ B.T @ P0), res_raw=r0 / s0,
+    out.update(P_raw=ml(P0), K_raw=ml(-np.diag(1 / Rd) @ (B.T @ P0 + Nt)), res_raw=r0 / s0,
                P=ml(P), K=ml(K), res=r / s, resabs=r, sep=sep_lyap(Acl),
                stable=bool(np.max(ev.real) < 0), RiBt=float(np.linalg.norm(np.diag(1 / Rd) @ B.T, 2)))
     return out
@@ -833,6 +844,13 @@ def margin_ref(A, B, t, task):
     return r
 
 
+def lqr_N(t, A, B):
+    """the task's cross weight N (n x m), or None"""
+    if "N" not in t:
+        return None
+    return np.array(t["N"], float).reshape(A.shape[0], B.shape[1])
+
+
 def one(case):
     A = np.array(case["A"], float)
     n = A.shape[0]
@@ -886,7 +904,8 @@ def one(case):
         def dlqrf():
             m = B.shape[1]
             Ad, Bd, _, _, _ = ss.cont2discrete((A, B, np.eye(n), np.zeros((n, m))), T["dlqr"]["dt"])
-            return dare_ref(Ad, Bd, np.eye(n), np.eye(m))
+            N = np.array(T["dlqr"]["N"], float).reshape(n, m) if "N" in T["dlqr"] else None
+            return dare_ref(Ad, Bd, np.eye(n), np.eye(m), N=N)
         guard("dlqr", dlqrf)
     if "gram" in T and B is not None:
         guard("gram", lambda: {"Wc": ml(sl.solve_continuous_lyapunov(A, -B @ B.T)),
@@ -895,7 +914,8 @@ def one(case):
     if "controllable" in T and B is not None:
         guard("controllable", lambda: pbh_ref(A, B))
     if "lqr" in T:
-        guard("lqr", lambda: lqr_ref(A, B, np.array(T["lqr"]["Q"]), np.array(T["lqr"]["R"])))
+        guard("lqr", lambda: lqr_ref(A, B, np.array(T["lqr"]["Q"]), np.array(T["lqr"]["R"]),
+                                     lqr_N(T["lqr"], A, B)))
     if "lqr_batch" in T:
         guard("lqr_batch", lambda: {"items": [lqr_ref(A, B, np.array(q), np.array(rr))
                                               for q, rr in zip(T["lqr_batch"]["Q"], T["lqr_batch"]["R"])]})

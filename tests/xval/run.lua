@@ -68,7 +68,7 @@ function run.lyap(cs, sys, t)
 end
 
 function run.lqr(cs, sys, t)
-  local K, P, _, res = sys:lqr{Q = t.Q, R = t.R} -- decoded JSON arrays as diagonals
+  local K, P, _, res = sys:lqr{Q = t.Q, R = t.R, N = t.N} -- decoded JSON arrays as diagonals
   return {K = M(K), P = M(P), res = res}
 end
 
@@ -158,7 +158,7 @@ end
 function run.dlqr(cs, sys, t)
   local d = sys:c2d(t.dt)
   -- a refusal keeps Ad, Bd: the comparer judges it on flapdyn's own equation
-  local ok, K, P, _, res = pcall(d.dlqr, d, {})
+  local ok, K, P, _, res = pcall(d.dlqr, d, {N = t.N})
   if not ok then return {error = tostring(K), Ad = M(d:A()), Bd = M(d:B())} end
   return {K = M(K), P = M(P), res = res, Ad = M(d:A()), Bd = M(d:B())}
 end
