@@ -8,8 +8,9 @@
  * Francis QR in a per-thread workspace that never allocates.  The sweep
  * takes the points in groups of FLAPDYN_EIG8_LANES: the blocks of order 3
  * and 4 of a group are reduced in lockstep, one point per vector lane
- * (flapdyn_eig8.h, on AVX-512); a lane that fails there is redone by flapdyn_small_eig
- * and, failing that, dgeev (block_eig), as a single point always was.
+ * (flapdyn_eig8.h, on AVX-512); a lane that fails there is redone by
+ * flapdyn_small_eig and, failing that, dgeev (block_eig), as a single point
+ * always was.
  */
 #define _DEFAULT_SOURCE /* madvise, MADV_HUGEPAGE */
 #include "flapdyn_sweep.h"
@@ -261,8 +262,8 @@ static void sweep_fini(void *local, void *v) {
 }
 
 /* The points j0 .. j0 + cnt - 1 (cnt <= NL) of one group: their sorted
-   eigenvalues into sh->wr/wi, their statuses into st (the first failing block's code;
-   later blocks of a failed point are not computed).
+   eigenvalues into sh->wr/wi, their statuses into st (the first failing
+   block's code; later blocks of a failed point are not computed).
    Blocks of order 3 and 4 go through flapdyn_eig8 where it runs them in
    lockstep (the lanes past cnt repeat the last point), the others through
    block_eig point by point. */
