@@ -31,13 +31,11 @@ function StateSpace.zeros(sys, output, input)
   if output ~= nil or input ~= nil then
     local i, j = pick(sys, "zeros", "output", output), pick(sys, "zeros", "input", input)
     local A, b, c, d = siso(sys, i, j)
-    return flapdyn._record(call("zeros", core._zeros, A, b, c, {{d}}), "Zeros")
+    local z, r = call("zeros", core._zeros, A, b, c, {{d}})
+    return flapdyn._record(z, "Zeros"), r
   end
-  if sys.p ~= sys.m then
-    uerror(fmt("zeros: the system has %d outputs and %d inputs; transmission zeros are computed "
-      .. "for square systems: give a pair sys:zeros(output, input)", sys.p, sys.m))
-  end
-  return flapdyn._record(call("zeros", core._zeros, sys._A, sys._B, sys._C, sys._D), "Zeros")
+  local z, r = call("zeros", core._zeros, sys._A, sys._B, sys._C, sys._D)
+  return flapdyn._record(z, "Zeros"), r
 end
 
 -- polynomial coefficients (descending) of prod (s - r_k), real parts
@@ -212,12 +210,20 @@ doc(StateSpace.poles, "StateSpace:poles", [[
 sys:poles() -> list of Complex: the eigenvalues of A (as sys:eig(true)),
   the poles of every G_ij before cancellations (python-control's poles()).]])
 doc(StateSpace.zeros, "StateSpace:zeros", [[
-sys:zeros([output, input]) -> list of Complex
-  Transmission zeros of a square system (p = m): the finite generalized
-  eigenvalues (LAPACK dggev) of the Rosenbrock pencil [A B; -C -D] - s [I 0;
-  0 0] after the D block is rotated by its SVD.  With an output and an
-  input (names or indices): the zeros of that SISO pair.  A degenerate
-  system (the system matrix singular for every s) is an error.]])
+sys:zeros([output, input]) -> list of Complex, normal rank
+  Invariant (transmission) zeros of the system, any numbers of outputs and
+  inputs: the s at which [sI - A, -B; C, D] loses rank below its normal
+  rank.  The pencil is reduced by orthogonal row and column compressions
+  (Emami-Naeini & Van Dooren 1982, SLICOT AB08ND, as Octave's zero and
+  MATLAB's tzero) to a square pencil of full normal rank, whose generalized
+  eigenvalues (LAPACK dggev) are the zeros; rank decisions by SVD above
+  (n + p)(n + m) eps ||[A B; C D]||_F after a diagonal state balancing.
+  A system with p ~= m usually has none (an empty list).  With an output
+  and an input (names or indices): the zeros of that SISO pair.  The second
+  value is the normal rank of G(s) (its rank at almost every s).  A system
+  whose G(s) has normal rank below min(p, m) (every s is a zero: e.g. two
+  equal inputs, or an output without a path) is an error that names the
+  rank.]])
 doc(StateSpace.zpk, "StateSpace:zpk", [[
 sys:zpk([output, input]) -> ZPK (one pair) or a table t[i][j] of them
   Zeros, poles (all n eigenvalues of A, as scipy.signal.ss2zpk) and gain k

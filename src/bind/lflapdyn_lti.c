@@ -55,23 +55,24 @@ static int l_sigma(lua_State *L) {
   return 1;
 }
 
-/* _zeros(A, B, C, D) -> list of Complex */
+/* _zeros(A, B, C, D) -> list of Complex, normal rank of G */
 static int l_zeros(lua_State *L) {
   lua_settop(L, 4);
   lfd_matrix *A, *B, *C, *D;
   abcd(L, &A, &B, &C, &D);
-  size_t n = A->rows, nz = 0;
+  size_t n = A->rows, nz = 0, rank = 0;
   double *buf = lfd_newbuf(L, 2 * n);
   flapdyn_err err;
   int st = flapdyn_lti_zeros(n, B->cols, C->rows, A->d, B->d, C->d, D ? D->d : NULL, buf,
-                             buf + n, &nz, &err);
+                             buf + n, &nz, &rank, &err);
   if (st) return lfd_error(L, st, &err);
   lua_createtable(L, (int)nz, 0);
   for (size_t k = 0; k < nz; k++) {
     lfd_pushcomplex(L, buf[k], buf[n + k]);
     lua_rawseti(L, -2, (lua_Integer)k + 1);
   }
-  return 1;
+  lua_pushinteger(L, (lua_Integer)rank);
+  return 2;
 }
 
 /* _minreal(A, B, C, tol) -> Ar, Br, Cr (order r >= 0; r = 0 gives nil, nil, nil) */

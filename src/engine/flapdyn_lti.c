@@ -234,115 +234,250 @@ static double fro(const double *x, size_t k) {
 }
 
 /*
- * Zeros of a square system: the finite generalized eigenvalues of
- *     S(s) = [sI - A, -B; C, D]  <=>  pencil (M, N) = ([A B; -C -D], [I 0; 0 0]).
- * dggev returns n + m pairs (alpha, beta); the pencil has at least m
- * infinite eigenvalues (beta = 0 in exact arithmetic), which come out with
- * |beta| of the order eps ||M||.  The one reduction step taken before the
- * QZ step is the rotation of the D block by its SVD, D = U S V', (outputs by
- * U', inputs by V), which separates the rank part of D as in the first step
- * of Emami-Naeini & Van Dooren (Automatica 18:415, 1982); the recursive
- * deflation of their algorithm is not done.  Eigenvalues with |beta| <= 1e3
- * eps ||M||_F max(1, |alpha| / ||M||_F) are counted as infinite; alpha and
- * beta both at that level
- * (a singular pencil) is FLAPDYN_ESING.
+ * Invariant zeros by the reduction of Emami-Naeini & Van Dooren (Automatica
+ * 18:415, 1982; the algorithm of SLICOT AB08ND).  The system matrix
+ *     S = [A B; C D]   ((n + p) x (n + m), pencil S - s [I 0; 0 0])
+ * lives in one row-major array with a fixed row stride; a reduction step
+ * shrinks n, m, p in place.  Every rank decision is an SVD whose singular
+ * values above thr count (thr = (n + p)(n + m) eps ||S||_F of the balanced
+ * S, as AB08ND's default tolerance).
  */
+typedef struct zsys {
+  size_t n, m, p, ld; /* current sizes; row stride of S */
+  double *S;
+  double *U, *Vt, *sv, *sup, *blk, *tmp; /* SVD work, (ld x ld) each (sv, sup: ld) */
+} zsys;
+
+#define ZS(z, i, j) ((z)->S[(i) * (z)->ld + (j)])
+
+/* SVD of the r x c block of S at (i0, j0): U (r x r) into z->U, V' (c x c)
+   into z->Vt (when want_v), singular values into z->sv; returns the number
+   above thr through *rank. */
+static int zsvd(zsys *z, size_t i0, size_t j0, size_t r, size_t c, int want_u, int want_v,
+                double thr, size_t *rank, flapdyn_err *err) {
+  for (size_t i = 0; i < r; i++)
+    for (size_t j = 0; j < c; j++) z->blk[i * c + j] = ZS(z, i0 + i, j0 + j);
+  flapdyn_lapack_reset();
+  lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, want_u ? 'A' : 'N', want_v ? 'A' : 'N',
+                                   (lapack_int)r, (lapack_int)c, z->blk, (lapack_int)c, z->sv,
+                                   z->U, (lapack_int)(r > 0 ? r : 1), z->Vt,
+                                   (lapack_int)(c > 0 ? c : 1), z->sup);
+  int st = flapdyn_lapack_check(err, "invariant zeros: rank decision", "dgesvd", info);
+  size_t q = r < c ? r : c, k = 0;
+  while (st == FLAPDYN_OK && k < q && z->sv[k] > thr) k++;
+  *rank = k;
+  return st;
+}
+
+/* rows i0..i0+r-1 of S (columns 0..ncols-1) <- U' (those rows) */
+static void zrows(zsys *z, size_t i0, size_t r, size_t ncols) {
+  for (size_t j = 0; j < ncols; j++) {
+    for (size_t i = 0; i < r; i++) {
+      double acc = 0;
+      for (size_t l = 0; l < r; l++) acc += z->U[l * r + i] * ZS(z, i0 + l, j);
+      z->tmp[i] = acc;
+    }
+    for (size_t i = 0; i < r; i++) ZS(z, i0 + i, j) = z->tmp[i];
+  }
+}
+
+/* state transform x = W x~ with W = V reversed (W[:, k] = V[:, c-1-k], V
+   from z->Vt, c = n): A <- W'AW, B <- W'B, C <- CW */
+static void zstates(zsys *z) {
+  size_t n = z->n, rows = z->n + z->p, cols = z->n + z->m;
+  /* columns 0..n-1 of every row: S[i][:n] W; W[l][k] = V[l][n-1-k] = Vt[n-1-k][l] */
+  for (size_t i = 0; i < rows; i++) {
+    for (size_t k = 0; k < n; k++) {
+      double acc = 0;
+      for (size_t l = 0; l < n; l++) acc += ZS(z, i, l) * z->Vt[(n - 1 - k) * n + l];
+      z->tmp[k] = acc;
+    }
+    for (size_t k = 0; k < n; k++) ZS(z, i, k) = z->tmp[k];
+  }
+  /* rows 0..n-1: W' S[:n][:] */
+  for (size_t j = 0; j < cols; j++) {
+    for (size_t k = 0; k < n; k++) {
+      double acc = 0;
+      for (size_t l = 0; l < n; l++) acc += z->Vt[(n - 1 - k) * n + l] * ZS(z, l, j);
+      z->tmp[k] = acc;
+    }
+    for (size_t k = 0; k < n; k++) ZS(z, k, j) = z->tmp[k];
+  }
+}
+
+/* delete columns j0..j0+k-1 of S (rows 0..rows-1, cols columns before) */
+static void zdelcols(zsys *z, size_t rows, size_t cols, size_t j0, size_t k) {
+  for (size_t i = 0; i < rows; i++)
+    memmove(&ZS(z, i, j0), &ZS(z, i, j0 + k), (cols - j0 - k) * sizeof *z->S);
+}
+
+/*
+ * One reduction (the paper's procedure): unimodular and orthogonal
+ * transformations that keep the finite zeros and remove rows and columns
+ * until D has full row rank.  Per step: rotate the outputs so that D =
+ * [D1; 0] (D1 sigma rows, full row rank); if C2, the rows of C below D1,
+ * has rank rho > 0, rotate the states so that C2 = [0 C22] (C22 rho columns,
+ * full column rank) and drop the states x2 of C22 with the rows of C2 (the
+ * rows [0 C22 0] clear the column of x2 by a unimodular row transformation
+ * and carry rank rho at every s); the rows of A that belonged to x2 become
+ * outputs.  Zero rows are dropped.  At the end p is the normal rank.
+ */
+static int zreduce(zsys *z, double thr, flapdyn_err *err) {
+  for (;;) {
+    size_t n = z->n, m = z->m, p = z->p, sigma, rho;
+    int st = zsvd(z, n, n, p, m, 1, 0, thr, &sigma, err);
+    if (st) return st;
+    zrows(z, n, p, n + m);
+    for (size_t i = sigma; i < p; i++)
+      for (size_t j = 0; j < m; j++) ZS(z, n + i, n + j) = 0;
+    if (sigma == p) return FLAPDYN_OK;
+    rho = 0;
+    if (n > 0 && (st = zsvd(z, n + sigma, 0, p - sigma, n, 0, 1, thr, &rho, err))) return st;
+    if (rho == 0) { /* the rows of C2 (and D2) are zero: drop them */
+      z->p = sigma;
+      return FLAPDYN_OK;
+    }
+    zstates(z);
+    /* rows: A11 (n - rho), A21 (rho: now outputs), C1 (sigma); C2 dropped;
+       columns: x1, inputs (x2 dropped) */
+    zdelcols(z, n + sigma, n + m, n - rho, rho);
+    z->n = n - rho;
+    z->p = rho + sigma;
+  }
+}
+
+/* S <- S' of the dual system (A', C', B', D'): m and p swap */
+static void ztranspose(zsys *z) {
+  size_t r = z->n + z->p, c = z->n + z->m;
+  for (size_t i = 0; i < r; i++)
+    for (size_t j = 0; j < c; j++) z->blk[j * r + i] = ZS(z, i, j);
+  for (size_t i = 0; i < c; i++)
+    for (size_t j = 0; j < r; j++) ZS(z, i, j) = z->blk[i * r + j];
+  size_t t = z->m;
+  z->m = z->p, z->p = t;
+}
+
+/* diagonal state scaling by powers of 2 (dgebal's iteration on the rows
+   of [A B] and the columns of [A; C], as SLICOT TB01ID): zeros unchanged */
+static void zbalance(zsys *z) {
+  size_t n = z->n, m = z->m, p = z->p;
+  for (int it = 0, noconv = 1; noconv && it < 100; it++) {
+    noconv = 0;
+    for (size_t i = 0; i < n; i++) {
+      double c = 0, r = 0;
+      for (size_t k = 0; k < n + p; k++)
+        if (k != i) c += fabs(ZS(z, k, i));
+      for (size_t k = 0; k < n + m; k++)
+        if (k != i) r += fabs(ZS(z, i, k));
+      if (c == 0 || r == 0) continue;
+      double g = r / 2, f = 1, s = c + r;
+      while (c < g && f < 1e300) f *= 2, c *= 2, r /= 2, g /= 4;
+      g = r / 2;
+      while (g <= c && f > 1e-300) f /= 2, c /= 2, r *= 2, g *= 4;
+      /* scale x_i by f (column i times f, row i divided by f) if it helps */
+      if ((c + r) >= 0.95 * s) continue;
+      noconv = 1;
+      for (size_t k = 0; k < n + p; k++) ZS(z, k, i) *= f;
+      for (size_t k = 0; k < n + m; k++) ZS(z, i, k) /= f;
+    }
+  }
+}
+
 int flapdyn_lti_zeros(size_t n, size_t m, size_t p, const double *A, const double *B,
                       const double *C, const double *D, double *zre, double *zim, size_t *nz,
-                      flapdyn_err *err) {
+                      size_t *rank, flapdyn_err *err) {
   *nz = 0;
+  if (rank) *rank = 0;
   int st = check_dims(n, m, p, err);
   if (st) return st;
-  if (p != m)
-    return flapdyn_fail(err, FLAPDYN_EDIM,
-                        "zeros: %zu outputs and %zu inputs, expected a square system (take a "
-                        "pair or a square subsystem)", p, m);
   if ((st = check_finite(n, m, p, A, B, C, D, err))) return st;
-  size_t N = n + m;
-  double *M = calloc(N * N, sizeof *M), *Nn = calloc(N * N, sizeof *Nn);
-  double *ar = malloc(N * sizeof *ar), *ai = malloc(N * sizeof *ai), *be = malloc(N * sizeof *be);
-  double *U = malloc(m * m * sizeof *U), *Vt = malloc(m * m * sizeof *Vt),
-         *S = malloc(m * sizeof *S), *Dc = malloc(m * m * sizeof *Dc), *sup = malloc(m * sizeof *sup);
-  if (!M || !Nn || !ar || !ai || !be || !U || !Vt || !S || !Dc || !sup) {
-    st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a %zu x %zu pencil", N, N);
+  size_t ld = n + (m > p ? m : p);
+  zsys z = {n, m, p, ld, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+  z.S = calloc(ld * ld, sizeof *z.S);
+  z.U = malloc(ld * ld * sizeof *z.U);
+  z.Vt = malloc(ld * ld * sizeof *z.Vt);
+  z.blk = malloc(ld * ld * sizeof *z.blk);
+  z.tmp = malloc(ld * sizeof *z.tmp);
+  z.sv = malloc(ld * sizeof *z.sv);
+  z.sup = malloc(ld * sizeof *z.sup);
+  double *Af = NULL, *Ef = NULL, *ar = NULL, *ai = NULL, *be = NULL;
+  if (!z.S || !z.U || !z.Vt || !z.blk || !z.tmp || !z.sv || !z.sup) {
+    st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a %zu x %zu system matrix", n + p,
+                      n + m);
     goto done;
   }
-  /* SVD of D (0 when NULL): rotate outputs by U' and inputs by V */
-  for (size_t i = 0; i < m * m; i++) Dc[i] = D ? D[i] : 0.0;
-  flapdyn_lapack_reset();
-  lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'A', 'A', (lapack_int)m, (lapack_int)m, Dc,
-                                   (lapack_int)m, S, U, (lapack_int)m, Vt, (lapack_int)m, sup);
-  if ((st = flapdyn_lapack_check(err, "zeros: SVD of D", "dgesvd", info))) goto done;
-  /* M = [A, B V; -U'C, -S], N = [I 0; 0 0] */
   for (size_t i = 0; i < n; i++) {
-    for (size_t j = 0; j < n; j++) M[i * N + j] = A[i * n + j];
-    for (size_t j = 0; j < m; j++) {
+    for (size_t j = 0; j < n; j++) ZS(&z, i, j) = A[i * n + j];
+    for (size_t j = 0; j < m; j++) ZS(&z, i, n + j) = B[i * m + j];
+  }
+  for (size_t i = 0; i < p; i++) {
+    for (size_t j = 0; j < n; j++) ZS(&z, n + i, j) = C[i * n + j];
+    for (size_t j = 0; j < m; j++) ZS(&z, n + i, n + j) = D ? D[i * m + j] : 0.0;
+  }
+  zbalance(&z);
+  double nrm = 0;
+  for (size_t i = 0; i < n + p; i++)
+    for (size_t j = 0; j < n + m; j++) nrm += ZS(&z, i, j) * ZS(&z, i, j);
+  nrm = sqrt(nrm);
+  double thr = (double)((n + p) * (n + m)) * DBL_EPSILON * nrm;
+  if ((st = zreduce(&z, thr, err))) goto done;
+  size_t r = z.p; /* the normal rank of G */
+  if (rank) *rank = r;
+  size_t full = m < p ? m : p;
+  if (r < full) {
+    st = flapdyn_fail(err, FLAPDYN_ESING,
+                      "G(s) has normal rank %zu, expected min(p, m) = min(%zu, %zu) = %zu "
+                      "(a degenerate system: the system matrix [sI - A, B; C, D] loses rank for "
+                      "every s, e.g. an output or input without a path)",
+                      r, p, m, full);
+    goto done;
+  }
+  ztranspose(&z);
+  if ((st = zreduce(&z, thr, err))) goto done;
+  if (z.p != r || z.m != r) {
+    st = flapdyn_fail(err, FLAPDYN_ESING,
+                      "the rank decisions are inconsistent (normal rank %zu, then %zu x %zu): "
+                      "the system is too close to a degenerate one", r, z.p, z.m);
+    goto done;
+  }
+  size_t nf = z.n, c = nf + r;
+  if (nf == 0) goto done; /* no finite zeros */
+  /* [C D] V = [U S 0]: its null space V(:, r..) gives the square pencil
+     ([A B] V2, [I 0] V2) of order nf, whose eigenvalues are the zeros */
+  size_t rk;
+  if ((st = zsvd(&z, nf, 0, r, c, 0, 1, thr, &rk, err))) goto done;
+  Af = malloc(nf * nf * sizeof *Af), Ef = malloc(nf * nf * sizeof *Ef);
+  ar = malloc(nf * sizeof *ar), ai = malloc(nf * sizeof *ai), be = malloc(nf * sizeof *be);
+  if (!Af || !Ef || !ar || !ai || !be) {
+    st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a pencil of order %zu", nf);
+    goto done;
+  }
+  for (size_t i = 0; i < nf; i++)
+    for (size_t k = 0; k < nf; k++) {
+      const double *v = z.Vt + (r + k) * c; /* column r + k of V */
       double acc = 0;
-      for (size_t k = 0; k < m; k++) acc += B[i * m + k] * Vt[j * m + k];
-      M[i * N + n + j] = acc;
+      for (size_t l = 0; l < c; l++) acc += ZS(&z, i, l) * v[l];
+      Af[i * nf + k] = acc;
+      Ef[i * nf + k] = v[i];
     }
-    Nn[i * N + i] = 1;
-  }
-  for (size_t i = 0; i < m; i++) {
-    for (size_t j = 0; j < n; j++) {
-      double acc = 0;
-      for (size_t k = 0; k < m; k++) acc += U[k * m + i] * C[k * n + j];
-      M[(n + i) * N + j] = -acc;
-    }
-    M[(n + i) * N + n + i] = -S[i];
-  }
-  double nm = fro(M, N * N);
-  /* a degenerate system: M - s N singular at two unrelated points s (a
-     singular pencil, whose QZ eigenvalues would be arbitrary) */
-  {
-    double complex *S2 = malloc(N * N * sizeof *S2);
-    double *sv = malloc(N * sizeof *sv), *sup2 = malloc(N * sizeof *sup2);
-    int sing = 0;
-    if (!S2 || !sv || !sup2) {
-      free(S2), free(sv), free(sup2);
-      st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a %zu x %zu pencil", N, N);
-      goto done;
-    }
-    const double complex pts[2] = {0.6180339887 + 0.7861513777 * I, -0.2763932023 + 1.3763819205 * I};
-    for (int q = 0; q < 2; q++) {
-      double complex s0 = pts[q] * (1 + nm);
-      for (size_t i = 0; i < N * N; i++) S2[i] = M[i] - s0 * Nn[i];
-      flapdyn_lapack_reset();
-      lapack_int inf2 = LAPACKE_zgesvd(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)N, (lapack_int)N,
-                                       (lapack_complex_double *)S2, (lapack_int)N, sv, NULL, 1,
-                                       NULL, 1, sup2);
-      if (inf2 == 0 && !flapdyn_lapack_rejected(NULL, NULL) && sv[N - 1] <= 1e3 * DBL_EPSILON * sv[0])
-        sing++;
-    }
-    free(S2), free(sv), free(sup2);
-    if (sing == 2) {
-      st = flapdyn_fail(err, FLAPDYN_ESING,
-                        "zeros: the system matrix [sI - A, B; C, D] is singular for every s "
-                        "(a degenerate system, e.g. an output or input without a path)");
-      goto done;
-    }
-  }
+  double nf_nrm = fro(Af, nf * nf);
   flapdyn_lapack_reset();
-  info = LAPACKE_dggev(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)N, M, (lapack_int)N, Nn,
-                       (lapack_int)N, ar, ai, be, NULL, 1, NULL, 1);
-  if ((st = flapdyn_lapack_check(err, "zeros: QZ of the system pencil", "dggev", info))) goto done;
-  double small = 1e3 * DBL_EPSILON * (nm > 0 ? nm : 1);
-  for (size_t k = 0; k < N; k++) {
+  lapack_int info = LAPACKE_dggev(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)nf, Af, (lapack_int)nf,
+                                  Ef, (lapack_int)nf, ar, ai, be, NULL, 1, NULL, 1);
+  if ((st = flapdyn_lapack_check(err, "invariant zeros: QZ of the reduced pencil", "dggev", info))) goto done;
+  /* Ef is nonsingular in exact arithmetic; a beta at rounding level
+     (|z| >= ||Af|| / (nf eps)) is an infinite eigenvalue of the rounded
+     pencil, not a zero */
+  for (size_t k = 0; k < nf; k++) {
     double amag = hypot(ar[k], ai[k]);
-    if (fabs(be[k]) <= small && amag <= small) {
-      st = flapdyn_fail(err, FLAPDYN_ESING,
-                        "zeros: the system matrix [sI - A, B; C, D] is singular for every s "
-                        "(a degenerate system)");
-      goto done;
-    }
-    if (fabs(be[k]) <= small * fmax(1.0, amag / (nm > 0 ? nm : 1))) continue;
+    if (be[k] == 0 || fabs(be[k]) * nf_nrm <= (double)nf * DBL_EPSILON * amag) continue;
     zre[*nz] = ar[k] / be[k];
     zim[*nz] = ai[k] / be[k];
     (*nz)++;
-    if (*nz >= n) break;
   }
 done:
-  free(M), free(Nn), free(ar), free(ai), free(be), free(U), free(Vt), free(S), free(Dc), free(sup);
+  free(z.S), free(z.U), free(z.Vt), free(z.blk), free(z.tmp), free(z.sv), free(z.sup);
+  free(Af), free(Ef), free(ar), free(ai), free(be);
   return st;
 }
 

@@ -8,9 +8,9 @@
  *    then per frequency one O(n^2 m) solve of the Hessenberg system
  *    (jw I - H) X = Q' B by Gaussian elimination with adjacent-row pivoting;
  *  - singular values of G(jw) (zgesvd);
- *  - transmission (invariant) zeros of a square system (p = m) as the finite
- *    generalized eigenvalues (dggev) of the Rosenbrock pencil
- *    ([A B; C D], [I 0; 0 0]); see flapdyn_lti_zeros for the reduction;
+ *  - invariant (transmission) zeros of any system: the Rosenbrock pencil
+ *    ([A B; C D], [I 0; 0 0]) reduced to a square regular pencil (Emami-Naeini
+ *    & Van Dooren 1982, SLICOT AB08ND), then dggev;
  *  - minimal realisation by the orthogonal controllability staircase (Van
  *    Dooren 1981; SLICOT TB01PD) applied to (A, B) and then to (A', C');
  *  - gain/phase/delay margins of a SISO loop with an exact delay e^{-s tau}.
@@ -34,13 +34,18 @@ int flapdyn_lti_sigma(size_t n, size_t m, size_t p, const double *A, const doubl
                       const double *C, const double *D, size_t nw, const double *w, double *sv,
                       flapdyn_err *err);
 
-/* Transmission zeros of a square system (p = m) into zre, zim (room for n);
-   *nz is the number of finite zeros.  FLAPDYN_ESING if the system matrix is
-   rank deficient for every s (a degenerate system: every s is a zero);
-   FLAPDYN_EDIM if p != m. */
+/* Invariant (transmission) zeros of any system (p and m independent) into
+   zre, zim (room for n); *nz is the number of finite zeros and *rank (may
+   be NULL) the normal rank of G(s), found by the reduction of Emami-Naeini
+   & Van Dooren (1982; SLICOT AB08ND): orthogonal row and column
+   compressions (SVD rank decisions above (n + p)(n + m) eps ||S||_F of the
+   state-balanced system matrix S = [A B; C D]) to a square pencil of full
+   normal rank whose generalized eigenvalues (dggev) are the zeros.
+   FLAPDYN_ESING if the normal rank is below min(p, m) (a degenerate
+   system: every s is a zero; *rank is set). */
 int flapdyn_lti_zeros(size_t n, size_t m, size_t p, const double *A, const double *B,
                       const double *C, const double *D, double *zre, double *zim, size_t *nz,
-                      flapdyn_err *err);
+                      size_t *rank, flapdyn_err *err);
 
 /* Minimal realisation: on return A (r x r, leading block of the n x n
    array, row stride r), B (r x m, row stride m), C (p x r, row stride r) in

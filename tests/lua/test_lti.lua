@@ -220,8 +220,38 @@ test("zeros, dcgain: S1 against Octave control (zero, dcgain)", function()
   local so = fd.ss {A = {{0, 1}, {-9, -1.2}}, B = {{0}, {9}}, C = {{1, 0}}}
   T.eq(#so:zeros(), 0)
   T.rel(so:dcgain()[1][1], 1, 1e-15)
-  T.err("transmission zeros are computed for square systems", S1.zeros,
-    fd.ss {A = {{-1}}, B = {{1, 2}}, C = {{1}}})
+end)
+
+test("zeros: non-square systems (closed forms by hand; Octave zero agrees)", function()
+  -- A = diag(-1, -2, -3), b = 1: G1 = 3/(s+1) - 2/(s+2) = (s+4)/((s+1)(s+2)),
+  -- G2 = 2/(s+2) - 1/(s+3) = (s+4)/((s+2)(s+3)) vanish together at s = -4 only
+  local A = {{-1, 0, 0}, {0, -2, 0}, {0, 0, -3}}
+  local tall = fd.ss {A = A, B = {{1}, {1}, {1}}, C = {{3, -2, 0}, {0, 2, -1}}}
+  local z, r = tall:zeros()
+  T.eq(#z, 1); T.eq(r, 1)
+  T.ok(math.abs(z[1].re + 4) < 1e-13 and z[1].im == 0, tostring(z[1]))
+  -- D ~= 0: G1 = 1/(s+1) + 1/3 = (s+4)/(3(s+1)), G2 as above: the zero stays at -4
+  local withd = fd.ss {A = A, B = {{1}, {1}, {1}}, C = {{1, 0, 0}, {0, 2, -1}}, D = {{1 / 3}, {0}}}
+  z = withd:zeros()
+  T.eq(#z, 1)
+  T.ok(math.abs(z[1].re + 4) < 1e-12, tostring(z[1]))
+  -- p < m: the dual (A', C', b', 0) has the same zero
+  local wide = fd.ss {A = A, B = {{3, 0}, {-2, 2}, {0, -1}}, C = {{1, 1, 1}}}
+  z, r = wide:zeros()
+  T.eq(#z, 1); T.eq(r, 1)
+  T.ok(math.abs(z[1].re + 4) < 1e-13, tostring(z[1]))
+  -- an uncontrollable mode of a wide system is an (input-decoupling) zero: -2
+  local unc = fd.ss {A = {{-1, 0}, {0, -2}}, B = {{1, 1}, {0, 0}}, C = {{1, 1}}}
+  z = unc:zeros()
+  T.eq(#z, 1)
+  T.ok(math.abs(z[1].re + 2) < 1e-13, tostring(z[1]))
+  -- two outputs that are the two states, one input: [sI - A, b; I, 0] never loses rank
+  local none = fd.ss {A = {{-1, 0}, {0, -2}}, B = {{1}, {1}}}
+  z, r = none:zeros()
+  T.eq(#z, 0); T.eq(r, 1)
+  -- two equal inputs into two outputs: normal rank 1 < min(p, m) = 2
+  local deg = fd.ss {A = {{-1, 0}, {0, -2}}, B = {{1, 1}, {1, 1}}}
+  T.err("G(s) has normal rank 1, expected min(p, m) = min(2, 2) = 2", deg.zeros, deg)
 end)
 
 test("minreal: S2 against Octave control minreal", function()

@@ -101,18 +101,55 @@ static void test_zeros_closed_form(void **state) {
   double A[4] = {-1, 0, 0, -2}, B[2] = {1, 1}, C[2] = {1, 1}, D = 1, zr[2], zi[2];
   size_t nz;
   flapdyn_err err;
-  assert_int_equal(flapdyn_lti_zeros(2, 1, 1, A, B, C, NULL, zr, zi, &nz, &err), FLAPDYN_OK);
+  assert_int_equal(flapdyn_lti_zeros(2, 1, 1, A, B, C, NULL, zr, zi, &nz, NULL, &err), FLAPDYN_OK);
   assert_int_equal(nz, 1);
   assert_true(fabs(zr[0] + 1.5) < 1e-13 && fabs(zi[0]) < 1e-13);
-  assert_int_equal(flapdyn_lti_zeros(2, 1, 1, A, B, C, &D, zr, zi, &nz, &err), FLAPDYN_OK);
+  assert_int_equal(flapdyn_lti_zeros(2, 1, 1, A, B, C, &D, zr, zi, &nz, NULL, &err), FLAPDYN_OK);
   assert_int_equal(nz, 2);
   double lo = fmin(zr[0], zr[1]), hi = fmax(zr[0], zr[1]);
   assert_true(fabs(lo - (-5 - sqrt(5)) / 2) < 1e-13 && fabs(hi - (-5 + sqrt(5)) / 2) < 1e-13);
   assert_true(fabs(zi[0]) < 1e-13 && fabs(zi[1]) < 1e-13);
   /* G = 0 (no path): degenerate */
   double C0[2] = {0, 0};
-  assert_int_equal(flapdyn_lti_zeros(2, 1, 1, A, B, C0, NULL, zr, zi, &nz, &err), FLAPDYN_ESING);
-  assert_int_equal(flapdyn_lti_zeros(2, 1, 2, A, B, C, NULL, zr, zi, &nz, &err), FLAPDYN_EDIM);
+  assert_int_equal(flapdyn_lti_zeros(2, 1, 1, A, B, C0, NULL, zr, zi, &nz, NULL, &err), FLAPDYN_ESING);
+  size_t rank = 9;
+  assert_int_equal(flapdyn_lti_zeros(2, 1, 1, A, B, C0, NULL, zr, zi, &nz, &rank, &err), FLAPDYN_ESING);
+  assert_int_equal(rank, 0);
+}
+
+/* non-square, by hand: A = diag(-1, -2, -3), b = 1, G1 = 3/(s+1) - 2/(s+2) =
+   (s+4)/((s+1)(s+2)), G2 = 2/(s+2) - 1/(s+3) = (s+4)/((s+2)(s+3)): both
+   vanish at -4 only, so [sI - A, b; C, 0] loses rank at s = -4 alone; the
+   dual (A', C', b', 0) (p < m) has the same zero; with C1 = e1, d1 = 1/3
+   (G1 + d1 = (s+4)/(3(s+1))) the zero stays at -4; C = I (two outputs of
+   two states, one input) has none */
+static void test_zeros_nonsquare(void **state) {
+  (void)state;
+  double A[9] = {-1, 0, 0, 0, -2, 0, 0, 0, -3}, b[3] = {1, 1, 1};
+  double C[6] = {3, -2, 0, 0, 2, -1}, Ct[6] = {3, 0, -2, 2, 0, -1}, zr[3], zi[3];
+  size_t nz = 9, rank = 9;
+  flapdyn_err err;
+  assert_int_equal(flapdyn_lti_zeros(3, 1, 2, A, b, C, NULL, zr, zi, &nz, &rank, &err), FLAPDYN_OK);
+  assert_int_equal(nz, 1);
+  assert_int_equal(rank, 1);
+  assert_true(fabs(zr[0] + 4) < 1e-13 && fabs(zi[0]) == 0);
+  assert_int_equal(flapdyn_lti_zeros(3, 2, 1, A, Ct, b, NULL, zr, zi, &nz, &rank, &err), FLAPDYN_OK);
+  assert_int_equal(nz, 1);
+  assert_int_equal(rank, 1);
+  assert_true(fabs(zr[0] + 4) < 1e-13 && fabs(zi[0]) == 0);
+  double C2[6] = {1, 0, 0, 0, 2, -1}, D2[2] = {1.0 / 3, 0};
+  assert_int_equal(flapdyn_lti_zeros(3, 1, 2, A, b, C2, D2, zr, zi, &nz, &rank, &err), FLAPDYN_OK);
+  assert_int_equal(nz, 1);
+  assert_true(fabs(zr[0] + 4) < 1e-12 && fabs(zi[0]) == 0);
+  double A2[4] = {-1, 0, 0, -2}, b2[2] = {1, 1}, I2[4] = {1, 0, 0, 1};
+  assert_int_equal(flapdyn_lti_zeros(2, 1, 2, A2, b2, I2, NULL, zr, zi, &nz, &rank, &err), FLAPDYN_OK);
+  assert_int_equal(nz, 0);
+  assert_int_equal(rank, 1);
+  /* two equal inputs, two outputs: normal rank 1 < 2 */
+  double B2[4] = {1, 1, 1, 1};
+  assert_int_equal(flapdyn_lti_zeros(2, 2, 2, A2, B2, I2, NULL, zr, zi, &nz, &rank, &err), FLAPDYN_ESING);
+  assert_int_equal(rank, 1);
+  assert_non_null(strstr(err.msg, "normal rank 1"));
 }
 
 /* a controllable-observable pair plus an uncontrollable and an unobservable
@@ -162,6 +199,7 @@ int main(void) {
     cmocka_unit_test(test_freqresp_second_order),
     cmocka_unit_test(test_freqresp_random_vs_dense),
     cmocka_unit_test(test_zeros_closed_form),
+    cmocka_unit_test(test_zeros_nonsquare),
     cmocka_unit_test(test_minreal),
     cmocka_unit_test(test_margin_delay),
   };

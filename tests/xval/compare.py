@@ -706,16 +706,152 @@ def match_zeros(fdz, refl, c, what, n):
             c.bad("%s: zero %.6g%+.6gi of the pencil missing" % (what, rz[j].real, rz[j].imag))
 
 
+def zsys(case, k):
+    """(A, B, C, D) of the zeros task's system k ("mimo": freq's C, D; "ns")"""
+    A, B = mat(case["A"]), mat(case["B"])
+    if k == "ns":
+        ns = case["tasks"]["zeros"]["ns"]
+        return A, mat(ns["B"]), mat(ns["C"]), mat(ns["D"])
+    f = case["tasks"]["freq"]
+    return A, B, mat(f["C"]), mat(f["D"])
+
+
+def zbalance(S, n):
+    """the state scaling of flapdyn's zeros (powers of 2, dgebal's rule on the
+    rows of [A B] and the columns of [A; C]): S -> diag(t^-1, I) S diag(t, I)"""
+    S = S.copy()
+    for _ in range(100):
+        moved = False
+        for i in range(n):
+            c = np.sum(np.abs(S[:, i])) - abs(S[i, i])
+            r = np.sum(np.abs(S[i, :])) - abs(S[i, i])
+            if c == 0 or r == 0:
+                continue
+            s0, f = c + r, 1.0
+            while c < r / 2 and f < 1e300:
+                f, c, r = f * 2, c * 2, r / 2
+            while r / 2 <= c and f > 1e-300:
+                f, c, r = f / 2, c / 2, r * 2
+            if c + r >= 0.95 * s0:
+                continue
+            moved = True
+            S[:, i] *= f
+            S[i, :] /= f
+        if not moved:
+            break
+    return S
+
+
+def rosenbrock_ok(case, k, zs, c):
+    """each zero z of system k makes [A - zI, B; C, D] lose rank: its
+    smallest singular value (the min(n + p, n + m)-th) is a backward error,
+    within 1e2 N eps (||S||_F + |z| sqrt(n)) in the raw or the state-balanced
+    coordinates (flapdyn's rank decisions are (n + p)(n + m) eps ||S||_F of
+    the balanced S); numpy SVD, independent of the reduction"""
+    A, B, Cm, Dm = zsys(case, k)
+    n, m, p = A.shape[0], B.shape[1], Cm.shape[0]
+    S = np.block([[A, B], [Cm, Dm]])
+    Nn = np.zeros_like(S)
+    Nn[:n, :n] = np.eye(n)
+    Sb = zbalance(S, n)
+    N = max(n + p, n + m)
+    for z in zs:
+        best, tol = math.inf, 1.0
+        for X in (S, Sb):
+            sv = np.linalg.svd(X - z * Nn, compute_uv=False)
+            t = 1e2 * N * EPS * (np.linalg.norm(X) + abs(z) * math.sqrt(n))
+            if sv[-1] / t < best / tol:
+                best, tol = sv[-1], t
+        c.cmp("%s zero %.6g%+.6gi: sigma_min of [A - zI, B; C, D]" % (k, z.real, z.imag), best, tol,
+              tol / (1e2 * N * EPS))
+
+
+def rect_zero_bounds(case, k, zs):
+    """first-order chordal bound of each zero z of the (rectangular) pencil
+    of system k, 1e2 N eps ||(M, N)||_F / (|u'Nv| sqrt(1 + |z|^2)), u, v the
+    singular vectors of the smallest singular value of M - zN (the square
+    case's kappa with the null vectors); >= 1 when that singular value is
+    not simple (a multiple zero: not determined)"""
+    A, B, Cm, Dm = zsys(case, k)
+    n = A.shape[0]
+    S = np.block([[A, B], [Cm, Dm]])
+    Nn = np.zeros_like(S)
+    Nn[:n, :n] = np.eye(n)
+    N = max(S.shape)
+    nrm = math.sqrt(np.linalg.norm(S) ** 2 + n)
+    out = []
+    for z in zs:
+        U, sv, Vh = np.linalg.svd(S - z * Nn)
+        q = len(sv) - 1
+        u, v = U[:, q], Vh[q].conj()
+        den = abs(np.vdot(u, Nn @ v)) * math.sqrt(1 + abs(z) ** 2)
+        simple = q == 0 or sv[q - 1] > 1e3 * max(sv[q], 1e2 * N * EPS * nrm)
+        out.append([[z.real, z.imag], float(1e2 * N * EPS * nrm / den) if den > 0 and simple else 1.0])
+    return out
+
+
+def zero_count_differs(case, k, f, ref, c, cnt):
+    """flapdyn and Octave find different numbers of zeros of system k.  ns:
+    its zeros are known (its square factor's, scipy): Octave off by that
+    count is refbad, flapdyn off is a failure.  A non-square system with
+    p != m generically has no zeros, so whether a zero exists is decided
+    at rounding level: if every zero that one side has and the other lacks
+    makes the Rosenbrock matrix lose rank to 1e2 N eps (both answers
+    belong to systems within rounding of this one) the count is not
+    determined (illpos); an unmatched Octave zero that fails it is
+    refbad; flapdyn's zeros are each checked (rosenbrock_ok)."""
+    fz = [complex(a, b) for a, b in f]
+    if k == "ns":
+        known_n = sum(1 for e in ref.get("ns", []) if e[0] is not None)
+        if "ns" not in ref or any(e[1] >= 1e-2 for e in ref["ns"]):
+            c.illposed = True   # a zero of the square factor is not determined
+        elif len(fz) == known_n:
+            c.refbad = "ns: Octave finds %d zeros, the square factor has %d (as flapdyn)" % (cnt, known_n)
+        else:
+            c.bad("ns: %d zeros, Octave (AB08ND) finds %d" % (len(fz), cnt))
+        return
+    oz = [complex(*e[0]) for e in ref.get(k, [])]
+    cost = np.array([[R.chordal(a, b) for b in oz] for a in fz]).reshape(len(fz), len(oz))
+    rows, cols = linear_sum_assignment(cost) if len(fz) and len(oz) else ([], [])
+    close = {(i, j) for i, j in zip(rows, cols) if cost[i, j] < 1e-6}
+    extra_f = [fz[i] for i in range(len(fz)) if i not in {a for a, _ in close}]
+    extra_o = [oz[j] for j in range(len(oz)) if j not in {b for _, b in close}]
+    chk = Check()
+    rosenbrock_ok(case, k, extra_f + extra_o, chk)
+    if not chk.fail:
+        c.illposed = True
+    elif extra_o:
+        c.refbad = "%s: Octave's %d zeros (flapdyn %d) fail the Rosenbrock check: %s" % (k, cnt, len(fz), chk.fail[0])
+    else:
+        c.bad("%s: %d zeros, Octave (AB08ND) finds %d" % (k, len(fz), cnt))
+
+
 def chk_zeros(case, fd, ref, c, refname):
-    """transmission zeros (SISO pair 1,1 and, p = m, the MIMO zeros) against
-    the QZ eigenvalues of the Rosenbrock pencil (scipy) or Octave's zero
-    (SLICOT AB08ND, with scipy's bounds: octave_lti_ref)"""
+    """invariant zeros: the pair (1, 1), the whole system and the task's
+    non-square one (ns, built with the zeros of a square factor: gen.py
+    zeros_task) against the QZ eigenvalues of a square Rosenbrock pencil
+    (scipy; for ns its square factor's) or Octave's zero (SLICOT AB08ND,
+    with scipy's bounds: octave_lti_ref; for a non-square system without a
+    square reference, the rectangular pencil's bound at Octave's zeros); the
+    number of zeros and the normal rank against Octave's; every zero of a
+    whole or ns system passes the Rosenbrock rank check (rosenbrock_ok)"""
     n = case["n"]
-    for k in ("siso", "mimo"):
+    for k in ("siso", "mimo", "ns"):
+        f = fd.get(k)
+        if refname == "scipy" and k != "siso" and f is not None and not fd_error(f):
+            rosenbrock_ok(case, k, [complex(a, b) for a, b in f], c)
+        if refname == "octave" and ("count_" + k) in ref and f is not None and not fd_error(f):
+            cnt, rank = ref["count_" + k]
+            if fd.get(k + "_rank") != rank:
+                c.bad("%s: normal rank %s, Octave's %d" % (k, fd.get(k + "_rank"), rank))
+            elif len(f) != cnt:
+                zero_count_differs(case, k, f, ref, c, cnt)
+                continue        # the values only where the counts agree
         if k not in ref:
             continue
-        f = fd.get(k)
-        degenerate = any(e[1] >= 1 for e in ref[k])
+        # a singular pencil (every s a zero) has no determined eigenvalue; a
+        # multiple infinite one (D = 0: the relative degree) is not degeneracy
+        degenerate = any(e[1] >= 1 for e in ref[k] if e[0] is not None) or all(e[1] >= 1 for e in ref[k])
         if f is None or fd_error(f):
             if degenerate:
                 c.illposed = True
@@ -954,16 +1090,26 @@ def octave_lti_ref(case, name, oc, sc):
         if not isinstance(szr, dict) or "error" in szr:
             return None
         out = {}
-        for k in ("siso", "mimo"):
+        for k in ("mimo", "ns"):
+            o, rk = lt.get("zeros_" + k), lt.get("zeros_%s_rank" % k)
+            if o is not None and not isinstance(o, dict) and rk is not None:
+                out["count_" + k] = (len(np.atleast_2d(np.array(o, float))) if len(o) else 0, int(rk))
+        for k in ("siso", "mimo", "ns"):
             o = lt.get("zeros_" + k)
-            if k not in szr or o is None or (isinstance(o, dict)):
+            if o is None or isinstance(o, dict):
                 continue
             o = np.atleast_2d(np.array(o, float)) if len(o) else np.zeros((0, 2))
+            ov = [complex(a, b) for a, b in o]
+            if k not in szr:
+                # non-square without a square reference: Octave's zeros with
+                # the rectangular pencil's bounds (no infinite ones listed)
+                if k == "mimo":
+                    out[k] = rect_zero_bounds(case, k, ov)
+                continue
             # Octave's values with the bound of the nearest scipy eigenvalue;
             # scipy's infinite ones stay (flapdyn may not return them)
             ref = [list(e) for e in szr[k]]
             fin = [j for j, e in enumerate(ref) if e[0] is not None]
-            ov = [complex(a, b) for a, b in o]
             if len(ov) != len(fin):
                 out[k] = ref
                 continue
@@ -1116,6 +1262,10 @@ def main(argv):
                         print("refbad %-12s case %-5s octave disagrees with scipy and flapdyn: %s"
                               % (name, cid, c.fail[0]))
                         continue
+                if getattr(c, "refbad", None) and not c.fail:
+                    st["refbad"] += 1   # a checker's own refbad verdict (zeros counts)
+                    print("refbad %-12s case %-5s %s" % (name, cid, c.refbad))
+                    continue
                 if refname == "scipy":
                     scipy_failed = bool(c.fail)
                 k = known.get((name, cid), known.get((name, "*")))

@@ -314,14 +314,39 @@ def gen_case(seed, cid, fam, exact=None):
     p = int(rf.integers(1, 4))
     tasks["freq"] = {"C": tolist(rf.standard_normal((p, n))), "D": tolist(rf.standard_normal((p, m))),
                      "w": [float(rho * 10 ** x) for x in rf.uniform(-2, 2, 5)]}
-    lti_tasks(seed, cid, tasks, ev, alpha)
+    lti_tasks(seed, cid, tasks, ev, alpha, B)
     case = {"id": cid, "family": fam, "n": n, "m": m, "A": tolist(A), "B": tolist(B),
             "tasks": tasks}
     case.update(extra)
     return case
 
 
-def lti_tasks(seed, cid, tasks, ev, alpha):
+def zeros_task(seed, cid, B1):
+    """a non-square system (A, B, C, D) with the zeros of a square one
+    (A, B1, C1, D1), B1 the case's B (n x m), C1 (m x n), D1 (m x m, zero on
+    every third case), Q random orthogonal, T random (q x m), q = 1..2:
+    tall (even cases): C = Q [C1; T C1], D = Q [D1; T D1] (p = m + q);
+    wide (odd cases): B = B1 [I T'] Q', C = C1, D = D1 [I T'] Q' (m + q
+    inputs).  Either way the Rosenbrock matrix is the square one's times a
+    constant factor of full rank, so it loses rank where, and as often as,
+    the square one does.  Its own stream (no other task's draws change)."""
+    rz = np.random.default_rng([seed, cid, 16])
+    n, m = B1.shape
+    q = int(rz.integers(1, 3))
+    C1 = rz.standard_normal((m, n))
+    D1 = rz.standard_normal((m, m)) * (0.0 if cid % 3 == 0 else 1.0)
+    T = rz.standard_normal((q, m))
+    Q, _ = np.linalg.qr(rz.standard_normal((m + q, m + q)))
+    E = np.vstack([np.eye(m), T])             # (m + q) x m
+    ns = {"C1": tolist(C1), "D1": tolist(D1)}
+    if cid % 2 == 0:
+        ns.update(kind="tall", B=tolist(B1), C=tolist(Q @ E @ C1), D=tolist(Q @ E @ D1))
+    else:
+        ns.update(kind="wide", B=tolist(B1 @ E.T @ Q.T), C=tolist(C1), D=tolist(D1 @ E.T @ Q.T))
+    return {"ns": ns}
+
+
+def lti_tasks(seed, cid, tasks, ev, alpha, B):
     """issue 14's transfer-function routines on the freq task's (C, D),
     loop pair (output 1, input 1): zeros (the MIMO zeros when p = m and the
     pair's), zpk/tf of the pair, minreal, margin (tau = 0, or a delay on
@@ -331,7 +356,7 @@ def lti_tasks(seed, cid, tasks, ev, alpha):
     mags = np.abs(ev)
     rho = max(float(np.max(mags)), 1e-300)
     lo = float(np.min(mags[mags > 1e-12 * rho])) if np.any(mags > 1e-12 * rho) else rho
-    tasks["zeros"] = {}
+    tasks["zeros"] = zeros_task(seed, cid, B)
     tasks["tfzpk"] = {}
     tasks["minreal"] = {}
     tasks["freqsig"] = {}

@@ -45,14 +45,23 @@ function r = do_lti(A, B, t)
   r = struct();
   z = try_call(@() zero(ss(A, B(:, 1), C(1, :), D(1, 1))));
   if isnumeric(z), r.zeros_siso = [real(z(:)), imag(z(:))]; else r.zeros_siso = z; end
-  if rows(C) == m
-    z = try_call(@() zero(ss(A, B, C, D)));
-    if isnumeric(z), r.zeros_mimo = [real(z(:)), imag(z(:))]; else r.zeros_mimo = z; end
+  % every system (p, m any), and the task's non-square one: zeros and normal rank
+  z = try_call(@() do_zero(A, B, C, D));
+  if isfield(z, 'z'), r.zeros_mimo = z.z; r.zeros_mimo_rank = z.rank; else r.zeros_mimo = z; end
+  if isfield(t.zeros, 'ns')
+    ns = t.zeros.ns;
+    Bn = reshape(ns.B, n, []); Cn = reshape(ns.C, [], n); Dn = reshape(ns.D, rows(Cn), columns(Bn));
+    z = try_call(@() do_zero(A, Bn, Cn, Dn));
+    if isfield(z, 'z'), r.zeros_ns = z.z; r.zeros_ns_rank = z.rank; else r.zeros_ns = z; end
   end
   if isfield(t, 'margin') && t.margin.tau == 0
     r.margin = try_call(@() do_margin(ss(A, B(:, 1), C(1, :), D(1, 1))));
   end
   r.minreal = try_call(@() struct('order', rows(minreal(ss(A, B, C, D), sqrt(eps)).a)));
+end
+function r = do_zero(A, B, C, D)
+  [z, ~, info] = zero(ss(A, B, C, D));
+  r = struct('z', [real(z(:)), imag(z(:))], 'rank', info.rank);
 end
 function r = do_margin(sys)
   [g, p, wg, wp] = margin(sys);

@@ -494,6 +494,10 @@ def zeros_ref(A, B, t, task):
     r = {"siso": pencil_zeros(A, B[:, :1], C[:1], D[:1, :1])}
     if C.shape[0] == B.shape[1]:
         r["mimo"] = pencil_zeros(A, B, C, D)
+    if "ns" in task:
+        # the non-square system's zeros are those of its square factor (gen.py zeros_task)
+        ns = task["ns"]
+        r["ns"] = pencil_zeros(A, B, np.array(ns["C1"], float), np.array(ns["D1"], float))
     return r
 
 

@@ -184,13 +184,19 @@ local function clist(zs)
   return t
 end
 
+-- zeros: the pair (1, 1), the whole system (any p, m) and the non-square
+-- system of the task (ns: tall or wide, built with known zeros), each with
+-- its normal rank
 function run.zeros(cs, sys, t)
   local s = out_sys(cs)
   local out = {siso = clist(s:zeros(1, 1))}
-  if s.p == s.m then
-    local ok, z = pcall(s.zeros, s)
-    out.mimo = ok and clist(z) or {error = tostring(z)}
+  local function mimo(k, q)
+    local ok, z, r = pcall(q.zeros, q)
+    out[k] = ok and clist(z) or {error = tostring(z)}
+    if ok then out[k .. "_rank"] = r end
   end
+  mimo("mimo", s)
+  if t.ns then mimo("ns", flapdyn.ss{A = cs.A, B = t.ns.B, C = t.ns.C, D = t.ns.D}) end
   return out
 end
 
