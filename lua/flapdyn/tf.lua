@@ -236,10 +236,14 @@ sys:tf([output, input]) -> TF (one pair) or a table t[i][j] of them
   zeros), from the zeros, poles and gain of sys:zpk; prints as a fraction.]])
 doc(StateSpace.minreal, "StateSpace:minreal", [[
 sys:minreal([{tol = sqrt(eps)}]) -> StateSpace
-  A minimal realisation: the controllable part by the orthogonal staircase
-  of (A, B) (SVD rank decisions: singular values above tol * max(1, ||A||,
-  ||B||, ||C||)), then the observable part of that by the staircase of
-  (A', C').  States are renamed x1..xr (they mix the original ones);
+  A minimal realisation: the states balanced (diagonal scaling by powers
+  of 2, as SLICOT TB01ID), the controllable part by the orthogonal
+  staircase of (A, B), then the observable part of that by the staircase
+  of (A', C').  SVD rank decisions, each block against the norm of its
+  own matrix: the first block (B, or C in the dual) keeps the singular
+  values above tol ||B||_F (tol ||C||_F), the later blocks (parts of A)
+  those above tol ||A||_F, all of the balanced system; so the order does
+  not change with the units of the states, inputs, outputs or time.  States are renamed x1..xr (they mix the original ones);
   inputs, outputs, D are kept (outputs named as states get a "_y" suffix).]])
 
 M.poly = poly

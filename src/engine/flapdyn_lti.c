@@ -233,6 +233,33 @@ static double fro(const double *x, size_t k) {
   return sqrt(s);
 }
 
+/* Diagonal state scaling by powers of 2 (exact; zeros and G unchanged):
+   A <- T^-1 A T, B <- T^-1 B, C <- C T, balancing the 1-norm of each row of
+   [A B] against that of the column of [A; C] (off the diagonal), dgebal's
+   iteration as SLICOT TB01ID.  Row strides lda, ldb, ldc. */
+static void balance_states(size_t n, size_t m, size_t p, double *A, size_t lda, double *B,
+                           size_t ldb, double *C, size_t ldc) {
+  for (int it = 0, noconv = 1; noconv && it < 100; it++) {
+    noconv = 0;
+    for (size_t i = 0; i < n; i++) {
+      double c = 0, r = 0;
+      for (size_t k = 0; k < n; k++)
+        if (k != i) c += fabs(A[k * lda + i]), r += fabs(A[i * lda + k]);
+      for (size_t k = 0; k < p; k++) c += fabs(C[k * ldc + i]);
+      for (size_t k = 0; k < m; k++) r += fabs(B[i * ldb + k]);
+      if (c == 0 || r == 0) continue;
+      double f = 1, s = c + r;
+      while (c < r / 2 && f < 1e300) f *= 2, c *= 2, r /= 2;
+      while (r / 2 <= c && f > 1e-300) f /= 2, c /= 2, r *= 2;
+      if (c + r >= 0.95 * s) continue;
+      noconv = 1;
+      for (size_t k = 0; k < n; k++) A[k * lda + i] *= f, A[i * lda + k] /= f;
+      for (size_t k = 0; k < p; k++) C[k * ldc + i] *= f;
+      for (size_t k = 0; k < m; k++) B[i * ldb + k] /= f;
+    }
+  }
+}
+
 /*
  * Invariant zeros by the reduction of Emami-Naeini & Van Dooren (Automatica
  * 18:415, 1982; the algorithm of SLICOT AB08ND).  The system matrix
@@ -357,32 +384,6 @@ static void ztranspose(zsys *z) {
   z->m = z->p, z->p = t;
 }
 
-/* diagonal state scaling by powers of 2 (dgebal's iteration on the rows
-   of [A B] and the columns of [A; C], as SLICOT TB01ID): zeros unchanged */
-static void zbalance(zsys *z) {
-  size_t n = z->n, m = z->m, p = z->p;
-  for (int it = 0, noconv = 1; noconv && it < 100; it++) {
-    noconv = 0;
-    for (size_t i = 0; i < n; i++) {
-      double c = 0, r = 0;
-      for (size_t k = 0; k < n + p; k++)
-        if (k != i) c += fabs(ZS(z, k, i));
-      for (size_t k = 0; k < n + m; k++)
-        if (k != i) r += fabs(ZS(z, i, k));
-      if (c == 0 || r == 0) continue;
-      double g = r / 2, f = 1, s = c + r;
-      while (c < g && f < 1e300) f *= 2, c *= 2, r /= 2, g /= 4;
-      g = r / 2;
-      while (g <= c && f > 1e-300) f /= 2, c /= 2, r *= 2, g *= 4;
-      /* scale x_i by f (column i times f, row i divided by f) if it helps */
-      if ((c + r) >= 0.95 * s) continue;
-      noconv = 1;
-      for (size_t k = 0; k < n + p; k++) ZS(z, k, i) *= f;
-      for (size_t k = 0; k < n + m; k++) ZS(z, i, k) /= f;
-    }
-  }
-}
-
 int flapdyn_lti_zeros(size_t n, size_t m, size_t p, const double *A, const double *B,
                       const double *C, const double *D, double *zre, double *zim, size_t *nz,
                       size_t *rank, flapdyn_err *err) {
@@ -414,7 +415,7 @@ int flapdyn_lti_zeros(size_t n, size_t m, size_t p, const double *A, const doubl
     for (size_t j = 0; j < n; j++) ZS(&z, n + i, j) = C[i * n + j];
     for (size_t j = 0; j < m; j++) ZS(&z, n + i, n + j) = D ? D[i * m + j] : 0.0;
   }
-  zbalance(&z);
+  balance_states(n, m, p, z.S, ld, z.S + n, ld, z.S + n * ld, ld);
   double nrm = 0;
   for (size_t i = 0; i < n + p; i++)
     for (size_t j = 0; j < n + m; j++) nrm += ZS(&z, i, j) * ZS(&z, i, j);
@@ -512,8 +513,8 @@ static void rot_cols(double *X, size_t ld, size_t nrows, size_t k, size_t r, con
  * orthogonal Z with Z'AZ = [Ac *; 0 Au], Z'B = [Bc; 0]; A, B are
  * overwritten by Z'AZ and Z'B, C (p x n) by C Z; returns the order nc.
  */
-static int staircase(size_t n, size_t m, size_t p, double *A, double *B, double *C, double thr,
-                     size_t *nc, flapdyn_err *err) {
+static int staircase(size_t n, size_t m, size_t p, double *A, double *B, double *C, double thr_b,
+                     double thr_a, size_t *nc, flapdyn_err *err) {
   size_t k = 0; /* rows/cols already in the controllable part */
   size_t bc = m; /* columns of the current "B" block */
   double *blk = malloc(n * (m > n ? m : n) * sizeof *blk), *U = malloc(n * n * sizeof *U),
@@ -537,6 +538,7 @@ static int staircase(size_t n, size_t m, size_t p, double *A, double *B, double 
                                      blk, (lapack_int)bc, S, U, (lapack_int)r, NULL, 1, sup);
     if ((st = flapdyn_lapack_check(err, "minreal: staircase SVD", "dgesvd", info))) goto done;
     size_t rank = 0;
+    double thr = k == 0 ? thr_b : thr_a;
     while (rank < q && S[rank] > thr) rank++;
     if (rank == 0) break;
     /* apply U' to rows k.. of A, B; U to columns k.. of A, C */
@@ -568,9 +570,14 @@ int flapdyn_lti_minreal(size_t n, size_t m, size_t p, double *A, double *B, doub
   if (st) return st;
   if ((st = check_finite(n, m, p, A, B, C, NULL, err))) return st;
   if (!(tol > 0)) tol = sqrt(DBL_EPSILON);
-  double thr = tol * fmax(1.0, fmax(fro(A, n * n), fmax(fro(B, n * m), fro(C, p * n))));
+  /* scale-aware rank decisions: after the state balancing, a block of B
+     counts against ||B||, a block of A against ||A|| (and C, A of the
+     dual likewise), so that the order does not change with the units of
+     the states, inputs, outputs or time */
+  balance_states(n, m, p, A, n, B, m, C, n);
   size_t nc;
-  if ((st = staircase(n, m, p, A, B, C, thr, &nc, err))) return st;
+  if ((st = staircase(n, m, p, A, B, C, tol * fro(B, n * m), tol * fro(A, n * n), &nc, err)))
+    return st;
   /* keep the controllable part, then the dual staircase on (A', C', B') */
   double *At = malloc(nc * nc * sizeof *At), *Bt = malloc(nc * p * sizeof *Bt),
          *Ct = malloc(m * nc * sizeof *Ct);
@@ -582,7 +589,8 @@ int flapdyn_lti_minreal(size_t n, size_t m, size_t p, double *A, double *B, doub
   transpose(nc, p, C, n, Bt);
   transpose(m, nc, B, m, Ct);
   size_t no = 0;
-  if (nc > 0) st = staircase(nc, p, m, At, Bt, Ct, thr, &no, err);
+  if (nc > 0)
+    st = staircase(nc, p, m, At, Bt, Ct, tol * fro(Bt, nc * p), tol * fro(At, nc * nc), &no, err);
   if (st == FLAPDYN_OK) {
     transpose(no, no, At, nc, A);
     transpose(no, m, Ct, nc, B);

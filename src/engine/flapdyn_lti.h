@@ -49,8 +49,13 @@ int flapdyn_lti_zeros(size_t n, size_t m, size_t p, const double *A, const doubl
 
 /* Minimal realisation: on return A (r x r, leading block of the n x n
    array, row stride r), B (r x m, row stride m), C (p x r, row stride r) in
-   place, *r the order kept.  A rank is the number of singular values above
-   tol * max(1, ||A||_F, ||B||_F) (tol <= 0: sqrt(eps)). */
+   place, *r the order kept.  The states are first balanced (diagonal
+   scaling by powers of 2, as SLICOT TB01ID); in the staircase of (A, B)
+   the rank of the B block counts the singular values above tol ||B||_F and
+   that of each A block those above tol ||A||_F (balanced), in the dual
+   staircase of the controllable part C and A likewise (tol <= 0:
+   sqrt(eps)): the order does not depend on the units of states, inputs,
+   outputs or time. */
 int flapdyn_lti_minreal(size_t n, size_t m, size_t p, double *A, double *B, double *C,
                         double tol, size_t *r, flapdyn_err *err);
 

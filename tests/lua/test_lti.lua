@@ -277,6 +277,28 @@ test("minreal: S2 against Octave control minreal", function()
     T.ok((a[k][i][j] - b[k][i][j]):abs() <= 1e-10 * math.max(1, a[k][i][j]:abs()), "G kept")
   end end end
   T.err("unknown field 'tolerance'", S2.minreal, S2, {tolerance = 1})
+  -- the order of a minimal realisation does not depend on units (a
+  -- similarity or an input/output/time scaling keeps (A, B) controllable
+  -- and (A, C) observable): S2 with inputs in 1e-9, time in 1e-6 and a
+  -- state scaling diag(1e-4 .. 1e6) keeps Octave's order 4
+  local Ts, Ti = fd.matrix(6, 6, 0), fd.matrix(6, 6, 0)
+  for i = 1, 6 do Ts[i][i] = 10 ^ (2 * i - 6); Ti[i][i] = 10 ^ (6 - 2 * i) end
+  local S3 = fd.ss {A = Ti * S2:A() * Ts * 1e6, B = Ti * S2:B() * 1e-9 * 1e6, C = S2:C() * Ts, D = S2:D()}
+  T.eq(S3:minreal().n, 4)
+end)
+
+test("minreal: badly scaled systems keep their states (closed form)", function()
+  -- 1e-3/(s + 1e6) + 1e-3/(s + 2e6): two distinct poles, both residues
+  -- nonzero, so the realisation is minimal (order 2)
+  local tiny = fd.ss {A = {{-1e6, 0}, {0, -2e6}}, B = {{1e-3}, {1e-3}}, C = {{1, 1}}}
+  local m = tiny:minreal()
+  T.eq(m.n, 2)
+  local g = m:freqresp {1e6}[1][1][1]
+  local ref = fd.complex(1e-3, 0) / fd.complex(1e6, 1e6) + fd.complex(1e-3, 0) / fd.complex(2e6, 1e6)
+  T.ok((g - ref):abs() <= 1e-14 * ref:abs(), tostring(g))
+  -- an exactly uncontrollable state stays out however the rest is scaled
+  local unc = fd.ss {A = {{-1e6, 0}, {0, -2}}, B = {{1e-3}, {0}}, C = {{1, 1}}}
+  T.eq(unc:minreal().n, 1)
 end)
 
 test("margin: known loops (Octave margin, closed forms) and the delay", function()

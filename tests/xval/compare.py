@@ -915,8 +915,8 @@ def chk_minreal(case, fd, ref, c, refname):
     """minreal: the reduced system's G(jw) at the freq task's frequencies
     against G of the full system (numpy's dense solve; freq's bound plus
     the first-order effect of the rank decisions, perturbations of size
-    eta = sqrt(eps) max(1, ||A||, ||B||, ||C||) times n, on C R B, R =
-    (jwI - A)^-1); vs Octave (minreal, tol sqrt(eps)): the order, where
+    n sqrt(eps) ||X_b|| of each of A_b, B_b, C_b, the state-balanced
+    matrices, on C_b R_b B_b, R_b = (jwI - A_b)^-1); vs Octave (minreal, tol sqrt(eps)): the order, where
     flapdyn's is larger only if the reduced system passes PBH at eta."""
     n = case["n"]
     if refname == "octave":
@@ -943,8 +943,16 @@ def chk_minreal(case, fd, ref, c, refname):
         return
     A, B = mat(case["A"]), mat(case["B"])
     Cm = mat(case["tasks"]["freq"]["C"])
-    eta = n * math.sqrt(EPS) * max(1, np.linalg.norm(A), np.linalg.norm(B), np.linalg.norm(Cm))
     Dm = mat(case["tasks"]["freq"]["D"])
+    # flapdyn's rank decisions are made on the state-balanced system, each
+    # block against the norm of its own matrix (B, A; C, A of the dual):
+    # perturbations eta_X = n sqrt(eps) ||X_b|| of the balanced A_b, B_b, C_b
+    # (zbalance: the same scaling), whose effect on G = C_b R_b B_b + D is
+    # first order in R_b = (jwI - A_b)^-1
+    Sb = zbalance(np.block([[A, B], [Cm, np.zeros_like(Dm)]]), n)
+    Ab, Bb, Cb = Sb[:n, :n], Sb[:n, n:], Sb[n:, :n]
+    et = n * math.sqrt(EPS)
+    eA, eB, eC = et * np.linalg.norm(Ab), et * np.linalg.norm(Bb), et * np.linalg.norm(Cb)
     for k, Gr in enumerate(ref["G"]):
         kc = ref["cond"][k]
         if not np.isfinite(kc) or kc * EPS > 1e-3:
@@ -955,10 +963,9 @@ def chk_minreal(case, fd, ref, c, refname):
         # "no state is both controllable and observable": G must be D
         gf = Dm.astype(complex) if static else (lambda g: g[..., 0] + 1j * g[..., 1])(np.array(fd["G"][k], float))
         w = case["tasks"]["freq"]["w"][k]
-        Mn = np.linalg.norm(1j * w * np.eye(n) - A, 2)
-        Rn = kc / Mn
-        nb, ncm = np.linalg.norm(B, 2), np.linalg.norm(Cm, 2)
-        tol = 1e2 * n * EPS * kc * ref["scale"][k] + eta * (ncm * Rn * Rn * nb + Rn * nb + ncm * Rn)
+        Rn = np.linalg.norm(np.linalg.inv(1j * w * np.eye(n) - Ab), 2)
+        nb, ncm = np.linalg.norm(Bb, 2), np.linalg.norm(Cb, 2)
+        tol = 1e2 * n * EPS * kc * ref["scale"][k] + (eA * ncm * Rn * Rn * nb + eB * Rn * ncm + eC * Rn * nb)
         c.cmp("G_min(j w_%d)" % (k + 1), np.linalg.norm(gf - gr), tol, ref["scale"][k])
 
 
