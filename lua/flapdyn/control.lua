@@ -128,7 +128,7 @@ M.LqrBatch = LqrBatch
 
 function methods.lqr_batch(sys, spec)
   checksys(sys, "lqr_batch")
-  checkspec("lqr_batch", spec, set {"Q", "R", "refine", "threads"})
+  checkspec("lqr_batch", spec, set {"Q", "R", "N", "refine", "threads"})
   if sys._B == nil then error("lqr_batch: the system has no inputs (B is missing)", 2) end
   local function rows(name, x, w)
     if x == nil then error(("lqr_batch: %s is missing, expected a Matrix or table of rows of %d diagonal weights"):format(name, w), 3) end
@@ -139,11 +139,22 @@ function methods.lqr_batch(sys, spec)
     return M
   end
   local Q, R = rows("Q", spec.Q, sys.n), rows("R", spec.R, sys.m)
+  local Nr -- the cross weights: row k = item k's N (n x m) row by row
+  if spec.N ~= nil then
+    local ok, W = pcall(matrix, spec.N)
+    local r, c = 0, 0
+    if ok then r, c = W:size() end
+    if not ok or r ~= (Q:size()) or c ~= sys.n * sys.m then
+      error(("lqr_batch: N is %s, expected a %dx%d matrix (a row per item: its %dx%d N row by row)")
+        :format(ok and (r .. "x" .. c) or base.showv(spec.N), (Q:size()), sys.n * sys.m, sys.n, sys.m), 2)
+    end
+    Nr = W
+  end
   local refine, threads = spec.refine or 4, spec.threads or 0 -- threads: checked by the engine
   if math.type(refine) ~= "integer" or refine < 0 or refine > 50 then
     error(("lqr_batch: refine is %s, expected an integer 0..50"):format(tostring(refine)), 2)
   end
-  local ok, K, res, P = pcall(core._care_batch, sys._A, sys._B, Q, R, refine, threads)
+  local ok, K, res, P = pcall(core._care_batch, sys._A, sys._B, Q, R, refine, threads, Nr)
   if not ok then riccati_error("lqr_batch", K) end
   return setmetatable({Ks = K, Ps = P, residual = res, count = (Q:size()), m = sys.m, n = sys.n}, LqrBatch)
 end
@@ -167,9 +178,11 @@ function LqrBatch.P(res, k) return batch_item(res, "P", res.Ps, res.n, k) end
 
 
 doc(StateSpace.lqr_batch, "StateSpace:lqr_batch", [=[
-sys:lqr_batch{Q = rows, R = rows [, threads = 0, refine = 4]} -> LqrBatch
+sys:lqr_batch{Q = rows, R = rows [, N = rows, threads = 0, refine = 4]} -> LqrBatch
   Many LQR solutions at once, in C over all cores: item k has Q = diag(Q[k])
-  and R = diag(R[k]) (Q: count x n, R: count x m, Matrices or tables of rows).
+  and R = diag(R[k]) (Q: count x n, R: count x m, Matrices or tables of rows),
+  and the cross weight N (count x n*m: row k is item k's n x m N row by row;
+  as sys:lqr{N =}).
   Result: Ks (count x m*n Matrix, row k = item k's K row by row), Ps
   (count x n*n, item k's P row by row), residual (count x 1), count;
   res:K(k) and res:P(k) give item k's K (m x n) and P (n x n).  Same

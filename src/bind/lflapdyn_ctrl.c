@@ -169,10 +169,10 @@ static int l_pbh(lua_State *L) {
 /* _care(A, B, Q, R, refine [, N]) -> P, K, closed-loop eigenvalues, residual */
 static int l_care(lua_State *L) { return lfd_riccati(L, flapdyn_lqrn_care, 2); }
 
-/* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads) -> K (count x m*n),
-   resid (count x 1), P (count x n*n) */
+/* _care_batch(A, B, Qd (count x n), Rd (count x m), refine, threads [, Nd (count x n*m)])
+   -> K (count x m*n), resid (count x 1), P (count x n*n) */
 static int l_care_batch(lua_State *L) {
-  lua_settop(L, 6); /* fixed arity: converted tables are pushed above */
+  lua_settop(L, 7); /* fixed arity: converted tables are pushed above */
   lfd_matrix *A = lfd_checksquare(L, 1, "A");
   size_t n = A->rows;
   lfd_matrix *B = lfd_checkrows(L, 2, "B", n);
@@ -188,6 +188,7 @@ static int l_care_batch(lua_State *L) {
   int refine = lfd_optrefine(L, 5, 4);
   int threads = lfd_optthreads(L, 6);
   size_t count = Qd->rows;
+  const double *Nd = lua_isnil(L, 7) ? NULL : lfd_checkdims(L, 7, "N rows", count, n * m);
   if (count > LFD_MAXELEMS / (m * n) || count > LFD_MAXELEMS / (n * n))
     return luaL_error(L, "Riccati batch of %I items is too large", (lua_Integer)count);
   lfd_matrix *K = lfd_newmatrix(L, count, m * n);
@@ -200,8 +201,8 @@ static int l_care_batch(lua_State *L) {
   lfd_progress_ctx pctx;
   lfd_progress_init(L, &prog, &pctx, "lqr");
   flapdyn_err err;
-  int st = flapdyn_care_batch(n, m, A->d, B->d, count, Qd->d, Rd->d, refine, threads,
-                              K->d, P->d, res->d, &prog, &err);
+  int st = flapdyn_lqrn_care_batch(n, m, A->d, B->d, count, Qd->d, Rd->d, Nd, refine, threads,
+                                   K->d, P->d, res->d, &prog, &err);
   lfd_progress_done(&prog);
   if (st) return lfd_error(L, st, &err);
   lua_pushvalue(L, iK);

@@ -15,6 +15,7 @@
 #include "flapdyn_dtime.h"
 #include "flapdyn_eig.h"
 #include "flapdyn_mat.h"
+#include "flapdyn_par.h"
 
 /* the largest order either solver takes */
 #define LQRN_MAXN 512
@@ -298,4 +299,63 @@ int flapdyn_lqrn_dare(size_t n, size_t m, const double *A, const double *B, cons
                       const double *R, const double *N, int refine, double *P, double *K,
                       double *wr, double *wi, double *resid, flapdyn_err *err) {
   return lqrn_solve(1, n, m, A, B, Q, R, N, refine, P, K, wr, wi, resid, err);
+}
+
+/* ------------------------------------------------------------ batch */
+
+typedef struct lqrn_job {
+  size_t n, m;
+  const double *A, *B, *qd, *rd, *nd;
+  int refine;
+  double *K, *P, *resid;
+} lqrn_job;
+
+static int lqrn_init(void **local, flapdyn_err *err, void *v) {
+  const lqrn_job *j = v;
+  size_t n = j->n, m = j->m;
+  double *w = calloc(2 * n * n + m * m + 2 * n, sizeof(double));
+  if (!w) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati batch");
+  *local = w;
+  return FLAPDYN_OK;
+}
+
+static void lqrn_fini(void *local, void *v) { free(local); }
+
+/* items [k0, k1) on one thread (flapdyn_par_for's body) */
+static int lqrn_items(size_t k0, size_t k1, void *local, flapdyn_err *err, void *v) {
+  const lqrn_job *j = v;
+  size_t n = j->n, m = j->m;
+  double *Q = local, *P = Q + n * n, *R = P + n * n, *wr = R + m * m, *wi = wr + n;
+  for (size_t k = k0; k < k1; k++) {
+    for (size_t i = 0; i < n; i++) Q[i * n + i] = j->qd[k * n + i];
+    for (size_t i = 0; i < m; i++) R[i * m + i] = j->rd[k * m + i];
+    flapdyn_err e1;
+    int st = flapdyn_lqrn_care(n, m, j->A, j->B, Q, R, j->nd + k * n * m, j->refine,
+                               j->P ? j->P + k * n * n : P, j->K + k * m * n, wr, wi, &j->resid[k], &e1);
+    if (st) return flapdyn_fail(err, st, "item %zu: %s", k + 1, e1.msg);
+  }
+  return FLAPDYN_OK;
+}
+
+int flapdyn_lqrn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
+                            const double *qd, const double *rd, const double *nd, int refine,
+                            int threads, double *K, double *P, double *resid,
+                            const flapdyn_progress *progress, flapdyn_err *err) {
+  if (nd == NULL)
+    return flapdyn_care_batch(n, m, A, B, count, qd, rd, refine, threads, K, P, resid, progress, err);
+  if (n == 0 || n > LQRN_MAXN)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "state count is %zu, expected 1..%d", n, LQRN_MAXN);
+  if (m == 0 || m > LQRN_MAXN)
+    return flapdyn_fail(err, FLAPDYN_EINVAL, "input count is %zu, expected 1..%d", m, LQRN_MAXN);
+  if (count == 0) return FLAPDYN_OK;
+  int st;
+  if ((st = flapdyn_par_threads(threads, NULL, err))) return st;
+  if ((st = flapdyn_check_finite("A", n, n, A, err))) return st;
+  if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
+  if ((st = flapdyn_check_finite("Q diagonals", count, n, qd, err))) return st;
+  if ((st = flapdyn_check_finite("R diagonals", count, m, rd, err))) return st;
+  if ((st = flapdyn_check_finite("N rows", count, n * m, nd, err))) return st;
+  lqrn_job j = {n, m, A, B, qd, rd, nd, refine, K, P, resid};
+  flapdyn_par_spec ps = {count, 1, threads, lqrn_init, lqrn_items, lqrn_fini, &j, progress};
+  return flapdyn_par_for(&ps, NULL, err);
 }

@@ -50,4 +50,16 @@ int flapdyn_lqrn_dare(size_t n, size_t m, const double *A, const double *B, cons
                       const double *R, const double *N, int refine, double *P, double *K,
                       double *wr, double *wi, double *resid, flapdyn_err *err);
 
+/* Many flapdyn_lqrn_care solutions of one (A, B), as flapdyn_care_batch
+   (flapdyn_ctrl.h): item k has Q = diag(qd[k*n ..]), R = diag(rd[k*m ..])
+   and the cross weight N = nd[k*n*m .. k*n*m + n*m - 1] (n x m, row-major;
+   nd NULL: exactly flapdyn_care_batch).  Outputs K (count x m*n), P (count
+   x n*n or NULL), resid (count); `threads` and progress as
+   flapdyn_care_batch's; the first failing item stops the batch and is named
+   in the message. */
+int flapdyn_lqrn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
+                            const double *qd, const double *rd, const double *nd, int refine,
+                            int threads, double *K, double *P, double *resid,
+                            const flapdyn_progress *progress, flapdyn_err *err);
+
 #endif

@@ -1019,6 +1019,32 @@ test("lqr with a cross weight N: scalar closed forms, scipy solve_continuous_are
   T.ok((K0 - Kz):norm() <= 1e-14 * K0:norm(), "N = 0")
 end)
 
+test("lqr_batch with N: items vs scipy solve_continuous_are(s = N), sys:lqr{N =}, 1 and 2 threads", function()
+  local s2 = fd.ss {A = {{0, 1}, {2, -1}}, B = {{0}, {1}}}
+  local Q, R, N = {{2, 1}, {1, 1}, {3, 2}}, {{0.5}, {1}, {2}}, {{0.3, -0.4}, {0, 0}, {1, 0.5}}
+  local r1 = s2:lqr_batch {Q = Q, R = R, N = N, threads = 1}
+  local r2 = s2:lqr_batch {Q = Q, R = R, N = N, threads = 2}
+  -- item 3: scipy 1.10 solve_continuous_are(A, B, diag(3, 2), 2, s = [1; 0.5])
+  local K3, P3 = r1:K(3), r1:P(3)
+  T.rel(K3[1][1], -3.870828693386973, 1e-14); T.rel(K3[1][2], -2.0400094385994834, 1e-14)
+  T.rel(P3[1][1], 15.37467377179827, 1e-14); T.rel(P3[1][2], 6.741657386773946, 1e-14)
+  T.rel(P3[2][2], 3.5800188771989667, 1e-14)
+  for k = 1, 3 do
+    T.ok((r1:K(k) - r2:K(k)):norm() == 0, "1 and 2 threads agree, item " .. k)
+    local Kk, Pk = s2:lqr {Q = Q[k], R = R[k], N = {{N[k][1]}, {N[k][2]}}}
+    T.ok((Kk - r1:K(k)):norm() == 0 and (Pk - r1:P(k)):norm() == 0, "item = sys:lqr, item " .. k)
+    -- the residual of the equation with N, here in Lua
+    local P, Nm, B, A = r1:P(k), fd.matrix {{N[k][1]}, {N[k][2]}}, s2:B(), s2:A()
+    local Qm = fd.matrix {{Q[k][1], 0}, {0, Q[k][2]}}
+    local Res = A:t() * P + P * A - (P * B + Nm) * (1 / R[k][1]) * (B:t() * P + Nm:t()) + Qm
+    T.ok(Res:norm() <= 1e-14 * P:norm(), "residual with N, item " .. k)
+    T.ok(r1.residual[k][1] <= 1e-15, "reported residual, item " .. k)
+  end
+  T.err("lqr_batch: N is 1x1, expected a 3x2 matrix (a row per item", s2.lqr_batch, s2, {Q = Q, R = R, N = {{1}}})
+  T.err("lqr_batch: item 2: N is too large for Q and R", s2.lqr_batch, s2,
+    {Q = Q, R = R, N = {{0.3, -0.4}, {5, 5}, {0, 0}}})
+end)
+
 test("lqr with N: bad N named (shape, [Q N; N' R] indefinite, R singular)", function()
   local s2 = fd.ss {A = {{0, 1}, {2, -1}}, B = {{0}, {1}}}
   T.err("lqr: N is 1x2, expected a 2x1 matrix (states x inputs", s2.lqr, s2, {N = {{1, 2}}})

@@ -5,7 +5,7 @@
    when A - B R^-1 N' is stable), the defining equations with N evaluated
    here (in double, R^-1 and S^-1 by the explicit 2 x 2 inverse) on random
    weights [Q N; N' R] = G G', N = NULL against flapdyn_care/flapdyn_dare,
-   and every error path. */
+   the batch against single solves (1 and 2 threads), and every error path. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -195,12 +195,46 @@ static void test_errors(void **st) {
   assert_int_equal(flapdyn_lqrn_dare(1, 1, &a2, &zero, &q, &r, &h, 4, &P, &K, &wr, &wi, &res, &err), FLAPDYN_ENOCONV);
 }
 
+/* the batch: items equal flapdyn_lqrn_care, 1 and 2 threads agree, nd =
+   NULL is flapdyn_care_batch, the failing item is named */
+static void test_batch(void **st) {
+  (void)st;
+  double A[4] = {0, 1, 2, -1}, B[2] = {0, 1};
+  double qd[6] = {2, 1, 1, 1, 3, 2}, rd[3] = {0.5, 1, 2}, nd[6] = {0.3, -0.4, 0, 0, 1, 0.5};
+  double K1[6], P1[12], r1[3], K2[6], P2[12], r2[3];
+  flapdyn_err err;
+  assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, nd, 4, 1, K1, P1, r1, NULL, &err), 0);
+  assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, nd, 4, 2, K2, P2, r2, NULL, &err), 0);
+  assert_memory_equal(K1, K2, sizeof K1);
+  assert_memory_equal(P1, P2, sizeof P1);
+  for (size_t k = 0; k < 3; k++) {
+    double Q[4] = {qd[2 * k], 0, 0, qd[2 * k + 1]}, P[4], K[2], wr[2], wi[2], res;
+    assert_int_equal(flapdyn_lqrn_care(2, 1, A, B, Q, rd + k, nd + 2 * k, 4, P, K, wr, wi, &res, &err), 0);
+    assert_memory_equal(K, K1 + 2 * k, sizeof K);
+    assert_memory_equal(P, P1 + 4 * k, sizeof P);
+    assert_true(res == r1[k]);
+  }
+  /* item 3: scipy 1.10 solve_continuous_are(A, B, diag(3, 2), 2, s = [1; 0.5]) */
+  assert_true(fabs(K1[4] + 3.870828693386973) < 1e-14 * 3.9);
+  assert_true(fabs(P1[8] - 15.37467377179827) < 1e-14 * 15.4);
+  assert_int_equal(flapdyn_care_batch(2, 1, A, B, 3, qd, rd, 4, 1, K1, P1, r1, NULL, &err), 0);
+  assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, NULL, 4, 1, K2, P2, r2, NULL, &err), 0);
+  assert_memory_equal(K1, K2, sizeof K1);
+  double bad[6] = {0.3, -0.4, 5, 5, 0, 0};
+  assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, bad, 4, 2, K1, P1, r1, NULL, &err), FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "item 2: N is too large"));
+  bad[0] = NAN;
+  assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, bad, 4, 2, K1, P1, r1, NULL, &err), FLAPDYN_EDOM);
+  assert_non_null(strstr(err.msg, "N rows"));
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
     cmocka_unit_test(test_scalar),
     cmocka_unit_test(test_random),
     cmocka_unit_test(test_no_n),
     cmocka_unit_test(test_errors),
+    cmocka_unit_test(test_batch),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -296,7 +296,7 @@ def chk_lqr_batch(case, fd, ref, c, refname):
         mm = _re.search(r"item (\d+)", msg)
         k = int(mm.group(1)) - 1 if mm else 0
         care_judge(case, A, B, np.array(t["Q"][k]), np.array(t["R"][k]), fd, ref["items"][k], c,
-                   "item %d: " % (k + 1))
+                   "item %d: " % (k + 1), N=R.batch_N(t, k, A, B))
         return
     Ri = ref["items"]
     for k in range(len(t["Q"])):
@@ -306,10 +306,13 @@ def chk_lqr_batch(case, fd, ref, c, refname):
         Kf, P = mat(fd["Ks"][k]), mat(fd["Ps"][k])
         Rd = np.array(t["R"][k])
         RiBt = np.diag(1 / Rd) @ B.T
-        c.cmp("item %d: K = -R^-1 B'P of the P returned" % (k + 1), np.linalg.norm(Kf + RiBt @ P),
-              1e2 * n_of(A) * EPS * np.linalg.norm(RiBt) * np.linalg.norm(P), max(np.linalg.norm(Kf), 1e-300))
+        Nk = R.batch_N(t, k, A, B)   # the cross weight: K = -R^-1 (B'P + N')
+        RiNt = 0 if Nk is None else np.diag(1 / Rd) @ Nk.T
+        nN = 0 if Nk is None else np.linalg.norm(RiNt)
+        c.cmp("item %d: K = -R^-1 (B'P + N') of the P returned" % (k + 1), np.linalg.norm(Kf + RiBt @ P + RiNt),
+              1e2 * n_of(A) * EPS * (np.linalg.norm(RiBt) * np.linalg.norm(P) + nN), max(np.linalg.norm(Kf), 1e-300))
         care_judge(case, A, B, np.array(t["Q"][k]), Rd, {"K": Kf, "P": P}, Ri[k], c,
-                   "item %d: " % (k + 1))
+                   "item %d: " % (k + 1), N=Nk)
 
 
 def n_of(A):

@@ -344,8 +344,9 @@ def lti_tasks(seed, cid, tasks, ev, alpha):
 
 def cross_tasks(seed, cid, tasks, n, m, exact):
     """issue 14: the LQR cross weight N (cost x'Qx + u'Ru + 2x'Nu) on a
-    third of the lqr tasks (cid % 3 == 1, not the issue's exact cases) and a
-    third of the dlqr tasks (cid % 3 == 2): N = diag(sqrt q) C diag(sqrt r)
+    third of the lqr tasks (cid % 3 == 1, not the issue's exact cases), a
+    third of the dlqr tasks (cid % 3 == 2) and half the lqr_batch tasks
+    (cid % 8 == 0, every item): N = diag(sqrt q) C diag(sqrt r)
     with ||C||_2 = c in U(0.1, 0.95), so [Q N; N' R] = D [I C; C' I] D is
     positive definite and Q - N R^-1 N' >= (1 - c^2) Q.  Its own stream,
     so that no other task's draws change."""
@@ -358,6 +359,13 @@ def cross_tasks(seed, cid, tasks, n, m, exact):
         tasks["lqr"]["N"] = tolist(np.sqrt(q)[:, None] * C * np.sqrt(r)[None, :])
     if cid % 3 == 2 and "dlqr" in tasks:
         tasks["dlqr"]["N"] = tolist(C)    # Q = I, R = I
+    if cid % 8 == 0 and "lqr_batch" in tasks:  # half the batches: row k = item k's N, row by row
+        rows = []
+        for q, r in zip(tasks["lqr_batch"]["Q"], tasks["lqr_batch"]["R"]):
+            Ck = rn.standard_normal((n, m))
+            Ck *= rn.uniform(0.1, 0.95) / max(np.linalg.norm(Ck, 2), 1e-300)
+            rows.append([float(x) for x in (np.sqrt(q)[:, None] * Ck * np.sqrt(r)[None, :]).ravel()])
+        tasks["lqr_batch"]["N"] = rows
 
 
 def main(argv):

@@ -851,6 +851,13 @@ def lqr_N(t, A, B):
     return np.array(t["N"], float).reshape(A.shape[0], B.shape[1])
 
 
+def batch_N(t, k, A, B):
+    """item k's cross weight of an lqr_batch task (row k, n x m row by row), or None"""
+    if "N" not in t:
+        return None
+    return np.array(t["N"][k], float).reshape(A.shape[0], B.shape[1])
+
+
 def one(case):
     A = np.array(case["A"], float)
     n = A.shape[0]
@@ -917,8 +924,8 @@ def one(case):
         guard("lqr", lambda: lqr_ref(A, B, np.array(T["lqr"]["Q"]), np.array(T["lqr"]["R"]),
                                      lqr_N(T["lqr"], A, B)))
     if "lqr_batch" in T:
-        guard("lqr_batch", lambda: {"items": [lqr_ref(A, B, np.array(q), np.array(rr))
-                                              for q, rr in zip(T["lqr_batch"]["Q"], T["lqr_batch"]["R"])]})
+        guard("lqr_batch", lambda: {"items": [lqr_ref(A, B, np.array(q), np.array(rr), batch_N(T["lqr_batch"], k, A, B))
+                                              for k, (q, rr) in enumerate(zip(T["lqr_batch"]["Q"], T["lqr_batch"]["R"]))]})
     if "place" in T:
         guard("place", lambda: place_ref(A, B, T["place"]["poles"]))
     if "resp" in T:

@@ -73,7 +73,7 @@ function run.lqr(cs, sys, t)
 end
 
 function run.lqr_batch(cs, sys, t)
-  local r = sys:lqr_batch{Q = t.Q, R = t.R}
+  local r = sys:lqr_batch{Q = t.Q, R = t.R, N = t.N}
   local Ks = {}
   for k = 1, r.count do Ks[k] = M(r:K(k)) end
   local res, Ps = {}, {}
