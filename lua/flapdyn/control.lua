@@ -221,7 +221,8 @@ sys:lqr{Q = , R = [, N = , refine = 4]} -> K, P, poles, residual
   (python-control's and MATLAB's lqr(A, B, Q, R, N)), by the change of
   variables A - B R^-1 N', Q - N R^-1 N' (R by Cholesky) and Newton steps
   on the equation with N, whose residual is the one returned; [Q N; N' R]
-  must be positive semidefinite (Q itself need not be).]=])
+  must be positive semidefinite (Q >= 0 alone is not enough:
+  Q - N R^-1 N' >= 0 is what is checked).]=])
 doc(core.lyap, "flapdyn.lyap", [=[
 flapdyn.lyap(A, C) -> X
   The solution of the Lyapunov equation A'X + XA + C = 0 (Bartels-Stewart).]=])

@@ -34,7 +34,7 @@
    backward error of the equation with N.  Errors: those of flapdyn_care;
    EDOM (N not finite); EINVAL (R not positive definite, or [Q N; N' R] not
    positive semidefinite: Q - N R^-1 N' has an eigenvalue below
-   -1e2 n eps (||Q||_F + ||N R^-1 N'||_F)); ENOCONV (no stabilising
+   -1e2 n eps (||Q||_F + trace(N R^-1 N'))); ENOCONV (no stabilising
    solution, or *resid > FLAPDYN_CARE_RESID_TOL: outputs still filled in). */
 int flapdyn_lqrn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
                       const double *R, const double *N, int refine, double *P, double *K,
