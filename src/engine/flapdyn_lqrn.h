@@ -34,7 +34,7 @@
    backward error of the equation with N.  Errors: those of flapdyn_care;
    EDOM (N not finite); EINVAL (R not positive definite, or [Q N; N' R] not
    positive semidefinite: Q - N R^-1 N' has an eigenvalue below
-   -1e2 n eps (||Q||_F + ||N R^-1 N'||_F)); ENOCONV (no stabilising
+   -1e2 n eps (||Q||_F + trace(N R^-1 N'))); ENOCONV (no stabilising
    solution, or *resid > FLAPDYN_CARE_RESID_TOL: outputs still filled in). */
 int flapdyn_lqrn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
                       const double *R, const double *N, int refine, double *P, double *K,
@@ -49,5 +49,17 @@ int flapdyn_lqrn_care(size_t n, size_t m, const double *A, const double *B, cons
 int flapdyn_lqrn_dare(size_t n, size_t m, const double *A, const double *B, const double *Q,
                       const double *R, const double *N, int refine, double *P, double *K,
                       double *wr, double *wi, double *resid, flapdyn_err *err);
+
+/* Many flapdyn_lqrn_care solutions of one (A, B), as flapdyn_care_batch
+   (flapdyn_ctrl.h): item k has Q = diag(qd[k*n ..]), R = diag(rd[k*m ..])
+   and the cross weight N = nd[k*n*m .. k*n*m + n*m - 1] (n x m, row-major;
+   nd NULL: exactly flapdyn_care_batch).  Outputs K (count x m*n), P (count
+   x n*n or NULL), resid (count); `threads` and progress as
+   flapdyn_care_batch's; the first failing item stops the batch and is named
+   in the message. */
+int flapdyn_lqrn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
+                            const double *qd, const double *rd, const double *nd, int refine,
+                            int threads, double *K, double *P, double *resid,
+                            const flapdyn_progress *progress, flapdyn_err *err);
 
 #endif
