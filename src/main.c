@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/select.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -176,23 +177,50 @@ static void laction(int i) {
   lua_sethook(globalL, lstop, flag, 1);
 }
 
-/* At the prompt: only note it; the readline event hook clears the line. */
+/* At the prompt: only note it; repl_getc clears the line. */
 static void prompt_action(int i) {
   (void)i;
   prompt_int = 1;
 }
 
-static int on_signal_event(void) {
-  if (prompt_int) {
-    prompt_int = 0;
-    line_cancelled = 1; /* loadline drops a pending chunk */
-    rl_replace_line("", 0);
-    rl_crlf();
-    rl_set_prompt(PROMPT1);
-    rl_on_new_line();
-    rl_redisplay();
+/* Readline's input function at the prompt.  SIGINT stays blocked while
+   readline runs and is let through only inside pselect, atomically, so a
+   Ctrl-C is always seen here: one that arrived while readline was busy
+   (redisplay, completion) waits for the pselect instead of being handled
+   where no one looks (a fixed delay in the REPL test lost it under load).
+   rl_check_signals runs readline's own SIGINT handling (echo ^C, reset its
+   state), which re-raises the signal to prompt_action. */
+static int repl_getc(FILE *stream) {
+  int fd = fileno(stream);
+  for (;;) {
+    rl_check_signals();
+    if (prompt_int) {
+      prompt_int = 0;
+      line_cancelled = 1; /* loadline drops a pending chunk */
+      rl_replace_line("", 0);
+      rl_crlf();
+      rl_set_prompt(PROMPT1);
+      rl_on_new_line();
+      rl_redisplay();
+      continue;
+    }
+    sigset_t open;
+    sigprocmask(SIG_BLOCK, NULL, &open);
+    sigdelset(&open, SIGINT);
+    fd_set in;
+    FD_ZERO(&in);
+    FD_SET(fd, &in);
+    int n = pselect(fd + 1, &in, NULL, NULL, NULL, &open);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return READERR;
+    }
+    unsigned char c;
+    ssize_t k = read(fd, &c, 1);
+    if (k == 1) return c;
+    if (k == 0) return EOF;
+    if (errno != EINTR && errno != EAGAIN) return READERR;
   }
-  return 0;
 }
 
 static void set_signal(int sig, void (*handler)(int)) {
@@ -606,10 +634,15 @@ static int incomplete(lua_State *L, int status) {
 /* Read a line; push it.  Returns 0 at end of input. */
 static int pushline(lua_State *L, int firstline) {
   const char *prmt = get_prompt(L, firstline);
+  sigset_t intr, saved;
+  sigemptyset(&intr);
+  sigaddset(&intr, SIGINT);
   set_signal(SIGINT, prompt_action);
   prompt_int = 0;
   line_cancelled = 0;
+  sigprocmask(SIG_BLOCK, &intr, &saved); /* let through in repl_getc only */
   char *b = readline(prmt);
+  sigprocmask(SIG_SETMASK, &saved, NULL);
   set_signal(SIGINT, SIG_DFL);
   lua_pop(L, 1); /* prompt */
   if (b == NULL) return 0;
@@ -791,7 +824,7 @@ static void doREPL(lua_State *L) {
   const char *oldprogname = progname;
   progname = NULL;
   rl_readline_name = "flapdyn";
-  rl_signal_event_hook = on_signal_event;
+  rl_getc_function = repl_getc;
   rl_attempted_completion_function = complete;
   rl_basic_word_break_characters = " \t\n\"\\'`@$><=;|&{(,+-*/%^#~[]";
   rl_completer_quote_characters = "\"'"; /* Tab in a string completes file names */
