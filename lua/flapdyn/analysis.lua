@@ -125,15 +125,16 @@ end
 -- response: every sampled local maximum within `margin` of the largest
 -- sample is refined by golden section between its neighbours (a peak
 -- between samples can exceed a neighbouring sample's value)
-local function refined_max(g, ts, gs, k0, margin)
+local function refined_max(g, ts, gs, k0, margin, best)
   local nt = #ts
-  local best = -math.huge
-  for k = k0, nt do best = math.max(best, gs[k]) end
   local bt, bv = ts[k0], gs[k0]
   local cands = {}
+  local lim = best - margin
   for k = k0, nt do
-    local isloc = (k == k0 or gs[k] >= gs[k - 1]) and (k == nt or gs[k] >= gs[k + 1])
-    if isloc and gs[k] >= best - margin then cands[#cands + 1] = k end
+    local v = gs[k]
+    if v >= lim and (k == k0 or v >= gs[k - 1]) and (k == nt or v >= gs[k + 1]) then
+      cands[#cands + 1] = k
+    end
   end
   -- the 32 highest (a flat tail's rounding makes every other sample a local
   -- maximum: those tie within rounding and are not refined one by one)
@@ -186,37 +187,46 @@ function StateSpace.stepinfo(sys, opts)
     warn(("stepinfo: the system is not stable (a pole %s): its figures are nan (peak inf)")
       :format(dt and "on or outside the unit circle" or "with Re >= 0"))
   end
-  local G -- p x m steady state
+  local G, GX -- p x m steady state, and its change C X from y(0) = D
   if stable then
     local ok, X = pcall(core._dcstate, A, B, dt ~= nil)
     if not ok then error("stepinfo: " .. tostring(X):gsub("^[^\n]-:%d+: ", ""), 2) end
-    G = C * X + D
+    GX = C * X
+    G = GX + D
   end
   local vals = flapdyn.eig(A, true)
   local capped = false
   -- the sampled response (all inputs): Y[j] = nt x p; continuous: the
   -- bracketing grid (step_grid), values refined on the exact y(t) below
+  -- nt x m: a unit step on input j (a product in C, not nt row writes)
+  local function unit_steps(nt, j)
+    local ej = matrix(1, sys.m, 0)
+    ej[1][j] = 1
+    return matrix(nt, 1, 1) * ej
+  end
+  -- (Zs: the change y - D, without D: a figure of the change is not lost
+  -- in the rounding of y when |D| is much larger than the change)
   local function sampled(Tend)
-    local ts, Ys = {}, {}
+    local ts, Ys, Zs = {}, {}, {}
     if dt then
       local nt = math.floor(Tend / dt + 0.5) + 1
       for k = 1, nt do ts[k] = (k - 1) * dt end
       for j = 1, sys.m do
-        local U = matrix(nt, sys.m, 0)
-        for k = 1, nt do U[k][j] = 1 end
-        Ys[j] = core._dlsim(A, B, nil, nt, U) * C:t() + U * D:t()
+        local U = unit_steps(nt, j)
+        Zs[j] = core._dlsim(A, B, nil, nt, U) * C:t()
+        Ys[j] = Zs[j] + U * D:t()
       end
     else
       if stable then ts, capped = step_grid(vals, Tend, npts)
       else for k = 1, npts do ts[k] = Tend * (k - 1) / (npts - 1) end end
       local nt = #ts
       for j = 1, sys.m do
-        local U = matrix(nt, sys.m, 0)
-        for k = 1, nt do U[k][j] = 1 end
-        Ys[j] = core._lsim(A, B, nil, ts, U, false) * C:t() + U * D:t()
+        local U = unit_steps(nt, j)
+        Zs[j] = core._lsim(A, B, nil, ts, U, false) * C:t()
+        Ys[j] = Zs[j] + U * D:t()
       end
     end
-    return ts, Ys
+    return ts, Ys, Zs
   end
   local Tmax = math.huge
   if T == nil then
@@ -240,29 +250,48 @@ function StateSpace.stepinfo(sys, opts)
     end
   end
   -- the exact response at time t (continuous): y(t) = C int_0^t e^{As} ds B + D
+  -- (memoised: the bisections and golden sections of every pair and figure
+  -- revisit the same times, and each value is one exponential)
+  -- zat(t) = y(t) - D, the change (no cancellation against D)
+  local ycache, zcache = {}, {}
+  local zero = D * 0
+  local function zat(t)
+    if t <= 0 then return zero end
+    local z = zcache[t]
+    if z == nil then
+      local _, Bd = core._c2d(A, B, nil, nil, t, "zoh", 0)
+      z = C * Bd
+      zcache[t] = z
+    end
+    return z
+  end
   local function yat(t)
     if t <= 0 then return D end
-    local _, Bd = core._c2d(A, B, nil, nil, t, "zoh", 0)
-    return C * Bd + D
+    local y = ycache[t]
+    if y == nil then
+      y = zat(t) + D
+      ycache[t] = y
+    end
+    return y
   end
   -- settled within T: every pair's last sample inside a quarter of its band
-  local function settled(ts, Ys)
+  local function settled(ts, Zs)
     local nt = #ts
     for i = 1, sys.p do
       for j = 1, sys.m do
-        local yss, y0 = G[i][j], D[i][j]
-        if math.abs(Ys[j][nt][i] - yss) > 0.25 * thr * math.abs(yss - y0) then return false end
+        local dz = GX[i][j] -- on the change z = y - D (Zs)
+        if math.abs(Zs[j][nt][i] - dz) > 0.25 * thr * math.abs(dz) then return false end
       end
     end
     return true
   end
-  local ts, Ys = sampled(T)
+  local ts, Ys, Zs = sampled(T)
   if stable and not dt and not userT then
     -- the default horizon did not settle (a large residue of a slow mode): longer
     for _ = 1, 3 do
-      if settled(ts, Ys) or T >= Tmax then break end
+      if settled(ts, Zs) or T >= Tmax then break end
       T = math.min(4 * T, Tmax)
-      ts, Ys = sampled(T)
+      ts, Ys, Zs = sampled(T)
     end
   end
   if capped then
@@ -272,28 +301,41 @@ function StateSpace.stepinfo(sys, opts)
   local info = setmetatable({outputs = sys.outputs, inputs = sys.inputs, stable = stable,
     settling = thr, rise = {rise[1], rise[2]}, T = T}, StepInfo)
   local unsettled = {}
+  local cols, zcols = {}, {}
   for i = 1, sys.p do
     info[i] = {}
     info[sys.outputs[i]] = info[i]
     for j = 1, sys.m do
-      local Y = Ys[j]
       local nt = #ts
-      local y = {}
-      for k = 1, nt do y[k] = Y[k][i] end
+      if not cols[j] then -- every output's samples of input j, read once
+        local Y, Z, cj, zj = Ys[j], Zs[j], {}, {}
+        for q = 1, sys.p do cj[q], zj[q] = Y:col(q), Z:col(q) end
+        cols[j], zcols[j] = cj, zj
+      end
+      local y, z = cols[j][i], zcols[j][i]
       local f = function(t) return yat(t)[i][j] end
+      local fz = function(t) return zat(t)[i][j] end
       local r = {stable = stable}
       -- the largest of g over the samples from k0 (discrete: the samples);
       -- continuous: refined on the exact response
-      local function gmax(g, k0)
+      -- (of the change z = y - D when dev)
+      local function gmax(g, k0, dev)
         k0 = k0 or 1
+        local ys, yf = y, f
+        if dev then ys, yf = z, fz end
         local gs, lo, hi = {}, math.huge, -math.huge
-        for k = k0, nt do gs[k] = g(y[k]); lo = math.min(lo, gs[k]); hi = math.max(hi, gs[k]) end
+        for k = k0, nt do
+          local v = g(ys[k])
+          gs[k] = v
+          if v < lo then lo = v end
+          if v > hi then hi = v end
+        end
         if dt then
           local kb = k0
           for k = k0, nt do if gs[k] > gs[kb] then kb = k end end
           return ts[kb], gs[kb]
         end
-        return refined_max(function(t) return g(f(t)) end, ts, gs, k0, 0.05 * (hi - lo))
+        return refined_max(function(t) return g(yf(t)) end, ts, gs, k0, 0.05 * (hi - lo), hi)
       end
       if not stable then
         r.rise_time, r.settling_time, r.settling_min, r.settling_max = nan, nan, nan, nan
@@ -302,17 +344,18 @@ function StateSpace.stepinfo(sys, opts)
       else
         r.peak_time, r.peak = gmax(math.abs)
         local yss, y0 = G[i][j], D[i][j]
-        local delta = yss - y0
+        local delta = GX[i][j] -- yss - y0, not computed as that difference
         r.steady_state = yss
         if math.abs(delta) <= 1e-12 * math.max(math.abs(yss), math.abs(y0), 1e-300) then
           r.rise_time, r.settling_time, r.settling_min, r.settling_max = nan, nan, nan, nan
           r.overshoot, r.undershoot = nan, nan
         else
           local s = delta > 0 and 1 or -1
-          local e = function(v) return s * (v - y0) / math.abs(delta) end
+          -- (e, d and the shoots on the change z = y - y0)
+          local e = function(v) return s * v / math.abs(delta) end
           local es = {}
-          for k = 1, nt do es[k] = e(y[k]) end
-          local ef = function(t) return e(f(t)) end
+          for k = 1, nt do es[k] = e(z[k]) end
+          local ef = function(t) return e(fz(t)) end
           -- first time e reaches lvl: the first sample at or above lvl, or
           -- an earlier sampled local maximum within 5 % of lvl whose refined
           -- maximum reaches it (discrete: linear interpolation)
@@ -341,16 +384,16 @@ function StateSpace.stepinfo(sys, opts)
           -- sample outside the band, a sampled local maximum of |y - yss|
           -- within 5 % of the band may still leave it between samples
           local band = thr * math.abs(delta)
-          local d = function(v) return math.abs(v - yss) - band end
+          local d = function(v) return math.abs(v - delta) - band end
           local ds = {}
-          for k = 1, nt do ds[k] = d(y[k]) end
+          for k = 1, nt do ds[k] = d(z[k]) end
           local last = nil
           for k = nt, 1, -1 do
             if ds[k] > 0 then last = k; break end
           end
           local texit = last and ts[last]
           if not dt then
-            local dfun = function(t) return d(f(t)) end
+            local dfun = function(t) return d(fz(t)) end
             local tries = 0
             for k = nt - 1, (last or 1) + 1, -1 do
               if tries < 20 and ds[k] >= ds[k - 1] and ds[k] >= ds[k + 1] and ds[k] >= -0.05 * band then
@@ -388,8 +431,8 @@ function StateSpace.stepinfo(sys, opts)
             r.settling_min, r.settling_max = nan, nan
           end
           -- overshoot beyond yss and undershoot below y0, in % of |delta|
-          local _, os = gmax(function(v) return s * (v - yss) end)
-          local _, us = gmax(function(v) return -s * (v - y0) end)
+          local _, os = gmax(function(v) return s * (v - delta) end, nil, true)
+          local _, us = gmax(function(v) return -s * v end, nil, true)
           r.overshoot = 100 * math.max(0, os) / math.abs(delta)
           r.undershoot = 100 * math.max(0, us) / math.abs(delta)
         end

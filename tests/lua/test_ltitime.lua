@@ -69,6 +69,17 @@ local function first_root(g, t0, h, tend)
   return nil
 end
 
+test("stepinfo: a change 1e-10 of a large D: rise ln 9 / a, not D's rounding", function()
+  -- xval seed 2 case 322: y = D + c b (1 - e^{-a t}) / a, the change 3.8e-10
+  -- of D = -2.46; figures of y - D (computed as y then minus D, rise was off
+  -- by 1.3e-5 s: the rounding of D is 1e-6 of the change)
+  local a = 0.5217830780214302
+  local i = fd.ss {A = {{-a}}, B = {{1e-10}}, C = {{1.981307071202889}}, D = {{-2.4608189575217585}}}:stepinfo()
+  T.rel(i.rise_time, math.log(9) / a, 1e-12, "rise")
+  T.rel(i.settling_time, math.log(50) / a, 1e-12, "settling")
+  T.rel(i.steady_state, -2.4608189575217585 + 1.981307071202889 * 1e-10 / a, 1e-15, "steady state")
+end)
+
 test("stepinfo: exact figures between samples (lightly damped, stiff)", function()
   -- first order 1/(tau s + 1): rise tau ln 9, settling tau ln 50, no overshoot
   local tau = 0.37

@@ -563,7 +563,14 @@ def chk_delay(case, fd, ref, c, refname):
 def chk_c2d(case, fd, ref, c, refname):
     """c2d: Ad, Bd of zoh, foh, tustin against scipy's cont2discrete; the
     tolerance of an exponential (zoh: of [A B; 0 0] dt, foh: of the 3-block
-    matrix) or of the solve with I - A dt/2 (tustin), relative to ||[Ad Bd]||."""
+    matrix) or of the solve with I - A dt/2 (tustin).  Relative to the norm of
+    what is computed: for tustin ||[Ad Bd]||; for zoh and foh the whole
+    exponential, whose identity block (m ones) both sides also round, so
+    ||e^M|| >= sqrt(||[Ad Bd]||^2 + m) (the foh matrix's is larger still).
+    Relative to ||[Ad Bd]|| alone, the tolerance fell below the rounding of
+    e^M when ||[Ad Bd]|| << 1 (seed 2, case 322: Ad = 3.8e-7, tolerance
+    1.2e-19, while scipy's cont2discrete is 3.3e-17 off mpmath's exp(A dt)
+    -- within its bound on e^M, 3.3e-13)."""
     n = case["n"]
     for meth, k in (("zoh", ref["cond"]), ("foh", ref["cond_foh"]), ("tustin", ref["cond_t"])):
         if not np.isfinite(k):
@@ -572,6 +579,8 @@ def chk_c2d(case, fd, ref, c, refname):
         Ad, Ar = mat(fd[meth]["A"]), mat(ref[meth]["A"])
         Bd, Br = mat(fd[meth]["B"]), mat(ref[meth]["B"])
         nab = np.linalg.norm(np.hstack([Ar, Br]))
+        if meth != "tustin":
+            nab = math.sqrt(nab * nab + Br.shape[1])
         tol = 1e2 * n * EPS * max(1.0, k) * nab
         c.cmp(meth + " Ad", np.linalg.norm(Ad - Ar), tol, nab)
         c.cmp(meth + " Bd", np.linalg.norm(Bd - Br), tol, nab)
@@ -892,6 +901,37 @@ def chk_margin(case, fd, ref, c, refname):
         c.cmp(name, abs(f - r), 2 * t + rt * sc, sc)
 
 
+STEP_REFS = {}   # case id -> step_ref's result, computed beforehand by main on 2 processes
+
+
+def step_job(job):
+    """step_ref of one case on flapdyn's T; "raised" when it raised"""
+    case, T = job
+    try:
+        return R.step_ref(mat(case["A"]), mat(case["B"]), case["tasks"]["freq"], T)
+    except Exception:
+        return "raised"
+
+
+def step_refs(corpus, fdr, scr, procs=2):
+    """the scipy stepinfo references (the comparer's costliest part: they
+    need flapdyn's horizon T, so they cannot run in ref_scipy.py beside
+    flapdyn), computed on `procs` processes; chk_stepinfo reads them"""
+    jobs = []
+    for case in corpus["cases"]:
+        cid = str(case["id"])
+        fd, sc = fdr.get(cid, {}).get("stepinfo"), scr.get(cid, {}).get("freq")
+        if "stepinfo" in case["tasks"] and isinstance(fd, dict) and not fd_error(fd) \
+                and isinstance(sc, dict) and sc.get("dc") is not None:
+            jobs.append((case, float(fd["T"])))
+    if not jobs:
+        return
+    import multiprocessing
+    with multiprocessing.get_context("fork").Pool(procs) as pool:
+        for job, r in zip(jobs, pool.map(step_job, jobs, chunksize=1)):
+            STEP_REFS[job[0]["id"]] = r
+
+
 def chk_stepinfo(case, fd, ref, c, refname):
     """stepinfo of the pair (1, 1) of a stable case against the
     definitions evaluated by scipy on the exact response (ref_scipy
@@ -908,10 +948,10 @@ def chk_stepinfo(case, fd, ref, c, refname):
         else:
             c.bad("stepinfo raised: %s" % fd["error"][:150])
         return
-    A, B = mat(case["A"]), mat(case["B"])
-    try:
-        r = R.step_ref(A, B, case["tasks"]["freq"], float(fd["T"]))
-    except Exception as e:
+    r = STEP_REFS.get(case["id"])
+    if r is None:
+        r = step_job((case, float(fd["T"])))
+    if r == "raised":
         c.illposed = True
         return
     if r["unresolved"]:
@@ -1078,6 +1118,7 @@ def main(argv):
     if len(args) > 3 and args[3]:
         ocr = {k[1:]: v for k, v in json.load(open(args[3]))["results"].items()}
     known = load_known(known_path)
+    step_refs(corpus, fdr, scr)
     stats = defaultdict(lambda: {"n": 0, "fail": 0, "known": 0, "ill": 0, "refbad": 0, "rel": 0.0, "ratio": 0.0, "case": None})
     failures, known_hit, passed, failed = [], set(), 0, 0
     for case in corpus["cases"]:

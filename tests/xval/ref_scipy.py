@@ -607,12 +607,18 @@ def step_ref(A, B, t, T):
     M[:n, :n], M[:n, n:] = A, b
     c, d0 = C[0], float(D[0, 0])
 
-    def y(tt):
+    def z(tt):
+        """y(tt) - d: the change, without d (a figure of the change is not
+        lost in the rounding of y when |d| is much larger than it)"""
         if tt <= 0:
-            return d0
+            return 0.0
         E = sl.expm(M * tt)
-        return float(c @ E[:n, n] + d0)
-    yss = float(D - C @ np.linalg.solve(A, b))
+        return float(c @ E[:n, n])
+
+    def y(tt):
+        return z(tt) + d0 if tt > 0 else d0
+    dz = float(-(C @ np.linalg.solve(A, b))[0, 0])    # yss - y0
+    yss = dz + d0
     y0 = d0
     # the grid: breakpoints where a mode dies, step the smallest alive
     ev = np.linalg.eigvals(A)
@@ -630,7 +636,7 @@ def step_ref(A, B, t, T):
     r = {"steady_state": yss, "T": T, "unresolved": count > 200000, "npts": count}
     if r["unresolved"]:
         return r
-    ts, ys = [0.0], [y0]
+    ts, zs = [0.0], [0.0]
     for a_, b_, h in pieces:
         m = max(1, math.ceil((b_ - a_) / h))
         h = (b_ - a_) / m
@@ -641,8 +647,9 @@ def step_ref(A, B, t, T):
         for q in range(1, m + 1):
             x = Ea @ x + Eb
             ts.append(a_ + q * h)
-            ys.append(float(c @ x + d0))
-    ts, ys = np.array(ts), np.array(ys)
+            zs.append(float(c @ x))
+    ts, zs = np.array(ts), np.array(zs)
+    ys = zs + d0
     try:
         kx = expm_cond(M * T)
     except Exception:
@@ -650,9 +657,17 @@ def step_ref(A, B, t, T):
     # the error level of values from expm at t: extrema within it of each
     # other (or of the band) cannot be told apart
     dy = 1e2 * (n + 1) * EPS * max(1.0, kx) * float(np.max(np.abs(ys)))
-    delta = yss - y0
+    delta = dz
+    r["dy"] = float(dy)
+    r["flat"] = bool(abs(delta) <= 1e-12 * max(abs(yss), abs(y0)))
+    r["scale"] = float(max(np.max(np.abs(ys)), abs(yss)))
+    if r["flat"]:
+        # no DC change (e.g. b = 0): the comparer expects nan; refining
+        # every sample of a constant response (each one a local maximum)
+        # would only cost time (and the shoots divide by delta = 0)
+        return r
     sg = 1.0 if delta > 0 else -1.0
-    e = lambda v: sg * (v - y0) / abs(delta)
+    e = lambda v: sg * v / abs(delta)     # of the change z
     nt = len(ts)
 
     def refmax(g, k, k0=0):
@@ -674,40 +689,42 @@ def step_ref(A, B, t, T):
                 out.append(k)
         return out
 
-    def gmax(g, k0=0):
-        gs = np.array([g(v) for v in ys])
+    def gmax(g, k0=0, dev=False):
+        """the largest of g(y) (of g(z) when dev) from sample k0"""
+        vs, yf = (zs, z) if dev else (ys, y)
+        gs = np.array([g(v) for v in vs])
         best = (ts[k0], gs[k0])
         allv = []
         for k in locmax(gs, k0):
-            p = refmax(lambda tt: g(y(tt)), k, k0)
+            p = refmax(lambda tt: g(yf(tt)), k, k0)
             allv.append(p)
             if p[1] > best[1]:
                 best = p
         return best, allv
-    es = np.array([e(v) for v in ys])
+    es = np.array([e(v) for v in zs])
 
     def reach(lvl):
         if es[0] >= lvl:
             return 0.0
         for k in range(1, nt):
             if es[k] >= lvl:
-                return brentq(lambda tt: e(y(tt)) - lvl, ts[k - 1], ts[k], xtol=1e-15 * ts[k])
+                return brentq(lambda tt: e(z(tt)) - lvl, ts[k - 1], ts[k], xtol=1e-15 * ts[k])
             if k < nt - 1 and es[k] >= es[k - 1] and es[k] >= es[k + 1] and es[k] >= lvl - 0.1:
-                tp, vp = refmax(lambda tt: e(y(tt)), k)
+                tp, vp = refmax(lambda tt: e(z(tt)), k)
                 if vp >= lvl:
-                    return brentq(lambda tt: e(y(tt)) - lvl, ts[k - 1], tp, xtol=1e-15 * tp)
+                    return brentq(lambda tt: e(z(tt)) - lvl, ts[k - 1], tp, xtol=1e-15 * tp)
         return float("nan")
     tlo, thi = reach(0.1), reach(0.9)
     r["rise_time"] = thi - tlo
     band = 0.02 * abs(delta)
-    dd = np.abs(ys - yss) - band
+    dd = np.abs(zs - dz) - band
     out = np.nonzero(dd > 0)[0]
     last = int(out[-1]) if len(out) else None
     texit = ts[last] if last is not None else None
     near = []   # refined local maxima of |y - yss| - band after the last sample out
     for k in range(nt - 2, (last if last is not None else 0), -1):
         if dd[k] >= dd[k - 1] and dd[k] >= dd[k + 1] and dd[k] >= -0.1 * band:
-            tp, vp = refmax(lambda tt: abs(y(tt) - yss) - band, k)
+            tp, vp = refmax(lambda tt: abs(z(tt) - dz) - band, k)
             near.append(vp)
             if vp > 0:
                 last, texit = k, tp
@@ -717,7 +734,7 @@ def step_ref(A, B, t, T):
     elif last == nt - 1:
         r["settling_time"] = float("nan")
     else:
-        r["settling_time"] = brentq(lambda tt: band - abs(y(tt) - yss), texit, ts[last + 1],
+        r["settling_time"] = brentq(lambda tt: band - abs(z(tt) - dz), texit, ts[last + 1],
                                     xtol=1e-15 * ts[last + 1])
     (tpk, pk), pks = gmax(abs)
     r["peak_time"], r["peak"] = tpk, pk
@@ -725,8 +742,8 @@ def step_ref(A, B, t, T):
     tp = min(max(r["peak_time"], h), T - h)
     y2 = abs(y(tp + h) - 2 * y(tp) + y(tp - h)) / (h * h)
     r["peak_time_tol"] = float(math.sqrt(2 * EPS * abs(r["peak"]) / y2)) if y2 > 0 else float(T)
-    r["overshoot"] = 100 * max(0.0, gmax(lambda v: sg * (v - yss))[0][1]) / abs(delta)
-    r["undershoot"] = 100 * max(0.0, gmax(lambda v: -sg * (v - y0))[0][1]) / abs(delta)
+    r["overshoot"] = 100 * max(0.0, gmax(lambda v: sg * (v - dz), dev=True)[0][1]) / abs(delta)
+    r["undershoot"] = 100 * max(0.0, gmax(lambda v: -sg * v, dev=True)[0][1]) / abs(delta)
     if np.isfinite(thi) and thi <= T:
         khi = int(np.searchsorted(ts, thi))
         yh = y(thi)
@@ -742,9 +759,6 @@ def step_ref(A, B, t, T):
     # |y - yss| within 2 dy of the band (settling may jump)
     r["peak_ambiguous"] = bool(sum(1 for q in pks if q[1] >= pk - 2 * dy and abs(q[0] - tpk) > 1e-6 * T) > 0)
     r["settle_ambiguous"] = bool(np.any(np.abs(dd) <= 2 * dy) or any(abs(v) <= 2 * dy for v in near))
-    r["dy"] = float(dy)
-    r["flat"] = bool(abs(delta) <= 1e-12 * max(abs(yss), abs(y0)))
-    r["scale"] = float(max(np.max(np.abs(ys)), abs(yss)))
     return r
 
 
