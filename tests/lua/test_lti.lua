@@ -220,8 +220,38 @@ test("zeros, dcgain: S1 against Octave control (zero, dcgain)", function()
   local so = fd.ss {A = {{0, 1}, {-9, -1.2}}, B = {{0}, {9}}, C = {{1, 0}}}
   T.eq(#so:zeros(), 0)
   T.rel(so:dcgain()[1][1], 1, 1e-15)
-  T.err("transmission zeros are computed for square systems", S1.zeros,
-    fd.ss {A = {{-1}}, B = {{1, 2}}, C = {{1}}})
+end)
+
+test("zeros: non-square systems (closed forms by hand; Octave zero agrees)", function()
+  -- A = diag(-1, -2, -3), b = 1: G1 = 3/(s+1) - 2/(s+2) = (s+4)/((s+1)(s+2)),
+  -- G2 = 2/(s+2) - 1/(s+3) = (s+4)/((s+2)(s+3)) vanish together at s = -4 only
+  local A = {{-1, 0, 0}, {0, -2, 0}, {0, 0, -3}}
+  local tall = fd.ss {A = A, B = {{1}, {1}, {1}}, C = {{3, -2, 0}, {0, 2, -1}}}
+  local z, r = tall:zeros()
+  T.eq(#z, 1); T.eq(r, 1)
+  T.ok(math.abs(z[1].re + 4) < 1e-13 and z[1].im == 0, tostring(z[1]))
+  -- D ~= 0: G1 = 1/(s+1) + 1/3 = (s+4)/(3(s+1)), G2 as above: the zero stays at -4
+  local withd = fd.ss {A = A, B = {{1}, {1}, {1}}, C = {{1, 0, 0}, {0, 2, -1}}, D = {{1 / 3}, {0}}}
+  z = withd:zeros()
+  T.eq(#z, 1)
+  T.ok(math.abs(z[1].re + 4) < 1e-12, tostring(z[1]))
+  -- p < m: the dual (A', C', b', 0) has the same zero
+  local wide = fd.ss {A = A, B = {{3, 0}, {-2, 2}, {0, -1}}, C = {{1, 1, 1}}}
+  z, r = wide:zeros()
+  T.eq(#z, 1); T.eq(r, 1)
+  T.ok(math.abs(z[1].re + 4) < 1e-13, tostring(z[1]))
+  -- an uncontrollable mode of a wide system is an (input-decoupling) zero: -2
+  local unc = fd.ss {A = {{-1, 0}, {0, -2}}, B = {{1, 1}, {0, 0}}, C = {{1, 1}}}
+  z = unc:zeros()
+  T.eq(#z, 1)
+  T.ok(math.abs(z[1].re + 2) < 1e-13, tostring(z[1]))
+  -- two outputs that are the two states, one input: [sI - A, b; I, 0] never loses rank
+  local none = fd.ss {A = {{-1, 0}, {0, -2}}, B = {{1}, {1}}}
+  z, r = none:zeros()
+  T.eq(#z, 0); T.eq(r, 1)
+  -- two equal inputs into two outputs: normal rank 1 < min(p, m) = 2
+  local deg = fd.ss {A = {{-1, 0}, {0, -2}}, B = {{1, 1}, {1, 1}}}
+  T.err("G(s) has normal rank 1, expected min(p, m) = min(2, 2) = 2", deg.zeros, deg)
 end)
 
 test("minreal: S2 against Octave control minreal", function()
@@ -247,6 +277,28 @@ test("minreal: S2 against Octave control minreal", function()
     T.ok((a[k][i][j] - b[k][i][j]):abs() <= 1e-10 * math.max(1, a[k][i][j]:abs()), "G kept")
   end end end
   T.err("unknown field 'tolerance'", S2.minreal, S2, {tolerance = 1})
+  -- the order of a minimal realisation does not depend on units (a
+  -- similarity or an input/output/time scaling keeps (A, B) controllable
+  -- and (A, C) observable): S2 with inputs in 1e-9, time in 1e-6 and a
+  -- state scaling diag(1e-4 .. 1e6) keeps Octave's order 4
+  local Ts, Ti = fd.matrix(6, 6, 0), fd.matrix(6, 6, 0)
+  for i = 1, 6 do Ts[i][i] = 10 ^ (2 * i - 6); Ti[i][i] = 10 ^ (6 - 2 * i) end
+  local S3 = fd.ss {A = Ti * S2:A() * Ts * 1e6, B = Ti * S2:B() * 1e-9 * 1e6, C = S2:C() * Ts, D = S2:D()}
+  T.eq(S3:minreal().n, 4)
+end)
+
+test("minreal: badly scaled systems keep their states (closed form)", function()
+  -- 1e-3/(s + 1e6) + 1e-3/(s + 2e6): two distinct poles, both residues
+  -- nonzero, so the realisation is minimal (order 2)
+  local tiny = fd.ss {A = {{-1e6, 0}, {0, -2e6}}, B = {{1e-3}, {1e-3}}, C = {{1, 1}}}
+  local m = tiny:minreal()
+  T.eq(m.n, 2)
+  local g = m:freqresp {1e6}[1][1][1]
+  local ref = fd.complex(1e-3, 0) / fd.complex(1e6, 1e6) + fd.complex(1e-3, 0) / fd.complex(2e6, 1e6)
+  T.ok((g - ref):abs() <= 1e-14 * ref:abs(), tostring(g))
+  -- an exactly uncontrollable state stays out however the rest is scaled
+  local unc = fd.ss {A = {{-1e6, 0}, {0, -2}}, B = {{1e-3}, {0}}, C = {{1, 1}}}
+  T.eq(unc:minreal().n, 1)
 end)
 
 test("margin: known loops (Octave margin, closed forms) and the delay", function()
