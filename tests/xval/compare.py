@@ -657,6 +657,13 @@ def chk_dlqr(case, fd, ref, c, refname):
         c.bad("closed loop |z|max = %.17g, expected < 1" % rho)
     if rr is None or not (rr["rho"] < 1 and rr["res"] <= tres):
         return
+    if not rr["sep"] > 0:
+        # sep(Acl) came out 0 (seed 3 case 96: rho 0.08, graded; the SVD of
+        # the Kronecker form errs by eps ||Acl||^2, more than sep): no
+        # forward bound can be formed, P and K are not judged (the backward
+        # error above still is); was a ZeroDivisionError
+        c.illposed = True
+        return
     Pr, Kr = mat(rr["P"]), mat(rr["K"])
     npr, nk = np.linalg.norm(Pr), np.linalg.norm(Kr)
     tolP = 4 * (r + rr["resabs"]) / rr["sep"] + 1e2 * n * EPS * npr
