@@ -298,6 +298,27 @@ function StateSpace.stepinfo(sys, opts)
     warn(("stepinfo: %d samples do not resolve the oscillations over T = %g s (lightly damped "
       .. "or stiff system): crossings between samples may be missed; pass a shorter T"):format(MAXGRID, T))
   end
+  -- the peak time as the root of the slope y'(t) = (C e^{At} B)_ij between
+  -- the samples around the golden-section maximum: a maximum of the values
+  -- is only located to sqrt(2 dy / |y''|) by values that carry the error dy
+  -- of e^{At} at large t (xval seed 1 N 200 case 170: 5.2e-4 s off at t = 1270 s,
+  -- y 4e-10 off), the slope's root to dy' / |y''|.  Kept when y' does not
+  -- change sign there (a maximum at an end, or another extremum in between).
+  local function slope(t, i, j) return (C * flapdyn.expm(A * t) * B)[i][j] end
+  local function polish_peak(tp, vp, i, j, f)
+    local k = 1
+    while k < #ts and ts[k + 1] <= tp do k = k + 1 end
+    if k >= #ts then return tp, vp end
+    local h = 0.05 * (ts[k + 1] - ts[k]) -- a twentieth of the local step each side
+    local a, b = math.max(tp - h, ts[1]), math.min(tp + h, ts[#ts])
+    if not (a < tp and tp < b) then return tp, vp end
+    local sg = f(tp) >= 0 and 1 or -1
+    local g = function(t) return -sg * slope(t, i, j) end -- < 0 before the peak, > 0 after
+    if not (g(a) < 0 and g(b) > 0) then return tp, vp end
+    local t = bisect(g, a, b)
+    local v = math.abs(f(t))
+    return t, v
+  end
   local info = setmetatable({outputs = sys.outputs, inputs = sys.inputs, stable = stable,
     settling = thr, rise = {rise[1], rise[2]}, T = T}, StepInfo)
   local unsettled = {}
@@ -343,6 +364,7 @@ function StateSpace.stepinfo(sys, opts)
         r.peak, r.peak_time = math.huge, math.huge
       else
         r.peak_time, r.peak = gmax(math.abs)
+        if not dt then r.peak_time, r.peak = polish_peak(r.peak_time, r.peak, i, j, f) end
         local yss, y0 = G[i][j], D[i][j]
         local delta = GX[i][j] -- yss - y0, not computed as that difference
         r.steady_state = yss
@@ -572,8 +594,10 @@ sys:stepinfo([{T =, n = 2001, settling = 0.02, rise = {0.1, 0.9}}]) -> StepInfo
   thresholds, the last exit from the settling band) are refined by
   bisection to the last bit, maxima (peak, overshoot, undershoot,
   settling_min/max) by golden section around the 32 highest sampled local maxima
-  within 5 % of the largest: times to ~1e-12 relative (peak_time, at a
-  flat maximum: ~1e-8 relative, sqrt(eps)), values to ~1e-12 of max |y|
+  within 5 % of the largest, peak_time then as the root of the slope
+  (C e^{At} B)_ij by bisection within a twentieth of the local step (the
+  values' maximum alone is located only to the square root of their
+  error): times to ~1e-12 relative, values to ~1e-12 of max |y|
   (times the conditioning of expm(A T) for stiff systems).  Discrete
   systems use their samples (crossings interpolated linearly).
   T defaults to max(2 sys:horizon(), (ln(1/settling) + 10)/min sigma)

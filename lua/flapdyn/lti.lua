@@ -396,7 +396,11 @@ sys:margin([{input =, output =, tau = 0, w = {wmin, wmax}, n =}]) -> Margin
   characteristic roots (delay_roots).  For a stable loop, dm + tau is the
   delay_margin of the state-space loop A0 = A, A1 = -b_j c_i.
   Crossovers are found on a log grid (default: two decades beyond the
-  poles and zeros, up to 100/tau; n points) and refined by bisection.
+  poles and zeros, up to 100/tau; n points), with points added around
+  each lightly damped pole and zero -sigma + i w0 (steps of sigma/8
+  within 4 sigma of w0, then geometric out to the log grid's spacing:
+  both crossovers of a sharp resonance can fall in one log cell), and
+  refined by bisection.
   To close a loop with positive feedback (the paper's c = K x), negate
   the output (C -> -C) first.]])
 doc(FreqResponse.mag, "FreqResponse:mag", "fr:mag([output, input]) -> list of |G_ij(j w_k)|")

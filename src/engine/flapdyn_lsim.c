@@ -40,14 +40,31 @@ int flapdyn_lsim(size_t n, size_t m, const double *A, const double *B, const dou
   for (size_t k = 1; k < nt; k++) {
     double dt = t[k] - t[k - 1];
     if (dt != dt_prev) {
+      /* the input blocks scaled by a power of 2, beta: exp(M) = S exp(S^-1 M S) S^-1
+         with S = diag(I, beta I, beta I) puts beta B dt in M's (1,2) block and
+         leaves its (2,3) block I, so [E12 E13] = [E'12 E'13] / beta exactly.
+         Without it a large ||B dt|| sets the exponential's scaling and costs
+         its accuracy in every block (xval seed 1 N 200 case 71: B dt = 8.9e3,
+         A dt = -0.019, e^{A dt} and its integral 5e-14 off, lsim 5e-13) */
+      double na = 1, nb = 0;
+      for (size_t i = 0; i < n * n; i++) na = fmax(na, fabs(A[i] * dt));
+      for (size_t i = 0; i < n * m; i++) nb = fmax(nb, fabs(B[i] * dt));
+      double beta = 1;
+      if (nb > na) {
+        int ex;
+        (void)frexp(na / nb, &ex);
+        beta = ldexp(1.0, ex - 1); /* a power of 2 <= na / nb */
+      }
       memset(M, 0, sizeof(double) * N * N);
       for (size_t i = 0; i < n; i++) {
         for (size_t j = 0; j < n; j++) M[i * N + j] = A[i * n + j] * dt;
-        for (size_t j = 0; j < m; j++) M[i * N + n + j] = B[i * m + j] * dt;
+        for (size_t j = 0; j < m; j++) M[i * N + n + j] = B[i * m + j] * dt * beta;
       }
       for (size_t j = 0; j < m; j++) M[(n + j) * N + n + m + j] = 1.0; /* (I/dt) dt */
       st = flapdyn_expm(N, M, E, err);
       if (st) break;
+      for (size_t i = 0; i < n; i++)
+        for (size_t j = n; j < N; j++) E[i * N + j] /= beta;
       dt_prev = dt;
     }
     const double *xp = X + (k - 1) * n;

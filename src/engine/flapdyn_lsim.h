@@ -6,7 +6,9 @@
  * ("zoh") or interpolated linearly ("foh", as MATLAB lsim does for smooth
  * input).  Each interval is propagated exactly by the exponential
  * (flapdyn_expm.h) of an augmented matrix [[A B 0] [0 0 I/dt] [0 0 0]] dt
- * (Van Loan 1978), computed once per distinct interval length.
+ * (Van Loan 1978), computed once per distinct interval length, with the
+ * input columns scaled by a power of 2 to ||A dt|| (a large ||B dt|| would
+ * otherwise set the exponential's scaling and cost accuracy in every block).
  */
 #ifndef FLAPDYN_LSIM_H
 #define FLAPDYN_LSIM_H

@@ -12,6 +12,7 @@
 
 #include <lapacke.h>
 
+#include "flapdyn_eig.h"
 #include "flapdyn_lapack.h"
 
 #define LTI_MAXN ((size_t)1 << 12)
@@ -634,6 +635,95 @@ static double bisect(hess *h, double d, double tau, double a, double b, double f
   return sqrt(a * b);
 }
 
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* Near a pole or zero r = -sigma + i w0 (w0 > 0) L varies on the scale
+   sigma, far below the log grid's spacing when r is lightly damped: both
+   crossovers of a resonance can fall in one cell and be lost.  Points
+   around w0: offsets sigma u, |u| <= MG_CORE in steps of 1 / MG_PER, then
+   geometric ones 1.2 apart out to where the log grid's own step (rel w0)
+   is finer than theirs. */
+#define MG_CORE 4
+#define MG_PER 8
+#define MG_GEOM 1.2
+static size_t mg_points(double w0, double sigma, double rel, double wmin, double wmax,
+                        double *out) {
+  size_t k = 0;
+  if (!(w0 > wmin && w0 < wmax) || !(sigma > 0) || !isfinite(sigma)) return 0;
+  for (int u = -MG_CORE * MG_PER; u <= MG_CORE * MG_PER; u++) {
+    double w = w0 + sigma * u / MG_PER;
+    if (w > wmin && w < wmax) out[k++] = w;
+  }
+  for (double dl = MG_CORE * sigma * MG_GEOM; dl * (MG_GEOM - 1) < 2 * rel * w0; dl *= MG_GEOM) {
+    if (w0 + dl < wmax) out[k++] = w0 + dl;
+    if (w0 - dl > wmin) out[k++] = w0 - dl;
+  }
+  return k;
+}
+
+/* the bound of mg_points' count for a root (the geometric part: offsets
+   from MG_CORE sigma to 2 rel w0 / (MG_GEOM - 1), capped by wmax) */
+static size_t mg_count(double w0, double sigma, double rel) {
+  if (!(sigma > 0) || !isfinite(sigma)) return 0;
+  double span = 2 * rel * w0 / (MG_GEOM - 1) / (MG_CORE * sigma);
+  size_t g = span > 1 ? (size_t)ceil(log(span) / log(MG_GEOM)) + 2 : 2;
+  return 2 * MG_CORE * MG_PER + 1 + 2 * g;
+}
+
+/* the scan's extra frequencies: around the poles of the loop and its
+   zeros (flapdyn_lti_zeros; a loop without zeros or a degenerate one has
+   none to add), sorted; *out NULL when none.  Poles only up to
+   FLAPDYN_EIG_MAXN states. */
+static int mg_grid(size_t n, const double *A, const double *b, const double *c, double d,
+                   double wmin, double wmax, double rel, double **out, size_t *nout,
+                   flapdyn_err *err) {
+  *out = NULL, *nout = 0;
+  double *re = malloc(2 * n * sizeof *re);
+  if (!re) return flapdyn_fail(err, FLAPDYN_ENOMEM, "margin: no memory");
+  double *im = re + n;
+  size_t np = 0, nz = 0;
+  int st = FLAPDYN_OK;
+  if (n <= FLAPDYN_EIG_MAXN) {
+    st = flapdyn_eig(n, A, re, im, NULL, NULL, err);
+    if (st) {
+      free(re);
+      return st;
+    }
+    np = n;
+  }
+  double *zre = malloc(2 * n * sizeof *zre);
+  if (!zre) {
+    free(re);
+    return flapdyn_fail(err, FLAPDYN_ENOMEM, "margin: no memory");
+  }
+  double *zim = zre + n;
+  flapdyn_err zerr = {0, ""};
+  if (flapdyn_lti_zeros(n, 1, 1, A, b, c, &d, zre, zim, &nz, NULL, &zerr) != FLAPDYN_OK) nz = 0;
+  size_t cap = 0;
+  for (size_t i = 0; i < np; i++)
+    if (im[i] > 0) cap += mg_count(im[i], fabs(re[i]), rel);
+  for (size_t i = 0; i < nz; i++)
+    if (zim[i] > 0 && isfinite(zre[i])) cap += mg_count(zim[i], fabs(zre[i]), rel);
+  double *w = cap ? malloc(cap * sizeof *w) : NULL;
+  if (cap && !w) {
+    st = flapdyn_fail(err, FLAPDYN_ENOMEM, "margin: no memory for %zu frequencies", cap);
+  } else if (cap) {
+    size_t k = 0;
+    for (size_t i = 0; i < np; i++)
+      if (im[i] > 0) k += mg_points(im[i], fabs(re[i]), rel, wmin, wmax, w + k);
+    for (size_t i = 0; i < nz; i++)
+      if (zim[i] > 0 && isfinite(zre[i])) k += mg_points(zim[i], fabs(zre[i]), rel, wmin, wmax, w + k);
+    qsort(w, k, sizeof *w, cmp_double);
+    *out = w, *nout = k;
+    if (k == 0) free(w), *out = NULL;
+  }
+  free(re), free(zre);
+  return st;
+}
+
 int flapdyn_lti_margin(size_t n, const double *A, const double *b, const double *c, double d,
                        double tau, double wmin, double wmax, size_t npts, flapdyn_margin *out,
                        flapdyn_err *err) {
@@ -649,18 +739,30 @@ int flapdyn_lti_margin(size_t n, const double *A, const double *b, const double 
                         wmin, wmax);
   if (npts < 2 || npts > 10000000)
     return flapdyn_fail(err, FLAPDYN_EINVAL, "npts is %zu, expected 2..1e7", npts);
-  hess h;
-  if ((st = hess_init(&h, n, 1, 1, A, b, c, err))) return st;
   double lr = log(wmax / wmin);
+  double *xw;
+  size_t nx;
+  if ((st = mg_grid(n, A, b, c, d, wmin, wmax, expm1(lr / (double)(npts - 1)), &xw, &nx, err)))
+    return st;
+  hess h;
+  if ((st = hess_init(&h, n, 1, 1, A, b, c, err))) {
+    free(xw);
+    return st;
+  }
   double best_gm = INFINITY, best_pm = INFINITY;
   int bad = 0;
   double w0 = wmin, g0 = f_gain(&h, d, tau, w0, &bad), p0 = f_phase(&h, d, tau, w0, &bad);
-  for (size_t k = 1; k < npts && !bad; k++) {
-    if ((k & 1023) == 0 && flapdyn_interrupted()) {
-      hess_free(&h);
+  /* the log grid merged with the extra points (xw, sorted) */
+  size_t kx = 0, it = 0;
+  for (size_t k = 1; k < npts && !bad; it++) {
+    if ((it & 1023) == 0 && flapdyn_interrupted()) {
+      hess_free(&h), free(xw);
       return flapdyn_fail(err, FLAPDYN_EINTR, "interrupted");
     }
-    double w1 = wmin * exp(lr * (double)k / (double)(npts - 1));
+    double w1 = k + 1 == npts ? wmax : wmin * exp(lr * (double)k / (double)(npts - 1));
+    while (kx < nx && !(xw[kx] > w0)) kx++;
+    if (kx < nx && xw[kx] < w1) w1 = xw[kx++];
+    else k++;
     double g1 = f_gain(&h, d, tau, w1, &bad), p1 = f_phase(&h, d, tau, w1, &bad);
     if (bad) break;
     if ((g0 < 0) != (g1 < 0) || g1 == 0) {
@@ -684,7 +786,7 @@ int flapdyn_lti_margin(size_t n, const double *A, const double *b, const double 
     }
     w0 = w1, g0 = g1, p0 = p1;
   }
-  hess_free(&h);
+  hess_free(&h), free(xw);
   if (bad)
     return flapdyn_fail(err, FLAPDYN_ESING,
                         "margin: the loop has a pole on the imaginary axis inside [%g, %g] rad/s",

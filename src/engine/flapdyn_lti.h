@@ -73,8 +73,13 @@ typedef struct flapdyn_margin {
   double wdm;    /* the crossover giving dm */
 } flapdyn_margin;
 
-/* Crossovers are located on a log grid of npts points in [wmin, wmax] and
-   refined by bisection to 1e-12 relative. */
+/* Crossovers are located on a log grid of npts points in [wmin, wmax],
+   merged with points around each pole and zero -sigma + i w0 of the loop
+   (w0 inside the range, poles up to FLAPDYN_EIG_MAXN states): steps of
+   sigma/8 within 4 sigma of w0, then offsets 1.2 apart out to where the
+   log grid's step is finer (L varies on the scale sigma there, and a
+   lightly damped pair's crossovers can fall in one log cell), and refined
+   by bisection to 1e-12 relative. */
 int flapdyn_lti_margin(size_t n, const double *A, const double *b, const double *c, double d,
                        double tau, double wmin, double wmax, size_t npts, flapdyn_margin *out,
                        flapdyn_err *err);

@@ -339,6 +339,32 @@ test("margin: known loops (Octave margin, closed forms) and the delay", function
   T.err("margin: input is 'x', expected an input name (u1)", P.margin, P, {input = "x"})
 end)
 
+test("margin: crossovers of a sharp resonance inside one log cell (xval seed 3 case 357)", function()
+  -- poles -1e-4 +- 10i (zeta 1e-5): both crossovers of the resonance lie
+  -- within a few 1e-4 rad/s, far inside one cell of the 400-per-decade log
+  -- grid (0.058 rad/s at 10), which found neither.  Expected values: mpmath
+  -- (50 digits): poles, zeros and gain of L, every crossover bracketed by a
+  -- subdivision on which each factor's log-magnitude and phase are monotone,
+  -- then bisection.  Tolerance 1e-8: w to 1e-13 times d ln L / d ln w ~ 1/zeta.
+  -- (0.002 / (s^2 + 2e-4 s + 100) + 0.5) e^{-0.22 s}
+  local P = fd.ss {A = {{0, 1}, {-100, -2e-4}}, B = {{0}, {1}}, C = {{0.002, 0}}, D = {{0.5}}}
+  local m = P:margin {tau = 0.22, w = {0.1, 1000}}
+  T.rel(m.gm, 0.84299259321744802, 1e-8)
+  T.rel(m.wpc, 9.9999793443210176, 1e-12)
+  T.rel(m.pm, -0.33050209019476207, 1e-8)
+  T.rel(m.wgc, 10.000021524776468, 1e-12)
+  T.rel(m.dm, 0.064294036128176441, 1e-8)
+  T.rel(m.wdm, 9.999845138667931, 1e-12)
+  -- tau = 0 (as seed 1 N 200 case 162): -6e-5 s / (s^2 + 2e-4 s + 100) + 1 / (s + 1),
+  -- phase crossovers at 10.0000377 (gm 3.956) and 10.000265 (gm 36.47), no gain crossover
+  local Q = fd.ss {A = {{0, 1, 0}, {-100, -2e-4, 0}, {0, 0, -1}}, B = {{0}, {1}, {1}},
+    C = {{0, -6e-5, 1}}}
+  local q = Q:margin {w = {0.1, 1000}}
+  T.rel(q.gm, 3.9560006318768828, 1e-8)
+  T.rel(q.wpc, 10.00003769193339, 1e-12)
+  T.eq(q.wgc ~= q.wgc, true)
+end)
+
 test("freqresp of a pure delay: phase -w tau (exact, through margin)", function()
   -- L = 1/(s/100 + 1) e^{-s tau}: at the gain crossover |L| = 1 only at w = 0,
   -- so take 10 / (s + 1): wgc = sqrt 99, pm = pi - atan(sqrt 99) - sqrt(99) tau

@@ -136,6 +136,34 @@ test("stepinfo: exact figures between samples (lightly damped, stiff)", function
   T.ok(sl.settling_time == sl.settling_time and sl.T > 3.9e3, "default T from the slowest mode")
 end)
 
+test("stepinfo: the peak time at the slope's root, not the noisy values' maximum", function()
+  -- modes -2.365 +- 374.7i and -2.3e-6 +- 0.0122i in the basis V = {{1, 2, 0, 1},
+  -- {0, 1, 3, 0}, {1, 0, 1, 2}, {2, 1, 0, 1}} (A = V J V^-1 rounded): the peak of
+  -- |y| at t = 348 s, where y from e^{At} carries an error ~1e-11 relative and
+  -- y'' = -6.8e-3, so the values' maximum is only located to ~4e-4 s (xval seed 1
+  -- N 200 case 170).  Expected: mpmath (40 digits), y' = sum r_i e^{l_i t} from
+  -- the eigen-decomposition of the rounded A, its root by findroot.
+  local A = {{537.0075992812499, -23.865999568749995, 71.58579870625002, -680.1791989937499}, {162.61237629375, -23.57342715625, 70.72027456875, -304.0163254312499}, {211.81182399374998, 23.261025143749997, -69.80747773124999, -72.18467313125002}, {586.21009928125, 22.971500431249996, -68.92670129375, -448.35669899375}}
+  local sys = fd.ss {A = A, B = {{1}, {0}, {0}, {1}}, C = {{1, 0, 1, 0}}, D = {{0.4}}}
+  local r = sys:stepinfo()
+  T.rel(r.peak_time, 348.25748945778810206, 1e-8)
+  T.rel(r.peak, 66.668477262655236732, 1e-9)
+end)
+
+test("step: a large B dt does not cost the exponential's accuracy (xval case 71)", function()
+  -- dx/dt = a x + b u, a = -0.0055, b = 2520, dt = 3.5 s: B dt = 8.9e3 once set the
+  -- scaling of the augmented exponential (x 2.3e-13 off).  Expected: the closed
+  -- form x(t) = b / a (e^{a t} - 1) in mpmath (40 digits) at the sample times.
+  local Tend = 70.32551864009542
+  local ts = {}
+  for k = 1, 21 do ts[k] = Tend * (k - 1) / 20 end
+  local sys = fd.ss {A = {{-0.005495149229434838}}, B = {{2520.362248006726}}}
+  local tr = sys:step(1, ts)
+  local x = tr:series(tr.states[1])
+  T.rel(x[11], 80586.654325818998648, 1e-14)
+  T.rel(x[21], 147013.97627157111289, 1e-14)
+end)
+
 test("stepinfo: undershoot of a non-minimum-phase zero, per output/input, errors", function()
   -- G(s) = (1 - s)/(s + 1)^2: y = 1 - e^-t - 2 t e^-t... min at t = 0.5:
   -- y(t) = 1 - (1 + 2t... closed form y(t) = 1 - e^-t (1 + 2 t) + ... ; use the

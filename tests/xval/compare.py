@@ -1035,21 +1035,24 @@ def chk_margin(case, fd, ref, c, refname):
             c.cmp("pm", abs(pm - pmo), 1e-6 * math.pi, math.pi)
             c.cmp("wgc", abs(wgc - ogc), 1e-6 * ogc, ogc)
         return
-    if ref["min_ratio"] <= ref["grid_ratio"]:
+    if ref.get("same_cell", ref["min_ratio"] <= ref["grid_ratio"]):
         c.illposed = True
         return
     rt = 1e-12                  # flapdyn's bisection (1e-13) and the reference's brentq
     for name, f, r in (("gm", gm, ref["gm"]), ("wpc", wpc, ref["wpc"]), ("pm", pm, ref["pm"]),
                        ("wgc", wgc, ref["wgc"]), ("dm", dm, ref["dm"])):
         r = num_or(r, math.inf if name in ("gm", "dm") else math.nan)
+        sc = math.pi if name == "pm" else abs(r)
+        t = ref.get("tol", {}).get(name, 0.0)
+        if name in ref.get("tol", {}) and not t * 1e3 < sc:
+            # first-order bound above 1e-3 relative: not well determined, nor
+            # is the crossover's existence (seed 1 N 200 case 52: eL 1.6e5 |L|;
+            # was checked after a missing flapdyn value had already failed)
+            c.illposed = True
+            continue
         if not np.isfinite(r) or not np.isfinite(f):
             if not (np.isnan(r) and np.isnan(f)) and r != f:
                 c.bad("%s: %g, expected %g" % (name, f, r))
-            continue
-        sc = math.pi if name == "pm" else abs(r)
-        t = ref.get("tol", {}).get(name, 0.0)
-        if not t * 1e3 < sc:    # first-order bound above 1e-3 relative: not well determined
-            c.illposed = True
             continue
         c.cmp(name, abs(f - r), 2 * t + rt * sc, sc)
 

@@ -803,13 +803,38 @@ def margin_ref(A, B, t, task):
         G = (C @ np.linalg.solve(1j * w * np.eye(n) - A, b) + D)[0, 0]
         return G * np.exp(-1j * w * tau)
     ws = np.exp(np.linspace(math.log(wmin), math.log(wmax), 5 * (npts - 1) + 1))
+    # near a pole or zero r = -sigma + i w0, L varies on the scale sigma, far
+    # below the log step when r is lightly damped (both crossovers of a sharp
+    # resonance in one cell: seed 3 case 357): points sigma/40 apart within
+    # 6 sigma of w0, then 1.04 apart out to the log step (numpy's poles, the
+    # pair's zeros by QZ); flapdyn's documented grid (sigma/8 within 4 sigma,
+    # 1.2 apart) for the resolvability test below
+    roots = [complex(r) for r in np.linalg.eigvals(A)]
+    roots += [complex(z[0][0], z[0][1]) for z in pencil_zeros(A, b, C, D) if z[0] is not None]
+    rel_fd = math.expm1(math.log(wmax / wmin) / (npts - 1))
+
+    def local(core, per, q, rel):
+        out = []
+        for r in roots:
+            w0, sg = r.imag, abs(r.real)
+            if not (wmin < w0 < wmax and sg > 0 and np.isfinite(sg)):
+                continue
+            out += [w0 + sg * u / per for u in range(-core * per, core * per + 1)]
+            dl = core * sg * q
+            while dl * (q - 1) < 2 * rel * w0:
+                out += [w0 - dl, w0 + dl]
+                dl *= q
+        return [x for x in out if wmin < x < wmax]
+    ws = np.unique(np.concatenate([ws, local(6, 40, 1.04, rel_fd / 5)]))
+    gfd = np.unique(np.concatenate([np.exp(np.linspace(math.log(wmin), math.log(wmax), npts)),
+                                    local(4, 8, 1.2, rel_fd)]))
     Ls = np.empty(len(ws), complex)
     I = np.eye(n)
     for a in range(0, len(ws), 2000):       # batched dense solves
         wk = ws[a:a + 2000]
         X = np.linalg.solve(1j * wk[:, None, None] * I[None] - A[None], np.broadcast_to(b, (len(wk), n, 1)))
         Ls[a:a + 2000] = ((C @ X)[:, 0, 0] + D[0, 0]) * np.exp(-1j * wk * tau)
-    gain, phase = [], []
+    gain, phase, imz = [], [], []
     fg, fp = np.log(np.abs(Ls)), Ls.imag
     for k in range(1, len(ws)):
         if (fg[k - 1] < 0) != (fg[k] < 0):
@@ -818,6 +843,8 @@ def margin_ref(A, B, t, task):
             wc = brentq(lambda w: L(w).imag, ws[k - 1], ws[k], xtol=1e-15 * ws[k], rtol=4 * EPS)
             if L(wc).real < 0:
                 phase.append(wc)
+            else:
+                imz.append(wc)      # Im L = 0 at Re L > 0: not a crossover, but a sign change
     r = {"gm": float("inf"), "wpc": float("nan"), "pm": float("nan"), "wgc": float("nan"),
          "dm": float("inf"), "wdm": float("nan"), "ngain": len(gain), "nphase": len(phase),
          "npts": npts, "gains": gain, "phases": phase}
@@ -841,6 +868,11 @@ def margin_ref(A, B, t, task):
     allc = sorted(gain + phase)
     r["min_ratio"] = min([allc[i + 1] / allc[i] for i in range(len(allc) - 1)], default=float("inf"))
     r["grid_ratio"] = math.exp(math.log(wmax / wmin) / (npts - 1))
+    # two sign changes of ln|L| or of Im L (crossovers, and Im L = 0 at
+    # Re L > 0) in one cell of flapdyn's documented grid cancel there: not
+    # resolvable by its method (was: crossovers closer than the log step)
+    cells = np.searchsorted(gfd, sorted(gain + phase + imz))
+    r["same_cell"] = bool(np.any(cells[1:] == cells[:-1]))
     # first-order error bounds of the chosen figures from the error of L
     tol = {}
     if np.isfinite(r["wpc"]):
