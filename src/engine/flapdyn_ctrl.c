@@ -280,7 +280,61 @@ int flapdyn_riccati_check(size_t n, size_t m, const double *A, const double *B, 
 }
 
 static lapack_logical sel_inside_gen(const double *ar, const double *ai, const double *b) {
-  return (*ar) * (*ar) + (*ai) * (*ai) < (*b) * (*b); /* |alpha / beta| < 1 */
+  return hypot(*ar, *ai) < *b; /* |alpha / beta| < 1, without over/underflow */
+}
+
+/* The discrete pencil's eigenvalues come in pairs z, 1/conj(z), and the
+   stabilising subspace belongs to the smaller of each pair.  dgges's count
+   inside the unit circle can miss n when eigenvalues are computed with
+   errors beyond their distance to the circle: a graded pencil (xval seed 2
+   case 20: ||Ad|| ~ 1e11, closed-loop |z| down to 3.7e-5, where one small
+   eigenvalue came out as alpha = 2e-5, beta = 0), or a pair within rounding
+   of the circle.  Then the n eigenvalues of smallest |alpha / beta| are
+   taken (blocks in increasing modulus; a complex pair is one 2x2 block) and
+   moved first by dtgsen on dgges's Schur form (S, T, Z): its X is only a
+   starting point, which the callers refine by Newton steps and check for
+   stability.  0 on success, -1 if n cannot be reached without splitting a
+   block or dtgsen fails, -2 if out of memory.  Qd: N2 x N2 scratch
+   (dtgsen's unused Q). */
+static int reorder_smallest(size_t n, double *S, double *T, double *alr, double *ali, double *bet,
+                            double *Qd, double *Z) {
+  size_t N2 = 2 * n, chosen = 0;
+  lapack_logical *sel = malloc(sizeof(lapack_logical) * N2);
+  double *key = malloc(sizeof(double) * N2);
+  int rc = -1;
+  if (!sel || !key) {
+    rc = -2;
+    goto out;
+  }
+  for (size_t j = 0; j < N2; j++) {
+    sel[j] = 0;
+    key[j] = bet[j] > 0 ? hypot(alr[j], ali[j]) / bet[j] : INFINITY;
+  }
+  while (chosen < n) {
+    size_t bj = N2;
+    for (size_t j = 0; j < N2; j++) {
+      if (sel[j] || (j > 0 && ali[j] < 0 && ali[j - 1] > 0)) continue; /* second of a pair */
+      if (bj == N2 || key[j] < key[bj]) bj = j;
+    }
+    if (bj == N2) goto out;
+    size_t sz = ali[bj] > 0 && bj + 1 < N2 ? 2 : 1;
+    if (chosen + sz > n) goto out;
+    for (size_t k = 0; k < sz; k++) sel[bj + k] = 1;
+    chosen += sz;
+  }
+  lapack_int mm = 0;
+  double pl = 0, pr = 0, dif[2] = {0, 0};
+  flapdyn_lapack_reset();
+  /* ijob 1 (also the projections pl, pr, cheap): LAPACKE 3.9's dtgsen
+     allocates no iwork for ijob 0, where dtgsen still writes it */
+  lapack_int info = LAPACKE_dtgsen(LAPACK_ROW_MAJOR, 1, 0, 1, sel, (lapack_int)N2, S, (lapack_int)N2, T,
+                                   (lapack_int)N2, alr, ali, bet, Qd, (lapack_int)N2, Z, (lapack_int)N2,
+                                   &mm, &pl, &pr, dif);
+  if (info == 0 && !flapdyn_lapack_rejected(NULL, NULL) && (size_t)mm == n) rc = 0;
+out:
+  free(sel);
+  free(key);
+  return rc;
 }
 
 int flapdyn_riccati_subspace(size_t n, size_t m, const double *Hx, const double *Jx, int discrete,
@@ -329,6 +383,14 @@ int flapdyn_riccati_subspace(size_t n, size_t m, const double *Hx, const double 
       flapdyn_lapack_rejected(NULL, NULL)) {
     st = flapdyn_lapack_check(err, "Riccati: QZ of the extended pencil", "dgges", info);
     goto done;
+  }
+  if ((size_t)sdim != n && discrete) {
+    int rs = reorder_smallest(n, H2, J2, alr, ali, bet, vsl, VS);
+    if (rs == -2) {
+      st = flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
+      goto done;
+    }
+    if (rs == 0) sdim = (lapack_int)n; /* whether P stabilises: the caller checks */
   }
   if ((size_t)sdim != n) {
     st = flapdyn_fail(err, FLAPDYN_ENOCONV,

@@ -79,7 +79,9 @@ int flapdyn_riccati_check(size_t n, size_t m, const double *A, const double *B, 
    Hx are the input columns) that belongs to its stable eigenvalues
    (discrete = 0: Re < 0; discrete = 1: inside the unit circle).  Method: a
    QR factorisation of the last m columns compresses the pencil to 2n x 2n,
-   the ordered QZ (dgges) gives the subspace, dgesvx (equilibrated, its
+   the ordered QZ (dgges) gives the subspace (discrete: if the count
+   inside is not n, the n eigenvalues of smallest modulus, reordered by
+   dtgsen; the caller checks that its P stabilises), dgesvx (equilibrated, its
    reciprocal condition checked) solves for X.  Errors: ENOCONV (not n such
    eigenvalues, U11 singular), EINTERNAL, ENOMEM; on an error X is NaN,
    except after an ill-conditioned (not exactly singular) U11, where it

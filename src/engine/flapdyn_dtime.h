@@ -73,7 +73,8 @@ int flapdyn_dlyap(size_t n, const double *A, const double *C, double *X, flapdyn
    subspace inside the unit circle of the extended symplectic pencil
      [A 0 B; -Q I 0; 0 0 R] - z [I 0 0; 0 A' 0; 0 -B' 0]
    (as scipy.linalg.solve_discrete_are), by flapdyn_riccati_subspace (QR
-   compression, ordered QZ, dgesvx), the pencil scaled by powers of 2 and
+   compression, ordered QZ, or the n eigenvalues of smallest modulus when
+   rounding puts the count inside off n; dgesvx), the pencil scaled by powers of 2 and
    (Q, R) by a power of 4; three scalings in turn (the symplectic part of
    dgebal on |H| + |J|, as scipy; dgebal on A; none) until one gives a
    stabilising P with a backward error <= 1e3 n eps, else the best.  Each P

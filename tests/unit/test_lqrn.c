@@ -228,6 +228,45 @@ static void test_batch(void **st) {
   assert_non_null(strstr(err.msg, "N rows"));
 }
 
+/* xval seed 2 case 20 (dense, n = 4, m = 1, zoh at dt: ||Ad|| ~ 1e11, an
+   open-loop eigenvalue 1.3e11, closed loop |z| 0.076 .. 3.7e-5; Q = R = I,
+   N = C): the ordered QZ counted 3 eigenvalues inside the unit circle (a
+   small one came out as alpha 2e-5, beta 0) and dlqr refused, where scipy
+   1.10 solve_discrete_are(s = N) solves it.  Reference: Newton (Hewer)
+   steps in 50-digit mpmath on the equation with N (Stein steps by the
+   Kronecker form), started from scipy's P, until the step is below
+   1e-28 relative.  K is insensitive (flapdyn's agrees to the last digit);
+   P is determined to the a-posteriori bound 4 (||Res(P)|| + ||Res(P*)||) /
+   sep + 1e2 n eps ||P|| of tests/xval (sep 0.0108): 5.6e-4 relative. */
+static void test_dare_graded_count(void **st) {
+  (void)st;
+  enum { n = 4, m = 1 };
+  static const double A[n * n] = {105557802692.67113, 68584029880.613441, -14772066152.038132, 230227009125.14374,
+                                  60669908791.219597, 39419036122.849434, -8490323625.9309568, 132324198577.39124,
+                                  -14139797113.774109, -9187044851.4370766, 1978764364.3075476, -30839626404.682652,
+                                  -6075264501.3248253, -3947279229.6045003, 850190197.36744428, -13250465054.265228};
+  static const double B[n * m] = {-2499361832639.4492, -1436521512914.6025, 334797318012.8335, 143848051299.74023};
+  static const double N[n * m] = {0.19401160544393548, -0.20835513234107919, 0.060333346090691423,
+                                  0.15856872586776879};
+  static const double Kmp[m * n] = {0.04223390199563417, 0.027440616634250688, -0.0059103351739398964,
+                                    0.092114317389200701};
+  static const double Pmp[n * n] = {15.947749375578203, 9.7039896013273736, -2.0276613549143425, 32.569399113405652,
+                                    9.7039896013273736, 7.2997710822118398, -1.3162776085283967, 21.143830105164479,
+                                    -2.0276613549143425, -1.3162776085283967, 1.2751226771964725, -4.418020243346521,
+                                    32.569399113405652, 21.143830105164479, -4.418020243346521, 71.964887578213791};
+  double Q[n * n] = {0}, R = 1, P[n * n], K[m * n], wr[n], wi[n], res;
+  for (int i = 0; i < n; i++) Q[i * n + i] = 1;
+  flapdyn_err err;
+  assert_int_equal(flapdyn_lqrn_dare(n, m, A, B, Q, &R, N, 8, P, K, wr, wi, &res, &err), 0);
+  double dk = 0, nk = 0, dp = 0, np = 0, rho = 0;
+  for (int i = 0; i < m * n; i++) dk += (K[i] - Kmp[i]) * (K[i] - Kmp[i]), nk += Kmp[i] * Kmp[i];
+  for (int i = 0; i < n * n; i++) dp += (P[i] - Pmp[i]) * (P[i] - Pmp[i]), np += Pmp[i] * Pmp[i];
+  for (int i = 0; i < n; i++) rho = fmax(rho, hypot(wr[i], wi[i]));
+  assert_true(sqrt(dk) <= 1e-9 * sqrt(nk));
+  assert_true(sqrt(dp) <= 5.6e-4 * sqrt(np));
+  assert_true(rho < 0.1); /* mpmath's closed loop: |z| <= 0.0756 */
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
     cmocka_unit_test(test_scalar),
@@ -235,6 +274,7 @@ int main(void) {
     cmocka_unit_test(test_no_n),
     cmocka_unit_test(test_errors),
     cmocka_unit_test(test_batch),
+    cmocka_unit_test(test_dare_graded_count),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
