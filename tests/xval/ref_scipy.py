@@ -185,10 +185,26 @@ def dare_ref(A, B, Q, R, P0=None, N=None):
         best, Rs, r, s = Pn, Rn, rn, sn
     S = R + B.T @ best @ B
     K = -np.linalg.solve(S, B.T @ best @ A + Nt)
+    condS = float(np.linalg.cond(S))
+    if not condS <= 1e6:
+        # the double solve errs by cond(S) eps relative (seed 3 case 321:
+        # cond(S) 5.8e8, K 2.8e-8 off the mpmath Newton solution): K of the
+        # refined P at 40 digits, as dare_residual's S^-1
+        import mpmath as mp
+        mp.mp.dps = 40
+        Am, Bm, Rm, Pm = (mp.matrix(np.asarray(X, float).tolist()) for X in (A, B, R, best))
+        V = Bm.T * Pm * Am
+        if N is not None:
+            V = V + mp.matrix(np.asarray(N, float).T.tolist())
+        try:
+            Km = -(mp.inverse(Rm + Bm.T * Pm * Bm) * V)
+            K = np.array([[float(Km[i, j]) for j in range(A.shape[0])] for i in range(B.shape[1])])
+        except ZeroDivisionError:
+            pass
     Acl = A + B @ K
     return {"P": ml(best), "K": ml(K), "rho": float(np.max(np.abs(np.linalg.eigvals(Acl)))),
             "res": r / s, "resabs": r, "res_raw": r0, "sep": sep_stein(Acl),
-            "condS": float(np.linalg.cond(S)),
+            "condS": condS,
             "SiBt": float(np.linalg.norm(np.linalg.solve(S, B.T), 2)),
             "BPA": float(np.linalg.norm(np.linalg.solve(S, B.T @ A), 2))}
 
