@@ -90,19 +90,6 @@ int flapdyn_riccati_check(size_t n, size_t m, const double *A, const double *B, 
 int flapdyn_riccati_subspace(size_t n, size_t m, const double *Hx, const double *Jx, int discrete,
                              double *X, flapdyn_err *err);
 
-/* Many CARE solutions of one (A, B) with diagonal weights: item k uses Q =
-   diag(qd[k*n .. k*n+n-1]), R = diag(rd[k*m .. k*m+m-1]).  Outputs K (count
-   x m*n, item k's K row-major at K + k*m*n), P (count x n*n, item k's P
-   row-major at P + k*n*n; NULL: not wanted) and resid (count), each item
-   exactly as flapdyn_care returns it.  Items are
-   spread over `threads` threads by flapdyn_par_for (0: all cores, else
-   1..FLAPDYN_PAR_MAXTHREADS); progress from the calling thread; polls
-   flapdyn_interrupted().  The first failing item stops the batch and is
-   named in the message. */
-int flapdyn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
-                       const double *qd, const double *rd, int refine, int threads, double *K,
-                       double *P, double *resid, const flapdyn_progress *progress, flapdyn_err *err);
-
 /* Lyapunov equation A' X + X A + C = 0 (C symmetric) by Bartels-Stewart
    (dgees + dtrsyl).  ESING if A has eigenvalues lambda_i + lambda_j = 0. */
 int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_err *err);

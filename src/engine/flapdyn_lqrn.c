@@ -330,7 +330,7 @@ static int lqrn_items(size_t k0, size_t k1, void *local, flapdyn_err *err, void 
     for (size_t i = 0; i < n; i++) Q[i * n + i] = j->qd[k * n + i];
     for (size_t i = 0; i < m; i++) R[i * m + i] = j->rd[k * m + i];
     flapdyn_err e1;
-    int st = flapdyn_lqrn_care(n, m, j->A, j->B, Q, R, j->nd + k * n * m, j->refine,
+    int st = flapdyn_lqrn_care(n, m, j->A, j->B, Q, R, j->nd ? j->nd + k * n * m : NULL, j->refine,
                                j->P ? j->P + k * n * n : P, j->K + k * m * n, wr, wi, &j->resid[k], &e1);
     if (st) return flapdyn_fail(err, st, "item %zu: %s", k + 1, e1.msg);
   }
@@ -341,8 +341,6 @@ int flapdyn_lqrn_care_batch(size_t n, size_t m, const double *A, const double *B
                             const double *qd, const double *rd, const double *nd, int refine,
                             int threads, double *K, double *P, double *resid,
                             const flapdyn_progress *progress, flapdyn_err *err) {
-  if (nd == NULL)
-    return flapdyn_care_batch(n, m, A, B, count, qd, rd, refine, threads, K, P, resid, progress, err);
   if (n == 0 || n > LQRN_MAXN)
     return flapdyn_fail(err, FLAPDYN_EINVAL, "state count is %zu, expected 1..%d", n, LQRN_MAXN);
   if (m == 0 || m > LQRN_MAXN)
@@ -354,7 +352,7 @@ int flapdyn_lqrn_care_batch(size_t n, size_t m, const double *A, const double *B
   if ((st = flapdyn_check_finite("B", n, m, B, err))) return st;
   if ((st = flapdyn_check_finite("Q diagonals", count, n, qd, err))) return st;
   if ((st = flapdyn_check_finite("R diagonals", count, m, rd, err))) return st;
-  if ((st = flapdyn_check_finite("N rows", count, n * m, nd, err))) return st;
+  if (nd && (st = flapdyn_check_finite("N rows", count, n * m, nd, err))) return st;
   lqrn_job j = {n, m, A, B, qd, rd, nd, refine, K, P, resid};
   flapdyn_par_spec ps = {count, 1, threads, lqrn_init, lqrn_items, lqrn_fini, &j, progress};
   return flapdyn_par_for(&ps, NULL, err);

@@ -50,13 +50,16 @@ int flapdyn_lqrn_dare(size_t n, size_t m, const double *A, const double *B, cons
                       const double *R, const double *N, int refine, double *P, double *K,
                       double *wr, double *wi, double *resid, flapdyn_err *err);
 
-/* Many flapdyn_lqrn_care solutions of one (A, B), as flapdyn_care_batch
-   (flapdyn_ctrl.h): item k has Q = diag(qd[k*n ..]), R = diag(rd[k*m ..])
-   and the cross weight N = nd[k*n*m .. k*n*m + n*m - 1] (n x m, row-major;
-   nd NULL: exactly flapdyn_care_batch).  Outputs K (count x m*n), P (count
-   x n*n or NULL), resid (count); `threads` and progress as
-   flapdyn_care_batch's; the first failing item stops the batch and is named
-   in the message. */
+/* Many CARE solutions of one (A, B) with diagonal weights (the one CARE
+   batch; lqr_batch with or without N): item k has Q = diag(qd[k*n .. k*n+n-1]),
+   R = diag(rd[k*m .. k*m+m-1]) and the cross weight N = nd[k*n*m .. k*n*m +
+   n*m - 1] (n x m, row-major; nd NULL: no N, each item exactly as
+   flapdyn_care returns it).  Outputs K (count x m*n, item k's K row-major at
+   K + k*m*n), P (count x n*n, item k's P at P + k*n*n; NULL: not wanted) and
+   resid (count).  Items are spread over `threads` threads by flapdyn_par_for
+   (0: all cores, else 1..FLAPDYN_PAR_MAXTHREADS); progress from the calling
+   thread; polls flapdyn_interrupted().  The first failing item stops the
+   batch and is named in the message. */
 int flapdyn_lqrn_care_batch(size_t n, size_t m, const double *A, const double *B, size_t count,
                             const double *qd, const double *rd, const double *nd, int refine,
                             int threads, double *K, double *P, double *resid,

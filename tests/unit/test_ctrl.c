@@ -18,6 +18,7 @@
 
 #include "flapdyn_ctrl.h"
 #include "flapdyn_eig.h"
+#include "flapdyn_lqrn.h"
 #include "flapdyn_sweep.h"
 
 static double urand(unsigned *s) {
@@ -417,7 +418,7 @@ static void test_care_pitch_R_sweep(void **state) {
     rd[c] = pow(10.0, ref[c].e);
   }
   flapdyn_err err;
-  int st = flapdyn_care_batch(3, 1, A, B, 9, qd, rd, 4, 2, Kb, Pb, resb, NULL, &err);
+  int st = flapdyn_lqrn_care_batch(3, 1, A, B, 9, qd, rd, NULL, 4, 2, Kb, Pb, resb, NULL, &err);
   if (st) fail_msg("batch: %s", err.msg);
   for (int c = 0; c < 9; c++) {
     double R = rd[c];

@@ -196,7 +196,7 @@ static void test_errors(void **st) {
 }
 
 /* the batch: items equal flapdyn_lqrn_care, 1 and 2 threads agree, nd =
-   NULL is flapdyn_care_batch, the failing item is named */
+   NULL gives flapdyn_care's items, the failing item is named */
 static void test_batch(void **st) {
   (void)st;
   double A[4] = {0, 1, 2, -1}, B[2] = {0, 1};
@@ -217,9 +217,14 @@ static void test_batch(void **st) {
   /* item 3: scipy 1.10 solve_continuous_are(A, B, diag(3, 2), 2, s = [1; 0.5]) */
   assert_true(fabs(K1[4] + 3.870828693386973) < 1e-14 * 3.9);
   assert_true(fabs(P1[8] - 15.37467377179827) < 1e-14 * 15.4);
-  assert_int_equal(flapdyn_care_batch(2, 1, A, B, 3, qd, rd, 4, 1, K1, P1, r1, NULL, &err), 0);
-  assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, NULL, 4, 1, K2, P2, r2, NULL, &err), 0);
-  assert_memory_equal(K1, K2, sizeof K1);
+  assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, NULL, 4, 2, K2, P2, r2, NULL, &err), 0);
+  for (size_t k = 0; k < 3; k++) { /* no N: each item is flapdyn_care's */
+    double Q[4] = {qd[2 * k], 0, 0, qd[2 * k + 1]}, P[4], K[2], wr[2], wi[2], res;
+    assert_int_equal(flapdyn_care(2, 1, A, B, Q, rd + k, 4, P, K, wr, wi, &res, &err), 0);
+    assert_memory_equal(K, K2 + 2 * k, sizeof K);
+    assert_memory_equal(P, P2 + 4 * k, sizeof P);
+    assert_true(res == r2[k]);
+  }
   double bad[6] = {0.3, -0.4, 5, 5, 0, 0};
   assert_int_equal(flapdyn_lqrn_care_batch(2, 1, A, B, 3, qd, rd, bad, 4, 2, K1, P1, r1, NULL, &err), FLAPDYN_EINVAL);
   assert_non_null(strstr(err.msg, "item 2: N is too large"));
