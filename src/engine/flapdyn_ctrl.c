@@ -859,12 +859,7 @@ static int care_finish(size_t n, size_t m, const double *A, const double *B, con
   (void)care_res_ld(n, m, A, B, Lr, Q, P, wl, Rr, NULL);
   for (size_t i = 0; i < m; i++)
     for (size_t j = 0; j < n; j++) K[i * n + j] = -(double)wl[n * m + i * n + j];
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = A[i * n + j];
-      for (size_t k = 0; k < m; k++) s += B[i * m + k] * K[k * n + j];
-      Ac[i * n + j] = s;
-    }
+  flapdyn_mat_closed_loop(n, m, A, B, K, Ac);
   return flapdyn_eig(n, Ac, wr, wi, NULL, NULL, err);
 }
 
@@ -1540,12 +1535,7 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
       for (size_t k = i + 1; k < m; k++) s -= Z[i * m + k] * K[k * n + j];
       K[i * n + j] = s / Z[i * m + i];
     }
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = A[i * n + j];
-      for (size_t k = 0; k < m; k++) s += B[i * m + k] * K[k * n + j];
-      Acl[i * n + j] = s;
-    }
+  flapdyn_mat_closed_loop(n, m, A, B, K, Acl);
   if ((st = flapdyn_eig(n, Acl, ar, ai, NULL, NULL, err))) goto done;
   /* check: every requested pole has an achieved one nearby */
   {

@@ -260,12 +260,7 @@ static int lqrn_solve(int discrete, size_t n, size_t m, const double *A, const d
   }
   *resid = lqrn_newton(&w, P, 2 * refine + 4, Pc, Acl, D);
   for (size_t i = 0; i < m * n; i++) K[i] = -(double)Y[i];
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = A[i * n + j];
-      for (size_t k = 0; k < m; k++) s += B[i * m + k] * K[k * n + j];
-      Acl[i * n + j] = s;
-    }
+  flapdyn_mat_closed_loop(n, m, A, B, K, Acl);
   if ((st = flapdyn_eig(n, Acl, wr, wi, NULL, NULL, err))) goto done;
   double rho = 0;
   size_t worst = 0;

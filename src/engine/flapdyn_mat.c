@@ -27,3 +27,13 @@ void flapdyn_mat_cholsolve_ld(size_t m, size_t n, const long double *L, long dou
     }
   }
 }
+
+void flapdyn_mat_closed_loop(size_t n, size_t m, const double *A, const double *B, const double *K,
+                             double *Acl) {
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double s = A[i * n + j];
+      for (size_t k = 0; k < m; k++) s += B[i * m + k] * K[k * n + j];
+      Acl[i * n + j] = s;
+    }
+}
