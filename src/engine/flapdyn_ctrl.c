@@ -176,6 +176,95 @@ done:
 
 /* ------------------------------------------------------------ Lyapunov */
 
+/* Workspace (doubles) of lyap_schur for order n, and whether a fixed
+   workspace gives dgees exactly the result of LAPACK's optimal one: up to
+   order 64 dgehrd, dorghr and dhseqr take their unblocked paths
+   (crossovers nx = 128, nmin = 75) whatever lwork is. */
+#define LYAP_FIXED_MAXN 64
+static size_t lyap_lwork(size_t n) { return 3 * n + 64 * n; }
+
+/* The Schur form A = U T U' (dgees) of a Lyapunov solve, which lyap_apply
+   then uses for any number of right-hand sides.  A row-major; T, U
+   column-major (as LAPACK holds them, so that dtrsyl needs no copies);
+   work: lyap_lwork(n) doubles, bwork-free (no sorting).  The same
+   arithmetic as LAPACKE_dgees on the row-major A. */
+static int lyap_schur(size_t n, const double *A, double *T, double *U, double *wr, double *wi,
+                      double *work, flapdyn_err *err) {
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) T[j * n + i] = A[i * n + j];
+  lapack_int sdim = 0, lw = (lapack_int)lyap_lwork(n);
+  flapdyn_lapack_reset();
+  if (n > LYAP_FIXED_MAXN) { /* LAPACKE's workspace query */
+    double q = 0;
+    lapack_int info = LAPACKE_dgees_work(LAPACK_COL_MAJOR, 'V', 'N', NULL, (lapack_int)n, T, (lapack_int)n,
+                                         &sdim, wr, wi, U, (lapack_int)n, &q, -1, NULL);
+    if (info == 0 && (lapack_int)q > lw) {
+      double *wk = malloc(sizeof(double) * (size_t)q);
+      if (!wk) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Lyapunov equation of order %zu", n);
+      info = LAPACKE_dgees_work(LAPACK_COL_MAJOR, 'V', 'N', NULL, (lapack_int)n, T, (lapack_int)n, &sdim, wr,
+                                wi, U, (lapack_int)n, wk, (lapack_int)q, NULL);
+      free(wk);
+      return flapdyn_lapack_check(err, "Lyapunov: Schur form of A", "dgees", info);
+    }
+  }
+  lapack_int info = LAPACKE_dgees_work(LAPACK_COL_MAJOR, 'V', 'N', NULL, (lapack_int)n, T, (lapack_int)n,
+                                       &sdim, wr, wi, U, (lapack_int)n, work, lw, NULL);
+  return flapdyn_lapack_check(err, "Lyapunov: Schur form of A", "dgees", info);
+}
+
+/* A'X + XA + C = 0 from lyap_schur's T, U: F = -U'CU, dtrsyl, X = U Y U'
+   (symmetrised where C is symmetric).  C, X row-major; W, F: n x n
+   scratch. */
+static int lyap_apply(size_t n, const double *T, const double *U, const double *C, double *X,
+                      int perturbed, double *W, double *F, flapdyn_err *err) {
+#define UC(i, j) U[(j) * n + (i)]
+  /* F = -U' C U (F column-major) */
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double s = 0;
+      for (size_t k = 0; k < n; k++) s += C[i * n + k] * UC(k, j);
+      W[i * n + j] = s;
+    }
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double s = 0;
+      for (size_t k = 0; k < n; k++) s += UC(k, i) * W[k * n + j];
+      F[j * n + i] = -s;
+    }
+  double scale = 1;
+  flapdyn_lapack_reset();
+  lapack_int info = LAPACKE_dtrsyl_work(LAPACK_COL_MAJOR, 'T', 'N', 1, (lapack_int)n, (lapack_int)n, T,
+                                        (lapack_int)n, T, (lapack_int)n, F, (lapack_int)n, &scale);
+  if ((info != 0 && !(info == 1 && perturbed)) || flapdyn_lapack_rejected(NULL, NULL)) {
+    if (info == 1)
+      return flapdyn_fail(err, FLAPDYN_ESING,
+                          "Lyapunov equation is singular: A has eigenvalues with "
+                          "lambda_i + lambda_j = 0 (e.g. on the imaginary axis)");
+    return flapdyn_lapack_check(err, "Lyapunov: Sylvester solve", "dtrsyl", info);
+  }
+  /* X = U Y U' with Y = F / scale */
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double s = 0;
+      for (size_t k = 0; k < n; k++) s += UC(i, k) * F[j * n + k];
+      W[i * n + j] = s / scale;
+    }
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      double s = 0;
+      for (size_t k = 0; k < n; k++) s += W[i * n + k] * UC(j, k);
+      X[i * n + j] = s;
+    }
+#undef UC
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = i + 1; j < n; j++) {
+      double a = 0.5 * (X[i * n + j] + X[j * n + i]);
+      if (fabs(C[i * n + j] - C[j * n + i]) <= 1e-14 * (fabs(C[i * n + j]) + fabs(C[j * n + i])))
+        X[i * n + j] = X[j * n + i] = a;
+    }
+  return FLAPDYN_OK;
+}
+
 /* flapdyn_lyap; perturbed != 0 also accepts dtrsyl's "perturbed values
    used" (info 1: lambda_i + lambda_j within eps ||T|| of 0), as the Newton
    corrections of flapdyn_care do: their residual check judges the step. */
@@ -187,63 +276,13 @@ static int lyap_solve(size_t n, const double *A, const double *C, double *X, int
   if ((st = flapdyn_check_finite("A", n, n, A, err))) return st;
   if ((st = flapdyn_check_finite("C", n, n, C, err))) return st;
   size_t nn = n * n;
-  double *T = malloc(sizeof(double) * (4 * nn + 2 * n));
+  double *T = malloc(sizeof(double) * (4 * nn + 2 * n + lyap_lwork(n)));
   if (!T) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Lyapunov equation of order %zu", n);
-  double *U = T + nn, *F = U + nn, *W = F + nn, *wr = W + nn, *wi = wr + n;
-  memcpy(T, A, sizeof(double) * nn);
-  lapack_int sdim = 0;
-  flapdyn_lapack_reset();
-  lapack_int info = LAPACKE_dgees(LAPACK_ROW_MAJOR, 'V', 'N', NULL, (lapack_int)n, T,
-                                  (lapack_int)n, &sdim, wr, wi, U, (lapack_int)n);
-  if ((st = flapdyn_lapack_check(err, "Lyapunov: Schur form of A", "dgees", info))) {
-    free(T);
-    return st;
-  }
-  /* F = -U' C U */
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = 0;
-      for (size_t k = 0; k < n; k++) s += C[i * n + k] * U[k * n + j];
-      W[i * n + j] = s;
-    }
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = 0;
-      for (size_t k = 0; k < n; k++) s += U[k * n + i] * W[k * n + j];
-      F[i * n + j] = -s;
-    }
-  double scale = 1;
-  info = LAPACKE_dtrsyl(LAPACK_ROW_MAJOR, 'T', 'N', 1, (lapack_int)n, (lapack_int)n, T,
-                        (lapack_int)n, T, (lapack_int)n, F, (lapack_int)n, &scale);
-  if ((info != 0 && !(info == 1 && perturbed)) || flapdyn_lapack_rejected(NULL, NULL)) {
-    free(T);
-    if (info == 1)
-      return flapdyn_fail(err, FLAPDYN_ESING,
-                          "Lyapunov equation is singular: A has eigenvalues with "
-                          "lambda_i + lambda_j = 0 (e.g. on the imaginary axis)");
-    return flapdyn_lapack_check(err, "Lyapunov: Sylvester solve", "dtrsyl", info);
-  }
-  /* X = U Y U' with Y = F / scale */
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = 0;
-      for (size_t k = 0; k < n; k++) s += U[i * n + k] * F[k * n + j];
-      W[i * n + j] = s / scale;
-    }
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = 0; j < n; j++) {
-      double s = 0;
-      for (size_t k = 0; k < n; k++) s += W[i * n + k] * U[j * n + k];
-      X[i * n + j] = s;
-    }
-  for (size_t i = 0; i < n; i++)
-    for (size_t j = i + 1; j < n; j++) {
-      double a = 0.5 * (X[i * n + j] + X[j * n + i]);
-      if (fabs(C[i * n + j] - C[j * n + i]) <= 1e-14 * (fabs(C[i * n + j]) + fabs(C[j * n + i])))
-        X[i * n + j] = X[j * n + i] = a;
-    }
+  double *U = T + nn, *F = U + nn, *W = F + nn, *wr = W + nn, *wi = wr + n, *work = wi + n;
+  if ((st = lyap_schur(n, A, T, U, wr, wi, work, err)) == FLAPDYN_OK)
+    st = lyap_apply(n, T, U, C, X, perturbed, W, F, err);
   free(T);
-  return FLAPDYN_OK;
+  return st;
 }
 
 int flapdyn_lyap(size_t n, const double *A, const double *C, double *X, flapdyn_err *err) {
@@ -642,6 +681,23 @@ static void care_acl_ld(size_t n, size_t m, const double *A, const double *B, co
    |E| <= (eps/2)|P*|).  Above it a Newton step can still gain. */
 static double care_floor(size_t n, const long double *Acl, const double *X, double den) {
   double f = 0;
+  if (n <= 16) { /* the same sums on |Acl|, |X| tabulated in double */
+    double ab[256], xb[256];
+    for (size_t k = 0; k < n * n; k++) {
+      ab[k] = fabs((double)Acl[k]);
+      xb[k] = fabs(X[k]);
+    }
+    for (size_t i = 0; i < n; i++)
+      for (size_t j = 0; j < n; j++) {
+        double a = 0, b = 0;
+        for (size_t k = 0; k < n; k++) {
+          a += ab[k * n + i] * xb[k * n + j];
+          b += xb[i * n + k] * ab[k * n + j];
+        }
+        f += (a + b) * (a + b);
+      }
+    return den > 0 ? 0.5 * DBL_EPSILON * sqrt(f) / den : 0;
+  }
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) {
       double a = 0, b = 0;
@@ -886,14 +942,232 @@ static int care_rescale(size_t n, const double *dg, double *t0) {
   return any;
 }
 
-int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
-                 const double *R, int refine, double *P, double *K, double *wr,
-                 double *wi, double *resid, flapdyn_err *err) {
+/* ---- The fast first attempt of flapdyn_care (care_fast) */
+
+static lapack_logical sel_stable(const double *re, const double *im) {
+  (void)im;
+  return *re < 0;
+}
+
+static double fro_d(size_t k, const double *x) {
+  double s = 0;
+  for (size_t i = 0; i < k; i++) s += x[i] * x[i];
+  return sqrt(s);
+}
+
+/* Diagonal scaling d (powers of 2) that balances the off-diagonal part of
+   the nonnegative N x N matrix M (column-major, overwritten by
+   D^-1 M D): the iteration of LAPACK's dgebal (Parlett & Reinsch 1969) in
+   1-norms, at most 32 sweeps. */
+static void balance_abs(size_t N, double *M, double *d) {
+  for (size_t i = 0; i < N; i++) d[i] = 1;
+  for (int sweep = 0, noconv = 1; noconv && sweep < 32; sweep++) {
+    noconv = 0;
+    for (size_t i = 0; i < N; i++) {
+      double c = 0, r = 0;
+      for (size_t j = 0; j < N; j++)
+        if (j != i) {
+          c += M[i * N + j]; /* column i */
+          r += M[j * N + i]; /* row i */
+        }
+      if (!(c > 0) || !(r > 0) || !isfinite(c) || !isfinite(r)) continue;
+      double g = r / 2, f = 1, s = c + r;
+      while (c < g && f < 0x1p500) {
+        f *= 2;
+        c *= 4;
+      }
+      g = r * 2;
+      while (c >= g && f > 0x1p-500) {
+        f /= 2;
+        c /= 4;
+      }
+      if ((c + r) / f < 0.95 * s) {
+        d[i] *= f;
+        noconv = 1;
+        for (size_t j = 0; j < N; j++) {
+          M[j * N + i] /= f; /* row i */
+          M[i * N + j] *= f; /* column i */
+        }
+      }
+    }
+  }
+}
+
+/* Newton steps of care_fast at most, and its acceptance thresholds. */
+#define CARE_FAST_STEPS 3
+#define CARE_FAST_COND 1e8
+#define CARE_FAST_KAPPA 1e10
+#define CARE_FAST_KERR 8.0
+
+/* care_fast's workspace: doubles, then lapack_ints (n), long doubles (n^2
+   in their own block). */
+static size_t care_fast_nd(size_t n, size_t m) {
+  size_t N2 = 2 * n, nn = n * n;
+  return 2 * N2 * N2 + 3 * N2 + lyap_lwork(N2) + n + 13 * nn + 2 * n + m * n + n; /* + n: ipiv */
+}
+
+/* The fast first attempt: the ordered real Schur form of the balanced
+   Hamiltonian (flapdyn's method of 2026-12-13), Newton steps with the
+   residual in long double, and an a-posteriori proof that its K is within
+   8 eps ||K||_F of the exact one; 1 if accepted (P, K, wr, wi, *resid
+   written as flapdyn_care returns them), 0 if not (outputs untouched: the
+   extended pencil's path then runs from scratch, as if no attempt had
+   been made).
+
+   1. H = [A, -b G; -Q/b, -A'], b = 2^round(log2 sqrt(||Q|| / ||G||)), in
+      states scaled by powers of 2, t_i = sqrt(d_i / d_{n+i}) rounded, d the
+      balancing of |H| without its diagonal (its symplectic part, as
+      care_pencil does); dgees with the stable eigenvalues first: exactly n.
+   2. X = U21 U11^-1 by LU; [U11; U21] has orthonormal columns, so
+      cond_2(U11) <= sqrt(1 + ||X||_F^2) <= CARE_FAST_COND.
+   3. Newton steps on the user's equation (care_res_ld's long double
+      residual, dtrsyl corrections) until the P at hand is at its rounding
+      floor (care_floor) and its own Newton correction dP = L^-1(-Res(P))
+      moves K by at most y = CARE_FAST_KERR eps ||K||_F; at most
+      CARE_FAST_STEPS corrections are applied, the last (checked) one is
+      not.  L: E -> Acl'E + E Acl, Acl = A - G P.
+   4. K = -R^-1 B'P from long double (as care_finish); A + B K stable
+      (flapdyn_eig: the eigenvalues returned); residual <= the tolerance.
+   5. H_L with Acl'H_L + H_L Acl = -I on the same Schur form: ||L^-1||_2 =
+      ||H_L||_2 (Hewer & Kenney 1988), and kappa = 2 ||H_L||_F ||Acl||_F >=
+      the condition number of L, at most CARE_FAST_KAPPA: dtrsyl's dP is
+      then accurate to about n eps kappa relative.
+   6. P - P* = E satisfies L(E) = Res(P) + E G E exactly, so E = -dP -
+      L^-1(E G E) and ||K - K*||_F <= e = ||R^-1 B' dP||_F + ||R^-1 B'||_F
+      (n eps kappa ||dP||_F + 4 ||H_L||_F ||F dP||_F^2) (G = F'F; ||E|| <=
+      2 ||dP|| to first order) plus the rounding of K from long double.
+      Accepted when e <= y: K is then as accurate as a double K can be,
+      whichever path computed it.  A problem whose bound stays above y
+      (ill-conditioned, badly scaled, near-singular) goes to the pencil.
+   Workspace: fw care_fast_nd(n, m) doubles, Acl n^2 long doubles. */
+static int care_fast(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                     const double *G, const double *F, const double *RB, const long double *Lr,
+                     double *P, double *K, double *wr, double *wi, double *resid, long double *wl,
+                     double *fw, long double *Acl) {
+  size_t N2 = 2 * n, nn = n * n;
+  double *H = fw, *VS = H + N2 * N2, *hr = VS + N2 * N2, *hi = hr + N2, *dsc = hi + N2;
+  double *work = dsc + N2, *t = work + lyap_lwork(N2), *U11 = t + n, *Z = U11 + nn, *Pf = Z + nn;
+  double *Rr = Pf + nn, *Ac = Rr + nn, *dP = Ac + nn, *Ts = dP + nn, *Us = Ts + nn, *W = Us + nn;
+  double *Fw = W + nn, *HL = Fw + nn, *Eye = HL + nn, *Kf = Eye + nn, *wrf = Kf + m * n, *wif = wrf + n;
+  lapack_int *ipiv = (lapack_int *)(void *)(wif + n); /* n of them (<= n doubles) */
+  lapack_logical *bwork = (lapack_logical *)(void *)Z; /* N2 of them; Z is free until step 2 */
+  int ok = 0;
+  flapdyn_err e2;
+  /* 1. the balanced Hamiltonian, column-major */
+  double sg = fro_d(nn, G), sq = fro_d(nn, Q);
+  double b = sg > 0 && sq > 0 ? ldexp(1.0, (int)lround(0.5 * (log2(sq) - log2(sg)))) : 1.0;
+#define HC(i, j) H[(size_t)(j) * N2 + (i)]
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) {
+      HC(i, j) = A[i * n + j];
+      HC(i, n + j) = -b * G[i * n + j];
+      HC(n + i, j) = -Q[i * n + j] / b;
+      HC(n + i, n + j) = -A[j * n + i];
+    }
+  for (size_t k = 0; k < N2 * N2; k++) VS[k] = fabs(H[k]);
+  balance_abs(N2, VS, dsc);
+  for (size_t i = 0; i < n; i++) {
+    double ti = ldexp(1.0, -(int)lround(0.5 * (log2(dsc[n + i]) - log2(dsc[i]))));
+    t[i] = ti;
+    dsc[i] = 1 / ti;
+    dsc[n + i] = ti;
+  }
+  for (size_t j = 0; j < N2; j++)
+    for (size_t i = 0; i < N2; i++) HC(i, j) *= dsc[i] / dsc[j]; /* exact: powers of 2 */
+#undef HC
+  lapack_int sdim = 0;
+  flapdyn_lapack_reset();
+  lapack_int info = LAPACKE_dgees_work(LAPACK_COL_MAJOR, 'V', 'S', sel_stable, (lapack_int)N2, H,
+                                       (lapack_int)N2, &sdim, hr, hi, VS, (lapack_int)N2, work,
+                                       (lapack_int)lyap_lwork(N2), bwork);
+  if (info != 0 || flapdyn_lapack_rejected(NULL, NULL) || (size_t)sdim != n) goto out;
+  /* 2. U11' X' = U21' (column-major U11; Z = U21' column-major) */
+  for (size_t j = 0; j < n; j++)
+    for (size_t i = 0; i < n; i++) {
+      U11[j * n + i] = VS[j * N2 + i];
+      Z[i * n + j] = VS[j * N2 + n + i];
+    }
+  info = LAPACKE_dgetrf_work(LAPACK_COL_MAJOR, (lapack_int)n, (lapack_int)n, U11, (lapack_int)n, ipiv);
+  if (info != 0) goto out;
+  info = LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, 'T', (lapack_int)n, (lapack_int)n, U11, (lapack_int)n, ipiv,
+                             Z, (lapack_int)n);
+  double cond = sqrt(1 + fro_d(nn, Z) * fro_d(nn, Z));
+  if (info != 0 || flapdyn_lapack_rejected(NULL, NULL) || !(cond <= CARE_FAST_COND)) goto out;
+  /* Z = X' (column-major) = X: P = b T^-1 X T^-1, symmetrised */
+  for (size_t i = 0; i < n; i++)
+    for (size_t j = 0; j < n; j++) Pf[i * n + j] = 0.5 * b * (Z[j * n + i] + Z[i * n + j]) / (t[i] * t[j]);
+  /* 3. Newton steps */
+  double nRB = fro_d(m * n, RB), den = 0, fl = 0, res = 0, ek = 0, ydst = 0;
+  int steps = 0;
+  for (;; steps++) {
+    res = care_res_ld(n, m, A, B, Lr, Q, Pf, wl, Rr, &den);
+    if (!isfinite(res)) goto out;
+    care_acl_ld(n, m, A, B, wl, Acl);
+    fl = care_floor(n, Acl, Pf, den);
+    for (size_t i = 0; i < nn; i++) Ac[i] = (double)Acl[i];
+    for (size_t i = 0; i < n; i++)
+      for (size_t j = i + 1; j < n; j++) Rr[i * n + j] = Rr[j * n + i] = 0.5 * (Rr[i * n + j] + Rr[j * n + i]);
+    if (lyap_schur(n, Ac, Ts, Us, wrf, wif, work, &e2) || lyap_apply(n, Ts, Us, Rr, dP, 1, W, Fw, &e2))
+      goto out;
+    double s2 = 0, y2 = 0;
+    for (size_t k = 0; k < m; k++)
+      for (size_t j = 0; j < n; j++) {
+        double sk = 0, yk = (double)wl[n * m + k * n + j];
+        for (size_t i = 0; i < n; i++) sk += RB[k * n + i] * dP[i * n + j];
+        s2 += sk * sk;
+        y2 += yk * yk;
+      }
+    ek = sqrt(s2);
+    ydst = CARE_FAST_KERR * DBL_EPSILON * sqrt(y2); /* 8 eps ||K||_F */
+    if ((res <= fl && ek <= ydst) || steps == CARE_FAST_STEPS) break;
+    for (size_t i = 0; i < nn; i++) Pf[i] += dP[i];
+    for (size_t i = 0; i < n; i++)
+      for (size_t j = i + 1; j < n; j++) Pf[i * n + j] = Pf[j * n + i] = 0.5 * (Pf[i * n + j] + Pf[j * n + i]);
+  }
+  if (!(res <= fl) || !(res <= FLAPDYN_CARE_RESID_TOL) || !(ek <= ydst)) goto out;
+  /* 4. K (wl holds Y = R^-1 B'P of Pf) and the closed loop A + B K */
+  for (size_t i = 0; i < m; i++)
+    for (size_t j = 0; j < n; j++) Kf[i * n + j] = -(double)wl[n * m + i * n + j];
+  flapdyn_mat_closed_loop(n, m, A, B, Kf, Z);
+  if (flapdyn_eig(n, Z, wrf, wif, NULL, NULL, &e2) || !(wrf[n - 1] < 0)) goto out;
+  /* 5. H_L on the Schur form of Acl (Ts, Us from the last step) */
+  for (size_t i = 0; i < nn; i++) Eye[i] = 0;
+  for (size_t i = 0; i < n; i++) Eye[i * n + i] = 1;
+  if (lyap_apply(n, Ts, Us, Eye, HL, 1, W, Fw, &e2)) goto out;
+  double nH = fro_d(nn, HL), kappa = 2 * nH * fro_d(nn, Ac);
+  if (!(kappa <= CARE_FAST_KAPPA)) goto out;
+  /* 6. the K error bound against the yardstick */
+  double ndP = fro_d(nn, dP), fe = 0;
+  for (size_t k = 0; k < m; k++)
+    for (size_t j = 0; j < n; j++) {
+      double sk = 0;
+      for (size_t i = 0; i < n; i++) sk += F[k * n + i] * dP[i * n + j];
+      fe += sk * sk; /* ||F dP||_F^2 >= ||dP G dP||_2 */
+    }
+  double est = ek + nRB * ((double)n * DBL_EPSILON * kappa * ndP + 4 * nH * fe);
+  if (!(est <= ydst)) goto out;
+  memcpy(P, Pf, sizeof(double) * nn);
+  memcpy(K, Kf, sizeof(double) * m * n);
+  memcpy(wr, wrf, sizeof(double) * n);
+  memcpy(wi, wif, sizeof(double) * n);
+  *resid = res;
+  ok = 1;
+out:
+  return ok;
+}
+
+/* The paths of care_solve. */
+enum { CARE_BOTH, CARE_PENCIL, CARE_FAST };
+
+/* flapdyn_care, flapdyn_care_pencil and flapdyn_care_fast. */
+static int care_solve(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                      const double *R, int refine, double *P, double *K, double *wr, double *wi,
+                      double *resid, int path, flapdyn_err *err) {
   int st = checkdims(n, m, err);
   if (st) return st;
   if ((st = flapdyn_riccati_check(n, m, A, B, Q, R, err))) return st;
   size_t nn = n * n;
-  size_t need = m * m + m * n + 9 * nn + 2 * n + 3 * m * n;
+  size_t need = m * m + m * n + 9 * nn + 2 * n + 3 * m * n + care_fast_nd(n, m);
   double *Rc = malloc(sizeof(double) * need);
   if (!Rc) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
   double *RB = Rc + m * m; /* R^-1 B'  (m x n) */
@@ -912,6 +1186,7 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
   w.Fs = F + m * n;
   w.V = w.Fs + m * n;
   double *dg = w.V + m * n; /* the subspace solution's diagonal (care_pencil) */
+  double *fw = dg + n;      /* care_fast's */
   memcpy(Rc, R, sizeof(double) * m * m);
   flapdyn_lapack_reset(); /* the Hamiltonian's dgees check below reports any rejection */
   lapack_int info = LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'L', (lapack_int)m, Rc, (lapack_int)m);
@@ -932,7 +1207,7 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
   for (size_t i = 0; i < n; i++)
     for (size_t j = i + 1; j < n; j++) G[i * n + j] = G[j * n + i] = 0.5 * (G[i * n + j] + G[j * n + i]);
   /* long double workspace of the Newton steps and Cholesky factor of R */
-  long double *wl = calloc(2 * n * m + nn + m * m, sizeof(long double));
+  long double *wl = calloc(2 * n * m + 2 * nn + m * m, sizeof(long double));
   if (!wl) {
     free(Rc);
     return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
@@ -947,6 +1222,18 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
       }
       Lr[i * m + j] = s;
     }
+  if (path != CARE_PENCIL) {
+    int fast = care_fast(n, m, A, B, Q, G, F, RB, Lr, P, K, wr, wi, resid, wl, fw, Lr + m * m);
+    if (fast || path == CARE_FAST) {
+      free(wl);
+      free(Rc);
+      return fast ? FLAPDYN_OK
+                  : flapdyn_fail(err, FLAPDYN_ENOCONV,
+                                 "the fast Riccati attempt was not accepted (its K is not proven "
+                                 "within 8 eps of the exact one): the extended pencil's path "
+                                 "(flapdyn_care) is needed");
+    }
+  }
   int st0 = care_pencil(n, m, A, B, Q, R, G, F, NULL, refine, P, dg, &w, err);
   st = st0;
   if (st == FLAPDYN_OK) st = care_finish(n, m, A, B, Q, F, RB, Lr, refine, P, K, wr, wi, resid, &w, wl, err);
@@ -995,6 +1282,24 @@ int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const dou
                         "modes close to the imaginary axis)",
                         *resid, FLAPDYN_CARE_RESID_TOL);
   return st;
+}
+
+int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                 const double *R, int refine, double *P, double *K, double *wr,
+                 double *wi, double *resid, flapdyn_err *err) {
+  return care_solve(n, m, A, B, Q, R, refine, P, K, wr, wi, resid, CARE_BOTH, err);
+}
+
+int flapdyn_care_pencil(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                        const double *R, int refine, double *P, double *K, double *wr,
+                        double *wi, double *resid, flapdyn_err *err) {
+  return care_solve(n, m, A, B, Q, R, refine, P, K, wr, wi, resid, CARE_PENCIL, err);
+}
+
+int flapdyn_care_fast(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                      const double *R, double *P, double *K, double *wr, double *wi,
+                      double *resid, flapdyn_err *err) {
+  return care_solve(n, m, A, B, Q, R, 0, P, K, wr, wi, resid, CARE_FAST, err);
 }
 
 /* ------------------------------------------------------------ place */

@@ -33,7 +33,10 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
 #define FLAPDYN_CARE_RESID_TOL 1e-8
 
 /* Continuous algebraic Riccati equation A'P + PA - P B R^-1 B' P + Q = 0,
-   G = B R^-1 B'.  Method: the stable deflating subspace [U11; U21] of the
+   G = B R^-1 B'.  First a fast attempt (flapdyn_care_fast below), whose
+   result is returned only when it is proven as accurate as a double K can
+   be; otherwise, as if it had not been made, the extended pencil's path
+   (flapdyn_care_pencil): the stable deflating subspace [U11; U21] of the
    extended pencil [A 0 B; -Q -A' 0; 0 B' R] - s diag(I, I, 0) (which keeps
    B and R apart), after a scaling: (Q, R) by 1/beta, beta a power of 4
    near sqrt(||Q|| / ||G||), and a balancing of the pencil (dgebal, powers
@@ -67,6 +70,32 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
 int flapdyn_care(size_t n, size_t m, const double *A, const double *B, const double *Q,
                  const double *R, int refine, double *P, double *K, double *wr,
                  double *wi, double *resid, flapdyn_err *err);
+
+/* flapdyn_care's second path alone: the extended pencil, as described
+   above (the cross-weight LQR, flapdyn_lqrn.c, uses it: its own Newton
+   steps on the equation with N start from this P, as before the fast
+   attempt existed). */
+int flapdyn_care_pencil(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                        const double *R, int refine, double *P, double *K, double *wr,
+                        double *wi, double *resid, flapdyn_err *err);
+
+/* flapdyn_care's fast first attempt alone (outputs as flapdyn_care's):
+   the ordered real Schur form of the Hamiltonian [A, -G; -Q, -A'] (scaled
+   by a power of 2 between its off-diagonal blocks and balanced in the
+   symplectic form diag(t, 1/t), dgees), X = U21 U11^-1 with cond(U11) <=
+   1e8, then Newton steps on the user's equation (residual in long double,
+   at most 3) until P is at its rounding floor and its own Newton
+   correction dP moves K by at most 8 eps ||K||_F.  Accepted only if A + B K
+   is stable and the a-posteriori bound
+     ||K - K*||_F <= ||R^-1 B' dP||_F + ||R^-1 B'||_F (n eps kappa ||dP||_F
+                     + 4 ||H_L||_F ||L^-1 B' dP||_F^2)     (R = L L')
+   is at most 8 eps ||K||_F, where H_L solves Acl'H + H Acl = -I (||H_L||_2
+   is the norm of the inverse Lyapunov operator of Acl = A + B K, Hewer &
+   Kenney 1988) and kappa = 2 ||H_L||_F ||Acl||_F <= 1e10.  ENOCONV when not
+   accepted (outputs then untouched), else as flapdyn_care. */
+int flapdyn_care_fast(size_t n, size_t m, const double *A, const double *B, const double *Q,
+                      const double *R, double *P, double *K, double *wr, double *wi,
+                      double *resid, flapdyn_err *err);
 
 /* The argument checks of flapdyn_care and flapdyn_dare: A, B, Q, R finite,
    Q and R symmetric (1e-12 relative); EDOM / EINVAL naming the entry. */

@@ -251,7 +251,13 @@ static int lqrn_solve(int discrete, size_t n, size_t m, const double *A, const d
   }
   double r0 = -1;
   flapdyn_err e1;
-  st = solve(n, m, At, B, Qt, R, refine, P, K0, wr, wi, &r0, &e1);
+  /* continuous: the pencil's path (its P is only the start of lqrn_newton,
+     whose result on the equation with N depends on where it starts) */
+  flapdyn_err_clear(&e1);
+  if (discrete)
+    st = flapdyn_dare(n, m, At, B, Qt, R, refine, P, K0, wr, wi, &r0, &e1);
+  else
+    st = flapdyn_care_pencil(n, m, At, B, Qt, R, refine, P, K0, wr, wi, &r0, &e1);
   /* the solver's own accuracy test is that of (A~, Q~): with outputs (an
      inaccurate or non-stabilising P), go on, and judge the equation with N */
   if (st != FLAPDYN_OK && !(st == FLAPDYN_ENOCONV && r0 >= 0)) {

@@ -506,6 +506,99 @@ static void test_care_cheap_control(void **state) {
   if (e > 1e-10 || rr > 1e-13) fail_msg("K error %.3g, residual %.3g", e, rr);
 }
 
+/* flapdyn_care's fast first attempt (flapdyn_care_fast), both ways.
+   Accepted: K within its proven 8 eps ||K||_F of closed forms and of a
+   50-digit mpmath solution.  Rejected: xval case 354 (P 1e-9..2.4e20, a
+   fast unstable mode reached through B ~ 3e-5; mpmath reference, as
+   tests/lua/test_control.lua) and case 557 (mixed units, R 1e-2..1e11):
+   flapdyn_care then returns what the pencil's path alone returns, bit for
+   bit, and that K matches mpmath. */
+static void test_care_fast_path(void **state) {
+  (void)state;
+  flapdyn_err err;
+  const double eps = 2.220446049250313e-16;
+  double P[36], K[18], wr[6], wi[6], res;
+  /* scalar: P = r (a + sqrt(a^2 + b^2 q / r)) / b^2, K = -b P / r */
+  double a = 2, b = 3, q = 5, r = 7;
+  assert_int_equal(flapdyn_care_fast(1, 1, &a, &b, &q, &r, P, K, wr, wi, &res, &err), FLAPDYN_OK);
+  double Kc = -b * (r * (a + sqrt(a * a + b * b * q / r)) / (b * b)) / r;
+  if (fabs(K[0] - Kc) > 9 * eps * fabs(Kc)) fail_msg("scalar K %.17g vs %.17g", K[0], Kc);
+  /* double integrator, Q = I, R = 1: K = -[1, sqrt 3] */
+  double A2[4] = {0, 1, 0, 0}, B2[2] = {0, 1}, Q2[4] = {1, 0, 0, 1}, R2 = 1;
+  assert_int_equal(flapdyn_care_fast(2, 1, A2, B2, Q2, &R2, P, K, wr, wi, &res, &err), FLAPDYN_OK);
+  double K2c[2] = {-1, -sqrt(3.0)};
+  if (relerr(2, K, K2c) > 9 * eps) fail_msg("double integrator K error %.3g", relerr(2, K, K2c));
+  /* the pitch/forward subsystem of issue 11, Q = I, R = 1e-4 .. 1e12
+     (mpmath, test_care_pitch_R_sweep): where accepted, K within the bound */
+  static const double A3[9] = {-5.5274, 0, 9.81, -3146, -7.4498, 0, 0, 1, 0}, B3[3] = {0, 1, 0};
+  static const double Q3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  static const struct { int e; double K[3]; } ref3[] = {
+      {-4, {1.1392171891992811e+3, -1.1132175651596684e+2, -2.0255915585927525e+3}},
+      {0, {7.8145157420895025e+2, -4.5751068640933229e+1, -1.3869164520549163e+3}},
+      {4, {7.8135519038557565e+2, -4.5738447367176776e+1, -1.3867450189759936e+3}},
+      {8, {7.8135518074448151e+2, -4.573844610480915e+1, -1.3867450018278729e+3}},
+      {12, {7.813551807435174e+2, -4.5738446104682913e+1, -1.386745001826158e+3}},
+  };
+  int accepted = 0;
+  for (size_t c = 0; c < sizeof ref3 / sizeof ref3[0]; c++) {
+    double R3 = pow(10.0, ref3[c].e);
+    if (flapdyn_care_fast(3, 1, A3, B3, Q3, &R3, P, K, wr, wi, &res, &err) != FLAPDYN_OK) continue;
+    accepted++;
+    if (relerr(3, K, ref3[c].K) > 9 * eps)
+      fail_msg("pitch R = 1e%d: K error %.3g vs mpmath", ref3[c].e, relerr(3, K, ref3[c].K));
+  }
+  if (accepted < 3) fail_msg("pitch subsystem: %d of 5 accepted", accepted);
+  /* rejected: xval case 354 */
+  static const double A5[25] = {-0.002958981991893037, 0, 0, 0, 0,
+                                -5.872393057483718e-09, -0.017937190842731245, -10101.712877976446,
+                                -0.007022052083470524, 0, 0, 0.6560932554387297, 599.3112335525171, 0, 0,
+                                0, 0, 0, 1634076.0796391934, 86585.74645810996,
+                                0, 0, 0, 367408.4968682625, -345.28486669530923};
+  static const double B5[5] = {-0.0007609088029587495, -14264.896577348489, -74857.71046899202,
+                               2.6837627245229922e-05, 6.731354192252737e-06};
+  static const double K5ref[5] = {-1.1738848227393566e-9, 1.4239818525788362e-3, -4.9951192017570841e-2,
+                                  -1.2188492559880945e+11, -6.3819069334389653e+9};
+  double Q5[25] = {0}, R5 = 53030.70167677562;
+  const double q5[5] = {0.08022708855472693, 0.10895056771736772, 67.8384781833416, 0.0016519920997131933,
+                        3.4446176721652058};
+  for (int i = 0; i < 5; i++) Q5[i * 6] = q5[i];
+  double Pp[36], Kp[18], wrp[6], wip[6], resp;
+  K[0] = 12345;
+  assert_int_equal(flapdyn_care_fast(5, 1, A5, B5, Q5, &R5, P, K, wr, wi, &res, &err), FLAPDYN_ENOCONV);
+  assert_non_null(strstr(err.msg, "not accepted"));
+  assert_true(K[0] == 12345); /* outputs untouched */
+  assert_int_equal(flapdyn_care(5, 1, A5, B5, Q5, &R5, 4, P, K, wr, wi, &res, &err), FLAPDYN_OK);
+  assert_int_equal(flapdyn_care_pencil(5, 1, A5, B5, Q5, &R5, 4, Pp, Kp, wrp, wip, &resp, &err), FLAPDYN_OK);
+  assert_memory_equal(K, Kp, sizeof(double) * 5);
+  assert_memory_equal(P, Pp, sizeof(double) * 25);
+  assert_true(res == resp && memcmp(wr, wrp, sizeof(double) * 5) == 0);
+  if (relerr(5, K, K5ref) > 1e-12) fail_msg("case 354 K error %.3g", relerr(5, K, K5ref));
+  /* rejected: xval case 557 */
+  static const double A6[36] = {31.45425489602447, 0, -0.060518645775407436, 0, 0, 0,
+                                0, -5.992289172055064, 0, 0, 0, 0,
+                                -7757.81032655423, 0, -37.761679611779556, 0, 0, 0,
+                                424.99563663658614, 0, 0, 0, 0, 0,
+                                0, 0.0004249956366365861, 0, 0, 0, 0,
+                                0, 0, 24.35045629075189, 0, 0, 0};
+  static const double B6[18] = {0.3092295107058414, 32.10191009485112, 0, 0, 0, 298.21035799911465,
+                                369.5014549417032, 13194.757644798023, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  static const double K6ref[18] = {
+      4.9907244244468581e-6, 0, -1.2141972074753897e-8, -2.9332550467337475e-7, 0, -5.3807180662502464e-9,
+      -3.1416034629258742e+4, 0, 3.5055729599144128e+1, -2.6511372393442081e-4, 0, 1.3693224635338415e+1,
+      0, -5.5466010418939254e-1, 0, 0, -5.7744652529261105e-1, 0};
+  const double q6[6] = {14.301785078819767, 2.0762411581960567, 110.52632565288565, 0.012778304804349631,
+                        2.09831289976792, 12.107017669856575};
+  const double r6[3] = {148516065692.9374, 0.06456922243421875, 6.292840233941325};
+  double Q6[36] = {0}, R6[9] = {0};
+  for (int i = 0; i < 6; i++) Q6[i * 7] = q6[i];
+  for (int i = 0; i < 3; i++) R6[i * 4] = r6[i];
+  assert_int_equal(flapdyn_care_fast(6, 3, A6, B6, Q6, R6, P, K, wr, wi, &res, &err), FLAPDYN_ENOCONV);
+  assert_int_equal(flapdyn_care(6, 3, A6, B6, Q6, R6, 4, P, K, wr, wi, &res, &err), FLAPDYN_OK);
+  assert_int_equal(flapdyn_care_pencil(6, 3, A6, B6, Q6, R6, 4, Pp, Kp, wrp, wip, &resp, &err), FLAPDYN_OK);
+  assert_memory_equal(K, Kp, sizeof(double) * 18);
+  if (relerr(18, K, K6ref) > 1e-9) fail_msg("case 557 K error %.3g", relerr(18, K, K6ref));
+}
+
 /* place with a complex pair on the attitude model: no worse conditioned
    than scipy's YT (cond(X) = 2024.13918, tests/ref/care_place_ref.py) */
 static void test_place_complex_cond(void **state) {
@@ -549,6 +642,7 @@ int main(void) {
     cmocka_unit_test(test_care_pitch_R_sweep),
     cmocka_unit_test(test_care_hover_models),
     cmocka_unit_test(test_care_cheap_control),
+    cmocka_unit_test(test_care_fast_path),
     cmocka_unit_test(test_place_complex_cond),
     cmocka_unit_test(test_place_attitude),
   };

@@ -1,7 +1,8 @@
 /*
  * test_faults.c -- engine error paths that Lua cannot reach (cmocka).
  *
- *  - LAPACK non-convergence: LAPACKE_dgeev and LAPACKE_dgees are interposed
+ *  - LAPACK non-convergence: LAPACKE_dgeev, LAPACKE_dgees and
+ *    LAPACKE_dgees_work (the Lyapunov solves and the CARE's Hamiltonian) are interposed
  *    (a definition in the executable wins over the shared library's) so a
  *    test can make them report info > 0 (QR failed) or info < 0 (illegal
  *    argument); the engine must return ENOCONV / EINTERNAL with a message,
@@ -83,6 +84,23 @@ lapack_int LAPACKE_dgees(int layout, char jobvs, char sort, LAPACK_D_SELECT2 sel
   dgees_fn real = (dgees_fn)(uintptr_t)dlsym(RTLD_NEXT, "LAPACKE_dgees");
   if (real == NULL) return -1000;
   return real(layout, jobvs, sort, select, n, a, lda, sdim, wr, wi, vs, ldvs);
+}
+
+typedef lapack_int (*dgees_work_fn)(int, char, char, LAPACK_D_SELECT2, lapack_int, double *,
+                                    lapack_int, lapack_int *, double *, double *, double *,
+                                    lapack_int, double *, lapack_int, lapack_logical *);
+
+lapack_int LAPACKE_dgees_work(int layout, char jobvs, char sort, LAPACK_D_SELECT2 select,
+                              lapack_int n, double *a, lapack_int lda, lapack_int *sdim,
+                              double *wr, double *wi, double *vs, lapack_int ldvs, double *work,
+                              lapack_int lwork, lapack_logical *bwork) {
+  if (force_info != 0) {
+    fake_calls++;
+    return force_info;
+  }
+  dgees_work_fn real = (dgees_work_fn)(uintptr_t)dlsym(RTLD_NEXT, "LAPACKE_dgees_work");
+  if (real == NULL) return -1000;
+  return real(layout, jobvs, sort, select, n, a, lda, sdim, wr, wi, vs, ldvs, work, lwork, bwork);
 }
 
 /* ------------------------------------------------------------ realloc fake */
