@@ -1247,6 +1247,152 @@ static double yt_cond(size_t n, const zc *X, double *sv) {
   return (info == 0 && sv[n - 1] > 0) ? sv[0] / sv[n - 1] : HUGE_VAL;
 }
 
+/* Largest relative distance of a requested pole sr + i si to an achieved
+   one ar + i ai (greedy matching, each achieved pole used once); match[j]:
+   the achieved index of requested pole j (may be NULL); used: n bytes. */
+static double place_worst(size_t n, const double *sr, const double *si, const double *ar,
+                          const double *ai, size_t *match, char *used) {
+  double worst = 0;
+  memset(used, 0, n);
+  for (size_t j = 0; j < n; j++) {
+    size_t best = 0;
+    double bd = HUGE_VAL;
+    for (size_t k = 0; k < n; k++) {
+      if (used[k]) continue;
+      double d = hypot(ar[k] - sr[j], ai[k] - si[j]);
+      if (d < bd) {
+        bd = d;
+        best = k;
+      }
+    }
+    used[best] = 1;
+    if (match) match[j] = best;
+    double rel = bd / fmax(hypot(sr[j], si[j]), 1e-300);
+    if (rel > worst) worst = rel;
+  }
+  return worst;
+}
+
+/* Right (vr) and left (vl) eigenvectors and eigenvalues wr + i wi of
+   A + B K (dgeev, row-major), and the 2-norm condition number of the
+   unit-column complex eigenvector matrix in *cond (V, sv: scratch).
+   Non-zero on a LAPACK failure. */
+static int place_eigvec(size_t n, size_t m, const double *A, const double *B, const double *K,
+                        double *Acl, double *wr, double *wi, double *vl, double *vr, zc *V,
+                        double *sv, double *cond) {
+  flapdyn_mat_closed_loop(n, m, A, B, K, Acl);
+  flapdyn_lapack_reset();
+  lapack_int info = LAPACKE_dgeev(LAPACK_ROW_MAJOR, 'V', 'V', (lapack_int)n, Acl, (lapack_int)n, wr, wi,
+                                  vl, (lapack_int)n, vr, (lapack_int)n);
+  if (info != 0 || flapdyn_lapack_rejected(NULL, NULL)) return 1;
+  for (size_t k = 0; k < n; k++) {
+    /* a pair (k, k+1): columns re, im of the eigenvalue with wi > 0 */
+    size_t kc = wi[k] < 0 ? k - 1 : k;
+    double sg = wi[k] < 0 ? -1 : 1, s = 0;
+    for (size_t i = 0; i < n; i++) {
+      zc v = wi[k] != 0 ? vr[i * n + kc] + sg * vr[i * n + kc + 1] * I : vr[i * n + k];
+      V[i * n + k] = v;
+      s += creal(v * conj(v));
+    }
+    s = s > 0 ? sqrt(s) : 1;
+    for (size_t i = 0; i < n; i++) V[i * n + k] /= s;
+  }
+  *cond = yt_cond(n, V, sv);
+  return 0;
+}
+
+/* Newton steps on the closed-loop poles: with right and left eigenvectors
+   v_j, u_j of A + B K, the pole moves by dlambda_j = u_j^H B dK v_j /
+   (u_j^H v_j); the smallest dK (Frobenius) that moves every achieved pole
+   onto its requested one solves n real equations (a conjugate pair gives
+   the real and imaginary parts of one) in m n unknowns (dgels, minimum
+   norm).  Used when the gain from X places the poles worse than 1e-8: on a
+   graded system the rounding of M = X Lambda X^-1 can cost more than the
+   eigenvector conditioning predicts (xval seed 3 case 65: 1.2e-6; after
+   one step 1.2e-11, cond unchanged).  At most 3 steps; a step is kept only
+   if it lowers *worst and keeps the eigenvector condition within 10 % of
+   *cond (YT's conditioning is what place promises; xval seed 1 case 227,
+   n = 2, would lose a factor 10 of it); K, ar, ai, *worst and *cond (then
+   that of the refined closed loop) are updated in place.  Allocation or
+   LAPACK failure leaves them unchanged. */
+static void place_refine(size_t n, size_t m, const double *A, const double *B, const double *sr,
+                         const double *si, double *K, double *ar, double *ai, double *worst,
+                         double *cond) {
+  size_t nn = n * n, mn = m * n, lr = mn > n ? mn : n;
+  double *w = malloc(sizeof(double) * (3 * nn + 2 * mn + n * mn + lr + 4 * n + 2 * m + 2 * n));
+  zc *V = malloc(sizeof(zc) * nn);
+  size_t *match = malloc(sizeof(size_t) * n);
+  char *used = malloc(n + 1);
+  if (!w || !V || !match || !used) goto out;
+  double *Acl = w, *vl = Acl + nn, *vr = vl + nn, *Kn = vr + nn, *Kb = Kn + mn, *G = Kb + mn;
+  double *rhs = G + n * mn, *wr = rhs + lr, *wi = wr + n, *br = wi + n, *bi = br + n;
+  double *uB = bi + n, *sv = uB + 2 * m; /* uB: u^H B / (u^H v), m complex */
+  zc *ub = (zc *)(void *)uB;
+  double c0 = *cond, cb;
+  memcpy(Kb, K, sizeof(double) * mn);
+  if (place_eigvec(n, m, A, B, Kb, Acl, wr, wi, vl, vr, V, sv, &cb)) goto out;
+  for (int it = 0; it < 3 && *worst > 1e-14; it++) {
+    place_worst(n, sr, si, wr, wi, match, used);
+    size_t row = 0;
+    int ok = 1;
+    for (size_t j = 0; j < n && ok; j++) {
+      if (si[j] < 0) continue; /* the conjugate of pole j - 1 */
+      size_t k = match[j], kc = wi[k] < 0 ? k - 1 : k;
+      double sg = wi[k] < 0 ? -1 : 1;
+      if ((si[j] > 0) != (wi[k] != 0)) {
+        ok = 0; /* a complex pole met a real eigenvalue: no linearisation */
+        break;
+      }
+      zc d = 0;
+      for (size_t a = 0; a < m; a++) ub[a] = 0;
+      for (size_t i = 0; i < n; i++) {
+        zc u = wi[k] != 0 ? vl[i * n + kc] + sg * vl[i * n + kc + 1] * I : vl[i * n + k];
+        zc v = wi[k] != 0 ? vr[i * n + kc] + sg * vr[i * n + kc + 1] * I : vr[i * n + k];
+        d += conj(u) * v;
+        for (size_t a = 0; a < m; a++) ub[a] += conj(u) * B[i * m + a];
+      }
+      if (cabs(d) == 0) {
+        ok = 0;
+        break;
+      }
+      zc e = (wr[k] + wi[k] * I) - (sr[j] + si[j] * I);
+      for (int part = 0; part < (si[j] > 0 ? 2 : 1); part++, row++) {
+        for (size_t a = 0; a < m; a++)
+          for (size_t b = 0; b < n; b++) {
+            zc v = wi[k] != 0 ? vr[b * n + kc] + sg * vr[b * n + kc + 1] * I : vr[b * n + k];
+            zc c = ub[a] / d * v;
+            G[row * mn + a * n + b] = part ? cimag(c) : creal(c);
+          }
+        rhs[row] = -(part ? cimag(e) : creal(e));
+      }
+    }
+    for (size_t a = row; a < lr; a++) rhs[a] = 0; /* dgels reads max(n, m n) rows */
+    if (!ok || row != n) break;
+    flapdyn_lapack_reset();
+    lapack_int info = LAPACKE_dgels(LAPACK_ROW_MAJOR, 'N', (lapack_int)n, (lapack_int)mn, 1, G,
+                                    (lapack_int)mn, rhs, 1);
+    if (info != 0 || flapdyn_lapack_rejected(NULL, NULL)) break;
+    for (size_t a = 0; a < mn; a++) Kn[a] = Kb[a] + rhs[a];
+    double cn;
+    if (place_eigvec(n, m, A, B, Kn, Acl, br, bi, vl, vr, V, sv, &cn)) break;
+    double wn = place_worst(n, sr, si, br, bi, NULL, used);
+    if (!(wn < *worst) || !(cn <= 1.1 * c0)) break;
+    *worst = wn;
+    *cond = cn;
+    memcpy(Kb, Kn, sizeof(double) * mn);
+    memcpy(K, Kn, sizeof(double) * mn);
+    memcpy(ar, br, sizeof(double) * n);
+    memcpy(ai, bi, sizeof(double) * n);
+    memcpy(wr, br, sizeof(double) * n);
+    memcpy(wi, bi, sizeof(double) * n);
+  }
+out:
+  free(w);
+  free(V);
+  free(match);
+  free(used);
+}
+
 int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const double *pr,
                   const double *pim, int maxiter, double *K, double *ar, double *ai,
                   double *cond, flapdyn_err *err) {
@@ -1539,24 +1685,8 @@ int flapdyn_place(size_t n, size_t m, const double *A, const double *B, const do
   if ((st = flapdyn_eig(n, Acl, ar, ai, NULL, NULL, err))) goto done;
   /* check: every requested pole has an achieved one nearby */
   {
-    double worst = 0;
-    char *used = (char *)Wz;
-    memset(used, 0, n);
-    for (size_t j = 0; j < n; j++) {
-      size_t best = 0;
-      double bd = HUGE_VAL;
-      for (size_t k = 0; k < n; k++) {
-        if (used[k]) continue;
-        double d = hypot(ar[k] - sr[j], ai[k] - si[j]);
-        if (d < bd) {
-          bd = d;
-          best = k;
-        }
-      }
-      used[best] = 1;
-      double rel = bd / fmax(hypot(sr[j], si[j]), 1e-300);
-      if (rel > worst) worst = rel;
-    }
+    double worst = place_worst(n, sr, si, ar, ai, NULL, (char *)Wz);
+    if (worst > 1e-8) place_refine(n, m, A, B, sr, si, K, ar, ai, &worst, cond);
     if (worst > 1e-6)
       st = flapdyn_fail(err, FLAPDYN_ESING,
                         "place: achieved poles differ from the requested ones by %.3g relative "
