@@ -210,7 +210,7 @@ doc(StateSpace.lqr, "StateSpace:lqr", [=[
 sys:lqr{Q = , R = [, N = , refine = 4]} -> K, P, poles, residual
   Linear-quadratic regulator: P solves A'P + PA - P G P + Q = 0, G = B R^-1 B'
   (the stabilising solution: the Hamiltonian's ordered Schur form and Newton
-  steps, kept only when K is proven within 8 eps of the exact one; else the
+  steps, kept only when an error estimate puts K within 8 eps; else the
   ordered QZ of the balanced and scaled pencil [A 0 B; -Q -A' 0; 0 B' R],
   then Newton steps, the last ones with the residual in long double, the
   best iterate kept), K = -R^-1 B' P for

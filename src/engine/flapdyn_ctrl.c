@@ -1008,8 +1008,9 @@ static size_t care_fast_nd(size_t n, size_t m) {
 
 /* The fast first attempt: the ordered real Schur form of the balanced
    Hamiltonian (flapdyn's method of 2026-12-13), Newton steps with the
-   residual in long double, and an a-posteriori proof that its K is within
-   8 eps ||K||_F of the exact one; 1 if accepted (P, K, wr, wi, *resid
+   residual in long double, and an a-posteriori estimate (first order in
+   the computed residual) that its K is within 8 eps ||K||_F of the exact
+   one; 1 if accepted (P, K, wr, wi, *resid
    written as flapdyn_care returns them), 0 if not (outputs untouched: the
    extended pencil's path then runs from scratch, as if no attempt had
    been made).
@@ -1036,9 +1037,14 @@ static size_t care_fast_nd(size_t n, size_t m) {
       L^-1(E G E) and ||K - K*||_F <= e = ||R^-1 B' dP||_F + ||R^-1 B'||_F
       (n eps kappa ||dP||_F + 4 ||H_L||_F ||F dP||_F^2) (G = F'F; ||E|| <=
       2 ||dP|| to first order) plus the rounding of K from long double.
-      Accepted when e <= y: K is then as accurate as a double K can be,
-      whichever path computed it.  A problem whose bound stays above y
-      (ill-conditioned, badly scaled, near-singular) goes to the pencil.
+      Accepted when e <= y.  e takes the long double residual as exact:
+      its own rounding, about (n + m) 2^-64 (||A'P|| + ||PGP|| + ||Q||),
+      becomes an error of up to ||H_L|| times that in P, which e does not
+      bound and which limits the pencil path's Newton steps (driven by the
+      same residual) just as much (xval case 882: K 21 eps off a 40-digit
+      solution where e said 2 eps; the pencil path's K 52 eps off).  A
+      problem whose e stays above y (ill-conditioned, badly scaled,
+      near-singular) goes to the pencil.
    Workspace: fw care_fast_nd(n, m) doubles, Acl n^2 long doubles. */
 static int care_fast(size_t n, size_t m, const double *A, const double *B, const double *Q,
                      const double *G, const double *F, const double *RB, const long double *Lr,
@@ -1229,8 +1235,8 @@ static int care_solve(size_t n, size_t m, const double *A, const double *B, cons
       free(Rc);
       return fast ? FLAPDYN_OK
                   : flapdyn_fail(err, FLAPDYN_ENOCONV,
-                                 "the fast Riccati attempt was not accepted (its K is not proven "
-                                 "within 8 eps of the exact one): the extended pencil's path "
+                                 "the fast Riccati attempt was not accepted (its K error estimate "
+                                 "exceeds 8 eps ||K||): the extended pencil's path "
                                  "(flapdyn_care) is needed");
     }
   }

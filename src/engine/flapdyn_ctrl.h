@@ -34,8 +34,8 @@ int flapdyn_pbh(size_t n, size_t m, const double *A, const double *B, double tol
 
 /* Continuous algebraic Riccati equation A'P + PA - P B R^-1 B' P + Q = 0,
    G = B R^-1 B'.  First a fast attempt (flapdyn_care_fast below), whose
-   result is returned only when it is proven as accurate as a double K can
-   be; otherwise, as if it had not been made, the extended pencil's path
+   result is returned only when a first-order a-posteriori estimate puts
+   its K within 8 eps ||K||_F of the exact one; otherwise, as if it had not been made, the extended pencil's path
    (flapdyn_care_pencil): the stable deflating subspace [U11; U21] of the
    extended pencil [A 0 B; -Q -A' 0; 0 B' R] - s diag(I, I, 0) (which keeps
    B and R apart), after a scaling: (Q, R) by 1/beta, beta a power of 4
@@ -86,7 +86,8 @@ int flapdyn_care_pencil(size_t n, size_t m, const double *A, const double *B, co
    1e8, then Newton steps on the user's equation (residual in long double,
    at most 3) until P is at its rounding floor and its own Newton
    correction dP moves K by at most 8 eps ||K||_F.  Accepted only if A + B K
-   is stable and the a-posteriori bound
+   is stable and the a-posteriori estimate (first order in the long double
+   residual, whose own rounding it takes as 0)
      ||K - K*||_F <= ||R^-1 B' dP||_F + ||R^-1 B'||_F (n eps kappa ||dP||_F
                      + 4 ||H_L||_F ||L^-1 B' dP||_F^2)     (R = L L')
    is at most 8 eps ||K||_F, where H_L solves Acl'H + H Acl = -I (||H_L||_2

@@ -507,7 +507,7 @@ static void test_care_cheap_control(void **state) {
 }
 
 /* flapdyn_care's fast first attempt (flapdyn_care_fast), both ways.
-   Accepted: K within its proven 8 eps ||K||_F of closed forms and of a
+   Accepted: K within its estimated 8 eps ||K||_F of closed forms and of a
    50-digit mpmath solution.  Rejected: xval case 354 (P 1e-9..2.4e20, a
    fast unstable mode reached through B ~ 3e-5; mpmath reference, as
    tests/lua/test_control.lua) and case 557 (mixed units, R 1e-2..1e11):
