@@ -40,9 +40,11 @@ if mode == "sim" then
   end
   -- simulate6's default dop853: 12 evaluations per accepted step (the 13th
   -- is the next step's first), 11 per rejected one, 3 more in a step that
-  -- holds an output time (at most one per wingbeat here)
+  -- holds an output time (at most one per wingbeat here), 4 more in a step
+  -- that ends at a located switch (the dense output and the restart)
   B.result(beats, t, ck(beats + 1), {["sub" .. S] = ("%.17g"):format(ck(S + 1)),
-    nfev = ("%.1f"):format((12 * tr.steps + 11 * tr.rejected + 3 * beats) / beats), api = "simulate6"})
+    nfev = ("%.1f"):format((12 * tr.steps + 11 * tr.rejected + 3 * beats + 4 * tr.events) / beats),
+    api = "simulate6"})
 elseif mode == "floquet" then
   local S = math.tointeger(tonumber(arg[3]))
   local how = arg[4] or "0"

@@ -143,7 +143,8 @@ function M.simulate6(spec)
   local X, C, stats = call("simulate6", core._rot6, model, x0, ts, ode_opts(spec))
   local ctrl = m.K or m.c0 or m.cmin
   return new_traj(ts, X, STATES12, UNITS12, ctrl and C or nil, ctrl and CONTROLS or nil, CTRL_UNITS,
-    {form = "6-DOF " .. m.loads, steps = stats.steps, rejected = stats.rejected, x0 = x0})
+    {form = "6-DOF " .. m.loads, steps = stats.steps, rejected = stats.rejected, events = stats.events,
+      x0 = x0})
 end
 
 ----------------------------------------------------------------- wingbeat Floquet

@@ -182,7 +182,9 @@ static void check_opts(lua_State *L, int idx, flapdyn_ode_opts *o) {
 }
 
 static void push_stats(lua_State *L, const flapdyn_ode_stats *s) {
-  lua_createtable(L, 0, 3);
+  lua_createtable(L, 0, 4);
+  lua_pushinteger(L, (lua_Integer)s->events);
+  lua_setfield(L, -2, "events");
   lua_pushinteger(L, (lua_Integer)s->steps);
   lua_setfield(L, -2, "steps");
   lua_pushinteger(L, (lua_Integer)s->failed);
@@ -771,6 +773,15 @@ static int l_monodromy(lua_State *L) {
 
 static const char *const loads_names[] = {"derivatives", "wingbeat", "bem_average", NULL};
 
+/* blade-element loads on m: wingbeat-resolved (with their switches, for
+   dop853's event location) or stroke-averaged */
+static void bem_loads(flapdyn_rot6 *m, int resolved) {
+  m->loads = resolved ? flapdyn_bem_loads_force : flapdyn_bem_loads_average;
+  m->nmodes = resolved ? FLAPDYN_BEM_NMODES : 0;
+  m->switches = resolved ? flapdyn_bem_switches : NULL;
+  m->modal_loads = resolved ? flapdyn_bem_loads_frozen : NULL;
+}
+
 static void check_rot6(lua_State *L, int idx, flapdyn_rot6 *m) {
   luaL_checktype(L, idx, LUA_TTABLE);
   flapdyn_rot6_init(m);
@@ -797,7 +808,7 @@ static void check_rot6(lua_State *L, int idx, flapdyn_rot6 *m) {
       luaL_error(L, "blade-element loads need the insect (model field 'insect', its engine object)");
     flapdyn_bem *b = lfd_newbem(L, -1); /* built once per insect (hinge offset xh included) */
     lua_remove(L, -2);                  /* the BladeElementModel stays on the stack */
-    m->loads = kind == 1 ? flapdyn_bem_loads_force : flapdyn_bem_loads_average;
+    bem_loads(m, kind == 1);
     m->loads_ctx = b;
   }
   flapdyn_err err;
@@ -889,9 +900,9 @@ static void floquet_models(lua_State *L, int idx, flapdyn_rot6 *mr, flapdyn_rot6
   rot6_for_call(L, idx, mr);
   if (!mr->loads)
     luaL_error(L, "the Floquet analysis needs a model with blade-element loads ('wingbeat')");
-  mr->loads = flapdyn_bem_loads_force;
+  bem_loads(mr, 1);
   *ma = *mr;
-  ma->loads = flapdyn_bem_loads_average;
+  bem_loads(ma, 0);
 }
 
 /* _wingbeat_floquet(model (with insect), opts) -> table */

@@ -119,20 +119,19 @@ static void tilts(const double ctrl[3], double ct[2], double st[2]) {
 /* at the phase with sin sn and cos cs, the plate at cos(alpha_g) = ca,
    sin(alpha_g) = sa, the tilts by tilts(); sph, cph: sin and cos of the
    wings' stroke angles, or NULL (computed here) */
-static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, double sa,
-                    const double vel[6], const double ctrl[3], const double ctw[2],
-                    const double stw[2], const double *sph, const double *cph, double F[3],
-                    double M[3]) {
+static void lanes_at(const flapdyn_bem *b, double sn, double cs, double ca, double sa,
+                     const double vel[6], const double ctrl[3], const double ctw[2],
+                     const double stw[2], const double *sph, const double *cph,
+                     flapdyn_bem_lanes *zp, double et_[2][3], double nn_[2][3]) {
   const flapdyn_insect *s = &b->ins;
-  flapdyn_bem_lanes z;
-  z.r = b->lr;
-  z.q = b->lq;
+  zp->r = b->lr;
+  zp->q = b->lq;
+  zp->mode = NULL;
   const double V[3] = {vel[0], vel[1], vel[2]}, Om[3] = {vel[3], vel[4], vel[5]};
   const double H[3] = {s->xh, 0.0, s->l1};
   /* Om x H + V */
   const double VH[3] = {V[0] + Om[1] * H[2] - Om[2] * H[1], V[1] + Om[2] * H[0] - Om[0] * H[2],
                         V[2] + Om[0] * H[1] - Om[1] * H[0]};
-  double et_[2][3], nn_[2][3];
   for (int w = 0; w < 2; w++) {
     double side = w == 0 ? 1.0 : -1.0;
     double Phi_i = s->Phi + side * ctrl[FLAPDYN_DPHI];
@@ -160,19 +159,42 @@ static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, doubl
     double An = -(VH[0] * nn[0] + VH[1] * nn[1] + VH[2] * nn[2]);
     double Bt = Bv[0] * et[0] + Bv[1] * et[1] + Bv[2] * et[2];
     double Bn = Bv[0] * nn[0] + Bv[1] * nn[1] + Bv[2] * nn[2];
-    z.At[w] = At;
-    z.An[w] = An;
-    z.Bt[w] = Bt;
-    z.Bn[w] = Bn;
-    z.ca[w] = ca;
-    z.ssg[w] = sa * sg;
-    z.side[w] = side;
+    zp->At[w] = At;
+    zp->An[w] = An;
+    zp->Bt[w] = Bt;
+    zp->Bn[w] = Bn;
+    zp->ca[w] = ca;
+    zp->ssg[w] = sa * sg;
+    zp->side[w] = side;
+    zp->sg[w] = sg;
     memcpy(et_[w], et, sizeof et);
     memcpy(nn_[w], nn, sizeof nn);
   }
+}
+
+/* the loads at the phase as lanes_at; mode: NULL, or the frozen modes
+   (flapdyn_bem_strips.h) */
+static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, double sa,
+                    const double vel[6], const double ctrl[3], const double ctw[2],
+                    const double stw[2], const double *sph, const double *cph,
+                    const double *mode, double F[3], double M[3]) {
+  const flapdyn_insect *s = &b->ins;
+  const double H[3] = {s->xh, 0.0, s->l1};
+  flapdyn_bem_lanes z;
+  double et_[2][3], nn_[2][3];
+  lanes_at(b, sn, cs, ca, sa, vel, ctrl, ctw, stw, sph, cph, &z, et_, nn_);
+  z.mode = mode;
   flapdyn_bem_strips_geom(&z);
-  if (b->cheb) flapdyn_bem_strips_cheb(b->ccl, b->ccd, &z);
-  else
+  if (b->cheb) {
+    flapdyn_bem_strips_cheb(b->ccl, b->ccd, &z);
+    /* frozen modes past a switch: alpha outside [0, pi/2], where the
+       series grows like T_k outside [-1, 1]; the curves themselves (smooth,
+       bounded) continue it */
+    if (mode != NULL)
+      for (int l = 0; l < FLAPDYN_BEM_NL; l++)
+        if (!(z.al[l] >= 0 && z.al[l] <= M_PI / 2))
+          flapdyn_aero_eval(&s->aero, z.al[l], &z.cl[l], &z.cd[l], NULL);
+  } else
     for (int l = 0; l < FLAPDYN_BEM_NL; l++) flapdyn_aero_eval(&s->aero, z.al[l], &z.cl[l], &z.cd[l], NULL);
   flapdyn_bem_strips_sum(&z);
   F[0] = F[1] = F[2] = M[0] = M[1] = M[2] = 0;
@@ -191,11 +213,17 @@ static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, doubl
 }
 
 static void pair(const flapdyn_bem *b, double th, const double vel[6], const double ctrl[3],
-                 double F[3], double M[3]) {
+                 const double *mode, double F[3], double M[3]) {
   double sn = sin(th), cs = cos(th);
   double ag = M_PI / 2 - fabs(b->ins.Psi_a * cs), ct[2], st[2];
   tilts(ctrl, ct, st);
-  pair_at(b, sn, cs, cos(ag), sin(ag), vel, ctrl, ct, st, NULL, NULL, F, M);
+  pair_at(b, sn, cs, cos(ag), sin(ag), vel, ctrl, ct, st, NULL, NULL, mode, F, M);
+}
+
+/* the phase 2 pi (n t mod 1): full precision at large t */
+static double phase(const flapdyn_bem *b, double t) {
+  double tn = b->ins.n * t;
+  return 2 * M_PI * (tn - floor(tn));
 }
 
 static int check_inputs(const double vel[6], const double ctrl[3], flapdyn_err *err) {
@@ -221,10 +249,7 @@ int flapdyn_bem_force(const flapdyn_bem *b, double t, const double vel[6],
   int st = check_inputs(vel, ctrl, err);
   if (st) return st;
   if (ctrl == NULL) ctrl = zero3;
-  /* phase from the fractional wingbeat, so large t keeps full precision */
-  double tn = b->ins.n * t;
-  double th = 2 * M_PI * (tn - floor(tn));
-  pair(b, th, vel, ctrl, F, M);
+  pair(b, phase(b, t), vel, ctrl, NULL, F, M);
   return FLAPDYN_OK;
 }
 
@@ -253,7 +278,7 @@ static void average(const flapdyn_bem *b, const double vel[6], const double ctrl
         cph[1] = cA * cd + sA * sd;
       }
       pair_at(b, nk[0], nk[1], nk[2], nk[3], vel, ctrl, ct, st, pre ? sph : NULL,
-              pre ? cph : NULL, f, m);
+              pre ? cph : NULL, NULL, f, m);
       for (int k = 0; k < 3; k++) {
         F[k] += b->tw[i] * f[k];
         M[k] += b->tw[i] * m[k];
@@ -275,6 +300,29 @@ int flapdyn_bem_average(const flapdyn_bem *b, const double vel[6], const double 
 int flapdyn_bem_loads_force(double t, const double vel[6], const double c[3], double F[3],
                             double M[3], void *ctx) {
   return flapdyn_bem_force(ctx, t, vel, c, F, M, NULL);
+}
+
+int flapdyn_bem_loads_frozen(double t, const double vel[6], const double c[3],
+                             const double *mode, double F[3], double M[3], void *ctx) {
+  const flapdyn_bem *b = ctx;
+  if (!isfinite(t)) return FLAPDYN_EDOM;
+  int st = check_inputs(vel, c, NULL);
+  if (st) return st;
+  pair(b, phase(b, t), vel, c ? c : zero3, mode, F, M);
+  return FLAPDYN_OK;
+}
+
+void flapdyn_bem_switches(double t, const double vel[6], const double c[3], double *g,
+                          void *ctx) {
+  const flapdyn_bem *b = ctx;
+  if (c == NULL) c = zero3;
+  double th = phase(b, t), sn = sin(th), cs = cos(th);
+  double ag = M_PI / 2 - fabs(b->ins.Psi_a * cs), ct[2], st[2];
+  tilts(c, ct, st);
+  flapdyn_bem_lanes z;
+  double et_[2][3], nn_[2][3];
+  lanes_at(b, sn, cs, cos(ag), sin(ag), vel, c, ct, st, NULL, NULL, &z, et_, nn_);
+  flapdyn_bem_strips_switches(&z, g);
 }
 
 int flapdyn_bem_loads_average(double t, const double vel[6], const double c[3], double F[3],

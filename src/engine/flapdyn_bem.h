@@ -106,6 +106,24 @@ int flapdyn_bem_loads_force(double t, const double vel[6], const double c[3], do
 int flapdyn_bem_loads_average(double t, const double vel[6], const double c[3], double F[3],
                               double M[3], void *ctx);
 
+/* The instantaneous loads jump where a strip's air velocity W crosses the
+   plate's chord (y' = 0: the lift side flips, C_L(0) != 0) or its normal
+   (x' = 0: alpha = pi/2, C_L(pi/2) != 0).  For event location
+   (flapdyn_ode_switches, flapdyn_rot6's modal loads) they come as a smooth
+   continuation with FLAPDYN_BEM_NMODES frozen modes:
+   _switches: g[0..NMODES-1] = x' of the 2 x STRIPS strips (left wing
+     first), then their y', with x' = sg W.chord, y' = sg W.normal (sg the
+     sign of dphi/dt: the plate's chord and normal as they turn smoothly
+     through the stroke reversal); a few flops, no loads.
+   _frozen: the loads with mode[i] = +-1 taken as the sign of g_i (alpha and
+     the lift side continued smoothly past g_i = 0); equal to _force while
+     every mode[i] g_i > 0.  Returns FLAPDYN_OK or EDOM. */
+#define FLAPDYN_BEM_NMODES (4 * FLAPDYN_BEM_STRIPS)
+void flapdyn_bem_switches(double t, const double vel[6], const double c[3], double *g,
+                          void *ctx);
+int flapdyn_bem_loads_frozen(double t, const double vel[6], const double c[3],
+                             const double *mode, double F[3], double M[3], void *ctx);
+
 /* Trim: find the frequency (vary = 'n') or the stroke amplitude (vary = 'P')
    at which the stroke-averaged BEM lift Z equals m g (Brent's method on a
    bracket [x/4, 4x] around the insect's value).  *x gets the solution;

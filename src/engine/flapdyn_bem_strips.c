@@ -43,10 +43,42 @@ static inline __attribute__((always_inline)) double atan2_pos(double y, double x
 
 
 
+/* flapdyn_bem_strips_geom with frozen modes (see the header): atan2(Y, X)
+   continued past X = 0 (pi - a) and Y = 0 (-a), both smooth there */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FLAPDYN_NO_CLONES)
+__attribute__((target_clones("avx512f", "arch=x86-64-v3", "default")))
+#endif
+static void geom_frozen(flapdyn_bem_lanes *restrict z) {
+  const double *restrict sxm = z->mode, *restrict sym = z->mode + NL;
+  for (int w = 0; w < 2; w++) {
+    const double At = z->At[w], An = z->An[w], Bt = z->Bt[w], Bn = z->Bn[w], ca = z->ca[w],
+                 ssg = z->ssg[w], sg = z->sg[w];
+    for (int k = 0; k < FLAPDYN_BEM_STRIPS; k++) {
+      int l = w * FLAPDYN_BEM_STRIPS + k;
+      double at = At + z->r[l] * Bt, an = An + z->r[l] * Bn;
+      double U2 = at * at + an * an;
+      double sx = sxm[l], sy = sym[l];
+      double X = sx * sg * (at * ca + an * ssg); /* sx x' */
+      double Y = sy * sg * (an * ca - at * ssg); /* sy y' */
+      z->at[l] = at;
+      z->an[l] = an;
+      z->qU[l] = z->q[l] * sqrt(U2);
+      double a = atan2_pos(fabs(Y), fabs(X));
+      a = X < 0 ? M_PI - a : a;
+      z->al[l] = Y < 0 ? -a : a;
+      z->sig[l] = sx * sy;
+    }
+  }
+}
+
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FLAPDYN_NO_CLONES)
 __attribute__((target_clones("avx512f", "arch=x86-64-v3", "default")))
 #endif
 void flapdyn_bem_strips_geom(flapdyn_bem_lanes *restrict z) {
+  if (z->mode != NULL) {
+    geom_frozen(z);
+    return;
+  }
   for (int w = 0; w < 2; w++) {
     const double At = z->At[w], An = z->An[w], Bt = z->Bt[w], Bn = z->Bn[w], ca = z->ca[w],
                  ssg = z->ssg[w], side = z->side[w];
@@ -64,6 +96,19 @@ void flapdyn_bem_strips_geom(flapdyn_bem_lanes *restrict z) {
       double xs = y >= 0 ? x : -x;
       double sg1 = xs < 0 ? -1.0 : side;
       z->sig[l] = xs > 0 ? 1.0 : sg1;
+    }
+  }
+}
+
+void flapdyn_bem_strips_switches(const flapdyn_bem_lanes *restrict z, double *restrict g) {
+  for (int w = 0; w < 2; w++) {
+    const double At = z->At[w], An = z->An[w], Bt = z->Bt[w], Bn = z->Bn[w], ca = z->ca[w],
+                 ssg = z->ssg[w], sg = z->sg[w];
+    for (int k = 0; k < FLAPDYN_BEM_STRIPS; k++) {
+      int l = w * FLAPDYN_BEM_STRIPS + k;
+      double at = At + z->r[l] * Bt, an = An + z->r[l] * Bn;
+      g[l] = sg * (at * ca + an * ssg);
+      g[NL + l] = sg * (an * ca - at * ssg);
     }
   }
 }

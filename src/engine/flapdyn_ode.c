@@ -2,6 +2,7 @@
    interrupt polling and failures reported with the time. */
 #include "flapdyn_ode.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -42,6 +43,12 @@ int flapdyn_ode_check_opts(const flapdyn_ode_opts *o, flapdyn_err *err) {
     return flapdyn_fail(err, FLAPDYN_EINVAL, "h is %g, expected a finite step > 0", o->h);
   if (!(isfinite(o->hmax) && o->hmax >= 0))
     return flapdyn_fail(err, FLAPDYN_EINVAL, "hmax is %g, expected a finite step > 0", o->hmax);
+  const flapdyn_ode_switches *sw = o->switches;
+  if (sw != NULL && (sw->m == 0 || sw->m > 1000000 || sw->reset == NULL || sw->eval == NULL ||
+                     sw->flip == NULL))
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "switches: m is %zu (expected 1..1000000) with reset, eval and flip all set",
+                        sw->m);
   for (size_t i = 0; i < o->nbreaks; i++)
     if (!isfinite(o->breaks[i]) || (i > 0 && o->breaks[i] < o->breaks[i - 1]))
       return flapdyn_fail(err, FLAPDYN_EINVAL,
@@ -113,6 +120,8 @@ struct flapdyn_ode {
   gsl_odeiv2_evolve *e;
   double *y, *yerr;
   double *dk; /* dop853: 16 stages, new state, stage state, 7 dense-output rows (n each) */
+  double *sg; /* dop853 with switches: g at the step's start and end, at the ends of the
+                 bracket and a trial time of locate (m each), a trial state (n) */
   /* per run */
   flapdyn_ode_fn f;
   void *ctx;
@@ -153,6 +162,10 @@ flapdyn_ode *flapdyn_ode_alloc(size_t n, const flapdyn_ode_opts *o, flapdyn_err 
   if (o->method == FLAPDYN_ODE_DOP853) {
     w->dk = malloc(sizeof(double) * n * DP_ROWS);
     if (w->dk == NULL) goto nomem;
+    if (o->switches != NULL) {
+      w->sg = malloc(sizeof(double) * (5 * o->switches->m + n));
+      if (w->sg == NULL) goto nomem;
+    }
     return w;
   }
   w->s = gsl_odeiv2_step_alloc(T, n);
@@ -177,6 +190,7 @@ void flapdyn_ode_free(flapdyn_ode *w) {
   free(w->y);
   free(w->yerr);
   free(w->dk);
+  free(w->sg);
   free(w);
 }
 
@@ -230,6 +244,98 @@ static void dp_combine(size_t n, int s, const double *a, double h, double *const
   }
 }
 
+/* the dense output of a step from (tc, y) of length hs (rows F, 7 x n) at
+   tc + x hs */
+static void dense_at(size_t n, const double *F, const double *y, double x, double *out) {
+  double x1 = 1 - x;
+  for (size_t i = 0; i < n; i++) {
+    double v = F[6 * n + i];
+    v = F[5 * n + i] + x * v;
+    v = F[4 * n + i] + x1 * v;
+    v = F[3 * n + i] + x * v;
+    v = F[2 * n + i] + x1 * v;
+    v = F[n + i] + x * v;
+    v = F[i] + x1 * v;
+    out[i] = y[i] + x * v;
+  }
+}
+
+static double gmin(size_t m, const double *g) {
+  double v = g[0];
+  for (size_t i = 1; i < m; i++) v = g[i] < v ? g[i] : v;
+  return v;
+}
+
+/* The earliest sign change of a g_i in (tc, tnew] on the dense output, to a
+   few ulps of t: the event time, with gb = g there (some g_i < 0) and yb the
+   state there.  At tc every g_i >= 0 (g0), at tnew some g_i < 0 (g1).  The
+   bracket [a, b] keeps every g_i >= 0 at a and some g_i < 0 at b; each trial
+   point is the secant point of the switch j that the straight lines between
+   a and b put first (regula falsi on g_j with Anderson and Bjorck's weights;
+   a bisection every 8th trial), so that the switches that just flipped at tc
+   (g_i ~ 0 there) do not slow it down. */
+static double locate(flapdyn_ode *w, const double *F, double tc, double hs, double tnew,
+                     const double *g0, const double *g1, double *gb, double *yb) {
+  const flapdyn_ode_switches *sw = w->o.switches;
+  const size_t m = sw->m, n = w->n;
+  double *ga = w->sg + 2 * m, *gc = w->sg + 4 * m, *yc = w->sg + 5 * m;
+  double a = tc, b = tnew;
+  memcpy(ga, g0, sizeof(double) * m);
+  memcpy(gb, g1, sizeof(double) * m);
+  size_t jprev = m;
+  int side = 0;
+  double wa = 1, wb = 1;
+  for (int it = 0; it < 200; it++) {
+    double tol = 4 * DBL_EPSILON * fmax(fabs(a), fabs(b));
+    if (!(b - a > tol)) break;
+    size_t j = m;
+    double xj = INFINITY;
+    for (size_t i = 0; i < m; i++)
+      if (gb[i] < 0) {
+        double gi = ga[i] > 0 ? ga[i] : 0, x = gi / (gi - gb[i]);
+        if (x < xj) {
+          xj = x;
+          j = i;
+        }
+      }
+    if (j != jprev) {
+      jprev = j;
+      side = 0;
+      wa = wb = 1;
+    }
+    double c = a + xj * (b - a);
+    if (side != 0) {
+      double fa = wa * (ga[j] > 0 ? ga[j] : 0), fb = wb * gb[j];
+      c = b - fb * (b - a) / (fb - fa);
+    }
+    double lo = a + 0.5 * tol, hi = b - 0.5 * tol;
+    if (!(c > lo)) c = lo;
+    if (!(c < hi)) c = hi;
+    if (it % 8 == 7) c = 0.5 * (a + b);
+    dense_at(n, F, w->y, (c - tc) / hs, yc);
+    sw->eval(c, yc, gc, w->ctx);
+    if (gmin(m, gc) < 0) { /* the earliest switch is before c */
+      if (gc[j] < 0 && side < 0) {
+        double q = 1 - gc[j] / gb[j];
+        wa *= q > 0 ? q : 0.5;
+      }
+      side = -1;
+      b = c;
+      memcpy(gb, gc, sizeof(double) * m);
+    } else {
+      if (side > 0) {
+        double q = 1 - gc[j] / ga[j];
+        wb *= q > 0 ? q : 0.5;
+      }
+      side = 1;
+      a = c;
+      memcpy(ga, gc, sizeof(double) * m);
+    }
+  }
+  dense_at(n, F, w->y, (b - tc) / hs, yb);
+  return b;
+}
+
 /* flapdyn_ode_run's loop for dop853: free steps, the output times by the
    dense output, the breakpoints and the last time stepped to. */
 static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
@@ -247,6 +353,16 @@ static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
   size_t ib = 0; /* next breakpoint */
   while (ib < o->nbreaks && o->breaks[ib] <= t[0]) ib++;
   double tc = t[0];
+  const flapdyn_ode_switches *sw = o->switches;
+  double *g0 = NULL, *g1 = NULL, *gb = NULL, *yb = NULL;
+  if (sw != NULL) {
+    g0 = w->sg;
+    g1 = w->sg + sw->m;
+    gb = w->sg + 3 * sw->m;
+    yb = yt; /* the stage state is free once a step is accepted */
+    sw->reset(tc, y, ctx);
+    sw->eval(tc, y, g0, ctx);
+  }
   int st = w->f(tc, y, K[0], ctx);
   if (st) {
     w->status = st;
@@ -342,8 +458,14 @@ static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
       stats->t = tnew;
       return fail_f(w, tnew, err);
     }
-    /* output times inside the step: the dense output */
-    if (t[k] < tnew) {
+    /* a mode switch inside the step: end the step at the earliest one */
+    int ev = 0;
+    if (sw != NULL) {
+      sw->eval(tnew, yn, g1, ctx);
+      for (size_t i = 0; i < sw->m && !ev; i++) ev = g1[i] < 0;
+    }
+    /* output times inside the step, or an event: the dense output */
+    if (t[k] < tnew || ev) {
       for (int s = 13; s <= 15; s++) {
         dp_combine(n, s, dp_a[s], hs, K, y, yt);
         if ((st = w->f(tc + dp_c[s] * hs, yt, K[s], ctx))) {
@@ -359,31 +481,41 @@ static int run_dop853(flapdyn_ode *w, size_t nt, const double *t, double *Y,
         F[2 * n + i] = 2 * dy - hs * (K[12][i] + K[0][i]);
       }
       for (int r = 0; r < 4; r++) dp_combine(n, 16, dp_d[r], hs, K, NULL, F + (3 + r) * n);
-      for (; k < nt && t[k] < tnew; k++) {
-        double x = (t[k] - tc) / hs, x1 = 1 - x;
-        double *out = Y + k * n;
-        for (size_t i = 0; i < n; i++) {
-          double v = F[6 * n + i];
-          v = F[5 * n + i] + x * v;
-          v = F[4 * n + i] + x1 * v;
-          v = F[3 * n + i] + x * v;
-          v = F[2 * n + i] + x1 * v;
-          v = F[n + i] + x * v;
-          v = F[i] + x1 * v;
-          out[i] = y[i] + x * v;
-        }
+    }
+    double te = ev ? locate(w, F, tc, hs, tnew, g0, g1, gb, yb) : tnew;
+    for (; k < nt && t[k] < te; k++) dense_at(n, F, y, (t[k] - tc) / hs, Y + k * n);
+    if (ev) {
+      /* restart at the event with the modes that are right after it */
+      for (; k < nt && t[k] == te; k++) memcpy(Y + k * n, yb, sizeof(double) * n);
+      memcpy(y, yb, sizeof(double) * n);
+      for (size_t i = 0; i < sw->m; i++) {
+        if (gb[i] < 0) sw->flip(i, ctx);
+        g0[i] = fabs(gb[i]);
+      }
+      stats->events++;
+      if ((st = w->f(te, y, K[0], ctx))) {
+        w->status = st;
+        stats->t = te;
+        return fail_f(w, te, err);
+      }
+      if (te < tnew) last = 0;
+    } else {
+      for (; k < nt && t[k] == tnew; k++) memcpy(Y + k * n, yn, sizeof(double) * n);
+      memcpy(y, yn, sizeof(double) * n);
+      double *f0 = K[0]; /* the last stage is the next step's first */
+      K[0] = K[12];
+      K[12] = f0;
+      if (sw != NULL) {
+        double *gt = g0;
+        g0 = g1;
+        g1 = gt;
       }
     }
-    for (; k < nt && t[k] == tnew; k++) memcpy(Y + k * n, yn, sizeof(double) * n);
-    memcpy(y, yn, sizeof(double) * n);
-    double *f0 = K[0]; /* the last stage is the next step's first */
-    K[0] = K[12];
-    K[12] = f0;
-    tc = tnew;
+    tc = te;
     stats->steps++;
     if ((st = after_step(w, tc, t[0], span, &since_progress, stats, progress, err))) return st;
     double fac = errn > 0 ? fmin(10.0, 0.9 * pow(errn, -0.125)) : 10.0;
-    if (rejected) fac = fmin(fac, 1.0);
+    if (rejected || ev) fac = fmin(fac, 1.0); /* no growth past a rejection or an event */
     rejected = 0;
     double hnext = hs * fac;
     if (last && hnext < h) hnext = fmin(h, fac * h); /* a step cut short to land on tend */

@@ -22,6 +22,20 @@
  * Breakpoints (discontinuities of the right-hand side, e.g. the start and end
  * of a torque pulse) restart the stepper there.
  *
+ * Switches (dop853 only; the other methods ignore them): a right-hand side
+ * that jumps where one of m switching functions changes sign (a mode
+ * switch), integrated exactly across the jumps (Hairer's event location with
+ * frozen modes).  The caller keeps the modes in the rhs's ctx; within a step
+ * the rhs uses the frozen modes (a smooth continuation past the switch).
+ * After each accepted step the solver evaluates g (signed so that g_i >= 0
+ * while mode i is right) at the step's end; if some g_i < 0 it locates the
+ * earliest sign change on the 7th-order dense output (Illinois on min_i g_i,
+ * to a few ulps of t), ends the step there, flips every mode whose g is
+ * negative there and restarts from the interpolated state (stats.events).
+ * A switch that changes sign twice within one step goes unnoticed (as with
+ * any event location on a grid of steps); one that the flow slides along
+ * (flipped back at once) ends every step there until max_steps.
+ *
  * Failures carry the time: step-size underflow (ESTEP), a state that becomes
  * non-finite or larger than 1e150 (ENONFINITE), too many steps (ESTEP), an
  * interrupt (EINTR, polled every step), or the right-hand side's own status
@@ -45,6 +59,18 @@ typedef int (*flapdyn_ode_fn)(double t, const double *y, double *dydt, void *ctx
 /* Called after every accepted step (t, y at the step's end); non-zero stops. */
 typedef int (*flapdyn_ode_stepfn)(double t, const double *y, void *ctx);
 
+/* Mode switches (see above); every callback gets the ctx of the rhs. */
+typedef struct flapdyn_ode_switches {
+  size_t m; /* number of switching functions, 1..1000000 */
+  /* set every mode from the state (at the start of a run) */
+  void (*reset)(double t, const double *y, void *ctx);
+  /* g[0..m-1] at (t, y), each signed by its mode: g_i >= 0 while mode i is
+     right.  Cheap compared with the rhs (no loads). */
+  void (*eval)(double t, const double *y, double *g, void *ctx);
+  /* switch mode i (g_i changes sign) */
+  void (*flip)(size_t i, void *ctx);
+} flapdyn_ode_switches;
+
 typedef struct flapdyn_ode_opts {
   int method;        /* FLAPDYN_ODE_* */
   double atol, rtol; /* adaptive tolerances (defaults 1e-10, 1e-8) */
@@ -55,11 +81,13 @@ typedef struct flapdyn_ode_opts {
   const double *breaks; /* optional sorted breakpoints */
   size_t nbreaks;
   flapdyn_ode_stepfn on_step; /* may be NULL; gets the ctx of the rhs */
+  const flapdyn_ode_switches *switches; /* may be NULL; dop853 only */
 } flapdyn_ode_opts;
 
 typedef struct flapdyn_ode_stats {
   size_t steps;    /* accepted steps */
   size_t failed;   /* rejected trial steps */
+  size_t events;   /* mode switches located (opts.switches; steps ended there) */
   double t;        /* time reached (the failure time on error) */
 } flapdyn_ode_stats;
 

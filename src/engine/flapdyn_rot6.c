@@ -29,6 +29,13 @@ int flapdyn_rot6_check(const flapdyn_rot6 *m, flapdyn_err *err) {
       (st = flapdyn_rotutil_check("bias c0", m->c0, 3, err)))
     return st;
   if (m->has_K && (st = flapdyn_rotutil_check("gain K", m->K, 36, err))) return st;
+  if ((m->switches != NULL || m->modal_loads != NULL) &&
+      (m->loads == NULL || m->switches == NULL || m->modal_loads == NULL || m->nmodes == 0 ||
+       m->nmodes > FLAPDYN_ROT6_MAXMODES))
+    return flapdyn_fail(err, FLAPDYN_EINVAL,
+                        "modal loads: nmodes is %zu, expected 1..%d with loads, switches and "
+                        "modal_loads all set",
+                        m->nmodes, FLAPDYN_ROT6_MAXMODES);
   flapdyn_rot3 r3;
   flapdyn_rot3_init(&r3);
   memcpy(r3.I, m->I, sizeof r3.I);
@@ -44,6 +51,43 @@ int flapdyn_rot6_prepare(flapdyn_rot6_run *r, const flapdyn_rot6 *m, flapdyn_err
   if (st) return st;
   flapdyn_rotutil_inv3(m->I, r->Iinv);
   return FLAPDYN_OK;
+}
+
+void flapdyn_rot6_modes_reset(flapdyn_rot6_run *r, double t, const double *x) {
+  const flapdyn_rot6 *m = r->m;
+  double c[3];
+  flapdyn_rot6_control(m, x, c);
+  m->switches(t, x + 3, c, r->mode, m->loads_ctx);
+  for (size_t i = 0; i < m->nmodes; i++) r->mode[i] = r->mode[i] < 0 ? -1.0 : 1.0;
+}
+
+void flapdyn_rot6_modes_eval(const flapdyn_rot6_run *r, double t, const double *x, double *g) {
+  const flapdyn_rot6 *m = r->m;
+  double c[3];
+  flapdyn_rot6_control(m, x, c);
+  m->switches(t, x + 3, c, g, m->loads_ctx);
+  for (size_t i = 0; i < m->nmodes; i++) g[i] *= r->mode[i];
+}
+
+static void sw_reset(double t, const double *x, void *ctx) { flapdyn_rot6_modes_reset(ctx, t, x); }
+static void sw_eval(double t, const double *x, double *g, void *ctx) {
+  flapdyn_rot6_modes_eval(ctx, t, x, g);
+}
+static void sw_flip(size_t i, void *ctx) {
+  flapdyn_rot6_run *r = ctx;
+  r->mode[i] = -r->mode[i];
+}
+
+void flapdyn_rot6_use_switches(flapdyn_rot6_run *r, flapdyn_ode_opts *o) {
+  const flapdyn_rot6 *m = r->m;
+  r->frozen = o->method == FLAPDYN_ODE_DOP853 && m->modal_loads != NULL;
+  o->switches = NULL;
+  if (!r->frozen) return;
+  r->sw.m = m->nmodes;
+  r->sw.reset = sw_reset;
+  r->sw.eval = sw_eval;
+  r->sw.flip = sw_flip;
+  o->switches = &r->sw;
 }
 
 void flapdyn_rot6_control(const flapdyn_rot6 *m, const double *x, double *c) {
@@ -64,7 +108,8 @@ int flapdyn_rot6_rhs(double t, const double *x, double *dx, void *ctx) {
   double c[3], F[3], M[3];
   flapdyn_rot6_control(m, x, c);
   if (m->loads != NULL) {
-    int st = m->loads(t, x + 3, c, F, M, m->loads_ctx);
+    int st = r->frozen ? m->modal_loads(t, x + 3, c, r->mode, F, M, m->loads_ctx)
+                       : m->loads(t, x + 3, c, F, M, m->loads_ctx);
     if (st) {
       r->status = st;
       return st;
@@ -126,6 +171,7 @@ int flapdyn_rot6_simulate(const flapdyn_rot6 *m, const double *x0, size_t nt, co
   o.breaks = NULL;
   o.nbreaks = 0;
   o.on_step = NULL;
+  flapdyn_rot6_use_switches(&r, &o);
   flapdyn_ode_stats s0;
   if (stats == NULL) stats = &s0;
   st = flapdyn_ode_solve(12, flapdyn_rot6_rhs, &r, x0, nt, t, X, &o, stats, progress, err);
@@ -151,8 +197,13 @@ static void *batch6_ws_new(flapdyn_err *e, void *ctx) {
   batch6 *b = ctx;
   batch6_ws *ws = flapdyn_batch_ws_alloc(sizeof *ws, e);
   if (ws == NULL) return NULL;
-  if (flapdyn_rot6_prepare(&ws->r, b->s->model, e) ||
-      (ws->w = flapdyn_ode_alloc(12, &b->o, e)) == NULL) {
+  if (flapdyn_rot6_prepare(&ws->r, b->s->model, e)) {
+    free(ws);
+    return NULL;
+  }
+  flapdyn_ode_opts o = b->o;
+  flapdyn_rot6_use_switches(&ws->r, &o);
+  if ((ws->w = flapdyn_ode_alloc(12, &o, e)) == NULL) {
     free(ws);
     return NULL;
   }

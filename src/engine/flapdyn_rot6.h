@@ -24,6 +24,19 @@
 typedef int (*flapdyn_loads_fn)(double t, const double vel[6], const double c[3],
                                 double F[3], double M[3], void *ctx);
 
+/* Loads that jump where one of nmodes switching functions changes sign
+   (the blade-element strips: flapdyn_bem_switches, flapdyn_bem_loads_frozen),
+   given as switching functions g(t, vel, c) and the loads with frozen modes
+   mode[i] = +-1 (a smooth continuation past g_i = 0, equal to the loads
+   while mode[i] g_i > 0).  With method dop853, flapdyn_rot6_simulate, the
+   batch and flapdyn_wingbeat integrate them with event location
+   (flapdyn_ode_switches): the same solution, resolved at the switches. */
+typedef void (*flapdyn_switch_fn)(double t, const double vel[6], const double c[3], double *g,
+                                  void *ctx);
+typedef int (*flapdyn_modal_loads_fn)(double t, const double vel[6], const double c[3],
+                                      const double *mode, double F[3], double M[3], void *ctx);
+#define FLAPDYN_ROT6_MAXMODES 64
+
 typedef struct flapdyn_rot6 {
   double mass, g;
   double I[9];
@@ -32,6 +45,10 @@ typedef struct flapdyn_rot6 {
   double Dc[18];    /* 6 x 3: d(loads)/d(dPhi dTheta barPhi) */
   flapdyn_loads_fn loads; /* if non-NULL replaces F0 + Dv v + Dc c */
   void *loads_ctx;
+  /* optional, with loads (same ctx): 0 < nmodes <= FLAPDYN_ROT6_MAXMODES */
+  size_t nmodes;
+  flapdyn_switch_fn switches;
+  flapdyn_modal_loads_fn modal_loads;
   int has_K;
   double K[36];     /* 3 x 12 */
   double c0[3], cmin[3], cmax[3];
@@ -44,9 +61,20 @@ typedef struct flapdyn_rot6_run {
   const flapdyn_rot6 *m;
   double Iinv[9];
   int status;
+  int frozen;                          /* the rhs uses modal_loads with mode */
+  double mode[FLAPDYN_ROT6_MAXMODES];
+  flapdyn_ode_switches sw;             /* for the 12 states, ctx = this run */
 } flapdyn_rot6_run;
 int flapdyn_rot6_prepare(flapdyn_rot6_run *r, const flapdyn_rot6 *m, flapdyn_err *err);
 int flapdyn_rot6_rhs(double t, const double *x, double *dx, void *run);
+/* Event location for modal loads: if the model has them and o->method is
+   dop853, r->frozen = 1 and o->switches = &r->sw (else r->frozen = 0 and
+   o->switches = NULL).  Before flapdyn_ode_alloc/solve with o. */
+void flapdyn_rot6_use_switches(flapdyn_rot6_run *r, flapdyn_ode_opts *o);
+/* The modes from the signs of the switching functions at the 12 states x
+   (reset), and the switching functions signed by the modes (eval). */
+void flapdyn_rot6_modes_reset(flapdyn_rot6_run *r, double t, const double *x);
+void flapdyn_rot6_modes_eval(const flapdyn_rot6_run *r, double t, const double *x, double *g);
 /* Applied control at (t, x). */
 void flapdyn_rot6_control(const flapdyn_rot6 *m, const double *x, double *c);
 /* Simulate: X (nt x 12), C (nt x 3, may be NULL). */

@@ -26,6 +26,29 @@ static int red_rhs(double t, const double *z, double *dz, void *vctx) {
   return FLAPDYN_OK;
 }
 
+static void red_x12(red_ctx *r, const double *z) {
+  memset(r->x12, 0, sizeof r->x12);
+  memcpy(r->x12 + 3, z, sizeof(double) * 8);
+}
+
+/* the modes of modal loads on the reduced flow (flapdyn_rot6_use_switches) */
+static void red_reset(double t, const double *z, void *vctx) {
+  red_ctx *r = vctx;
+  red_x12(r, z);
+  flapdyn_rot6_modes_reset(&r->run, t, r->x12);
+}
+
+static void red_eval(double t, const double *z, double *g, void *vctx) {
+  red_ctx *r = vctx;
+  red_x12(r, z);
+  flapdyn_rot6_modes_eval(&r->run, t, r->x12, g);
+}
+
+static void red_flip(size_t i, void *vctx) {
+  red_ctx *r = vctx;
+  r->run.mode[i] = -r->run.mode[i];
+}
+
 static const double zscale[8] = {0.01, 0.01, 0.01, 1, 1, 1, 0.01, 0.01};
 
 int flapdyn_wingbeat_floquet(const flapdyn_rot6 *resolved, const flapdyn_rot6 *averaged,
@@ -39,6 +62,11 @@ int flapdyn_wingbeat_floquet(const flapdyn_rot6 *resolved, const flapdyn_rot6 *a
   red_ctx rc;
   int st = flapdyn_rot6_prepare(&rc.run, resolved, err);
   if (st) return st;
+  flapdyn_ode_opts oo = *o;
+  flapdyn_rot6_use_switches(&rc.run, &oo);
+  flapdyn_ode_switches rsw = {resolved->nmodes, red_reset, red_eval, red_flip};
+  if (oo.switches != NULL) oo.switches = &rsw;
+  o = &oo;
   double z[8] = {0}, Y[16], tt[2] = {0, T}, M[64], A[64], prev = INFINITY, zM[8] = {0};
   int have_M = 0; /* M formed at zM (not yet when the first guess already converges) */
   /* Newton on F(z) = phi_T(z) - z with chord steps: the monodromy (16

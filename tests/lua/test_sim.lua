@@ -577,6 +577,34 @@ test("wingbeat-resolved periodic orbit; Floquet exponents approach the averaged 
   T.ok(tostring(r):find("averaged eigenvalue", 1, true))
 end)
 
+test("wingbeat loads: dop853 locates the strips' switches (events) within 5e-8 of rk8pd at 1e-13", function()
+  T.ok(ins_ok, "insect preset and trim")
+  local ins = trimmed
+  -- W6's start: the periodic orbit plus (p, q) = 1 rad/s, attitude gains
+  local orbit = fd.floquet_wingbeat(ins).orbit
+  local x0 = {}
+  for i = 1, 12 do x0[i] = orbit[i] + ((i == 7 or i == 8) and 1 or 0) end
+  local Tb, beats = 1 / ins.n, 10
+  local spec = {body = ins, x0 = x0, t = {0, 5 * Tb, beats * Tb}, loads = "wingbeat", K = {k2 = -1, k4 = -1, k6 = -1}}
+  -- the reference: GSL's rk8pd, which steps across the jumps of the loads
+  -- (no events), at a tolerance 1e4 tighter
+  spec.method, spec.rtol, spec.atol = "rk8pd", 1e-13, 1e-16
+  local ref = fd.simulate6(spec)
+  spec.method, spec.rtol, spec.atol = "dop853", 1e-9, 1e-12
+  local tr = fd.simulate6(spec)
+  local err = 0
+  for i = 4, 11 do
+    local s = fd.STATES12[i]
+    for k = 2, 3 do err = math.max(err, math.abs(tr[s][k] - ref[s][k])) end
+  end
+  -- (stepping across the jumps instead, dop853 at 1e-9 is ~1e-7 off)
+  T.ok(err < 5e-8, ("u..theta within 5e-8 of the reference (%.2g)"):format(err))
+  -- every strip's air velocity crosses its plate's chord at each stroke
+  -- reversal (the wing's own speed changes sign): >= 2 x 16 switches a wingbeat
+  T.ok(tr.events >= 32 * beats, "events " .. tr.events)
+  T.eq(ref.events, 0, "rk8pd: no event location")
+end)
+
 test("floquet_batch: the per-insect analysis, independent of the threads; failures", function()
   T.ok(ins_ok, "insect preset and trim")
   local ins = trimmed

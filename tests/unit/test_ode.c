@@ -2,7 +2,8 @@
    flapdyn_expm.h, flapdyn_rot3.h, flapdyn_rotutil.h, flapdyn_delay.h, flapdyn_floquet.h.
    Reference values: closed forms (harmonic oscillator, rotation matrices,
    first-order lag, pure pitch decay, x' = -k x(t - tau) margin pi/(2k),
-   diagonal periodic systems, exponential growth, piecewise polynomials),
+   diagonal periodic systems, exponential growth, piecewise polynomials,
+   the relay oscillator x'' = -x - sign(x) and its switch times),
    the observed order of dop853 by step halving, the spec's Fig. 3 numbers,
    and second methods (quaternion vs Euler angles, batch vs single run). */
 #include <setjmp.h>
@@ -368,13 +369,124 @@ static void test_dop853_closed_forms(void **state) {
   assert_non_null(strstr(err.msg, "step limit of 5"));
 }
 
+/* ---- dop853 with mode switches (flapdyn_ode_switches) */
+
+/* x'' = -x - sign(x) (a spring with a relay), as x' = v, v' = -x - s with
+   the frozen mode s = +-1 (the sign of x); g = s x.  From (1, 0): x = 2 cos t
+   - 1 until x = 0 at t = pi/3 (v = -sqrt 3); then each half-swing about
+   x = -s lasts 2 pi/3 with the speed sqrt 3 at every crossing, so the
+   switches are at pi/3 + 2 pi k/3 and, with tau the time since the last one
+   and s the mode after it, x = s (2 cos(tau - pi/3) - 1) (closed form). */
+typedef struct relay {
+  double s;
+  int flips, resets;
+  double tsw[16];
+  int nsw;
+} relay;
+
+static int relay_rhs(double t, const double *y, double *dy, void *ctx) {
+  (void)t;
+  const relay *r = ctx;
+  dy[0] = y[1];
+  dy[1] = -y[0] - r->s;
+  return FLAPDYN_OK;
+}
+
+static void relay_reset(double t, const double *y, void *ctx) {
+  (void)t;
+  relay *r = ctx;
+  r->s = y[0] < 0 ? -1 : 1;
+  r->resets++;
+}
+
+static void relay_eval(double t, const double *y, double *g, void *ctx) {
+  (void)t;
+  g[0] = ((const relay *)ctx)->s * y[0];
+}
+
+static void relay_flip(size_t i, void *ctx) {
+  relay *r = ctx;
+  assert_int_equal(i, 0);
+  r->s = -r->s;
+  r->flips++;
+}
+
+/* step ends with x = 0 (to 1e-9): the switch times */
+static int relay_step(double t, const double *y, void *ctx) {
+  relay *r = ctx;
+  if (fabs(y[0]) < 1e-9 && r->nsw < 16) r->tsw[r->nsw++] = t;
+  return 0;
+}
+
+static void relay_exact(double t, double *x, double *v) {
+  if (t < PI / 3) {
+    *x = 2 * cos(t) - 1;
+    *v = -2 * sin(t);
+    return;
+  }
+  double k = floor((t - PI / 3) / (2 * PI / 3)), tau = t - PI / 3 - k * 2 * PI / 3;
+  double s = fmod(k, 2) == 0 ? -1 : 1; /* the mode after switch k */
+  *x = s * (2 * cos(tau - PI / 3) - 1);
+  *v = -s * 2 * sin(tau - PI / 3);
+}
+
+static void test_dop853_switches(void **state) {
+  (void)state;
+  flapdyn_err err;
+  flapdyn_ode_stats st;
+  flapdyn_ode_switches sw = {1, relay_reset, relay_eval, relay_flip};
+  enum { NT = 41 };
+  double t[NT], Y[2 * NT];
+  for (int k = 0; k < NT; k++) t[k] = 10.0 * k / (NT - 1);
+  relay r = {0};
+  flapdyn_ode_opts o = dop_opts(1e-12, 1e-14);
+  o.switches = &sw;
+  o.on_step = relay_step;
+  assert_int_equal(flapdyn_ode_solve(2, relay_rhs, &r, (double[]){1, 0}, NT, t, Y, &o, &st, NULL,
+                                     &err), 0);
+  /* switches at pi/3 + 2 pi k/3 < 10: k = 0..4 */
+  assert_int_equal(st.events, 5);
+  assert_int_equal(r.flips, 5);
+  assert_int_equal(r.resets, 1);
+  assert_int_equal(r.nsw, 5);
+  for (int k = 0; k < 5; k++) assert_true(fabs(r.tsw[k] - (PI / 3 + 2 * PI * k / 3)) < 1e-12);
+  /* the state on the grid (the dense output) and at the end */
+  double e = 0;
+  for (int k = 0; k < NT; k++) {
+    double x, v;
+    relay_exact(t[k], &x, &v);
+    e = fmax(e, fmax(fabs(Y[2 * k] - x), fabs(Y[2 * k + 1] - v)));
+  }
+  assert_true(e < 1e-11);
+  /* bad switches: m = 0, or a callback missing */
+  flapdyn_ode_switches bad = {0, relay_reset, relay_eval, relay_flip};
+  o.switches = &bad;
+  assert_int_equal(flapdyn_ode_check_opts(&o, &err), FLAPDYN_EINVAL);
+  assert_non_null(strstr(err.msg, "switches: m is 0"));
+  bad.m = 1;
+  bad.flip = NULL;
+  assert_int_equal(flapdyn_ode_check_opts(&o, &err), FLAPDYN_EINVAL);
+  /* a start on the switch (x = 0, v < 0): the mode from the sign of x
+     (+1) is wrong at once; the event at t0+ flips it and the solution is
+     the exact one shifted to t = pi/3 */
+  relay r2 = {0};
+  o.switches = &sw;
+  o.on_step = NULL;
+  double t2[2] = {0, 2}, Y2[4];
+  assert_int_equal(flapdyn_ode_solve(2, relay_rhs, &r2, (double[]){0, -sqrt(3)}, 2, t2, Y2, &o, &st,
+                                     NULL, &err), 0);
+  double x, v;
+  relay_exact(2 + PI / 3, &x, &v);
+  assert_true(fabs(Y2[2] - x) < 1e-11 && fabs(Y2[3] - v) < 1e-11);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
     cmocka_unit_test(test_methods), cmocka_unit_test(test_failures),
     cmocka_unit_test(test_expm),    cmocka_unit_test(test_rot3),
     cmocka_unit_test(test_quat),    cmocka_unit_test(test_delay),
     cmocka_unit_test(test_floquet), cmocka_unit_test(test_dop853_order),
-    cmocka_unit_test(test_dop853_closed_forms),
+    cmocka_unit_test(test_dop853_closed_forms), cmocka_unit_test(test_dop853_switches),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
