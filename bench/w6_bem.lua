@@ -43,7 +43,7 @@ if mode == "sim" then
   -- holds an output time (at most one per wingbeat here), 4 more in a step
   -- that ends at a located switch (the dense output and the restart)
   B.result(beats, t, ck(beats + 1), {["sub" .. S] = ("%.17g"):format(ck(S + 1)),
-    nfev = ("%.1f"):format((12 * tr.steps + 11 * tr.rejected + 3 * beats + 4 * tr.events) / beats),
+    nfev = ("%.1f"):format((12 * tr.steps + 11 * tr.rejected + 3 * beats + 4 * (tr.events or 0)) / beats),
     api = "simulate6"})
 elseif mode == "floquet" then
   local S = math.tointeger(tonumber(arg[3]))

@@ -185,16 +185,8 @@ static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, doubl
   lanes_at(b, sn, cs, ca, sa, vel, ctrl, ctw, stw, sph, cph, &z, et_, nn_);
   z.mode = mode;
   flapdyn_bem_strips_geom(&z);
-  if (b->cheb) {
-    flapdyn_bem_strips_cheb(b->ccl, b->ccd, &z);
-    /* frozen modes past a switch: alpha outside [0, pi/2], where the
-       series grows like T_k outside [-1, 1]; the curves themselves (smooth,
-       bounded) continue it */
-    if (mode != NULL)
-      for (int l = 0; l < FLAPDYN_BEM_NL; l++)
-        if (!(z.al[l] >= 0 && z.al[l] <= M_PI / 2))
-          flapdyn_aero_eval(&s->aero, z.al[l], &z.cl[l], &z.cd[l], NULL);
-  } else
+  if (b->cheb) flapdyn_bem_strips_cheb(b->ccl, b->ccd, &z);
+  else
     for (int l = 0; l < FLAPDYN_BEM_NL; l++) flapdyn_aero_eval(&s->aero, z.al[l], &z.cl[l], &z.cd[l], NULL);
   flapdyn_bem_strips_sum(&z);
   F[0] = F[1] = F[2] = M[0] = M[1] = M[2] = 0;

@@ -24,7 +24,9 @@
    i.e. W's components along the plate's chord and normal as they turn
    smoothly through the stroke reversal): alpha = atan2(sy y', sx x') and
    sigma = sx sy, a smooth continuation of the loads past x' = 0 or y' = 0
-   (the same loads while the modes are the signs of x', y'). */
+   (the same loads while the modes are the signs of x', y'); C_L, C_D by
+   the same series, a polynomial, smooth and (its coefficients fall faster
+   than T_k grows) close to the curves for alpha in [-pi/2, pi]. */
 typedef struct flapdyn_bem_lanes {
   double At[2], An[2], Bt[2], Bn[2], ca[2], ssg[2], side[2], sg[2];
   const double *r, *q; /* FLAPDYN_BEM_NL each */
