@@ -1,6 +1,7 @@
 /* flapdyn_bem.c -- quasi-steady blade-element model (see flapdyn_bem.h). */
 #include "flapdyn_bem.h"
 #include "flapdyn_bem_strips.h"
+#include "flapdyn_vmath.h"
 
 /* fused multiply-adds in the strip loops and series (ISO C mode turns
    contraction off) */
@@ -204,12 +205,38 @@ static void pair_at(const flapdyn_bem *b, double sn, double cs, double ca, doubl
   }
 }
 
+/* the trigonometry of both wings at phase th: sin, cos of th, of alpha_g
+   (ca = cos, sa = sin), of the stroke angles (sph, cph) and of the tilts
+   (ct, st), the last three sets by one flapdyn_vmath_sincos4 */
+static void phase_trig(const flapdyn_bem *b, double th, const double ctrl[3], double *sn,
+                       double *cs, double *ca, double *sa, double sph[2], double cph[2],
+                       double ct[2], double st[2]) {
+  const flapdyn_insect *s = &b->ins;
+  *sn = sin(th);
+  *cs = cos(th);
+  double tau = ctrl[FLAPDYN_DTHETA];
+  /* alpha_g = pi/2 - |Psi_a cos th|: cos alpha_g = sin |.|, sin alpha_g = cos |.| */
+  double x[4] = {fabs(s->Psi_a * *cs),
+                 0.5 * (s->Phi + ctrl[FLAPDYN_DPHI]) * *sn + ctrl[FLAPDYN_BARPHI],
+                 0.5 * (s->Phi - ctrl[FLAPDYN_DPHI]) * *sn + ctrl[FLAPDYN_BARPHI], tau};
+  double sv[4], cv[4];
+  flapdyn_vmath_sincos4(x, sv, cv);
+  *ca = sv[0];
+  *sa = cv[0];
+  sph[0] = sv[1];
+  cph[0] = cv[1];
+  sph[1] = sv[2];
+  cph[1] = cv[2];
+  ct[0] = ct[1] = tau == 0 ? 1.0 : cv[3];
+  st[0] = tau == 0 ? 0.0 : sv[3];
+  st[1] = -st[0];
+}
+
 static void pair(const flapdyn_bem *b, double th, const double vel[6], const double ctrl[3],
                  const double *mode, double F[3], double M[3]) {
-  double sn = sin(th), cs = cos(th);
-  double ag = M_PI / 2 - fabs(b->ins.Psi_a * cs), ct[2], st[2];
-  tilts(ctrl, ct, st);
-  pair_at(b, sn, cs, cos(ag), sin(ag), vel, ctrl, ct, st, NULL, NULL, mode, F, M);
+  double sn, cs, ca, sa, sph[2], cph[2], ct[2], st[2];
+  phase_trig(b, th, ctrl, &sn, &cs, &ca, &sa, sph, cph, ct, st);
+  pair_at(b, sn, cs, ca, sa, vel, ctrl, ct, st, sph, cph, mode, F, M);
 }
 
 /* the phase 2 pi (n t mod 1): full precision at large t */
@@ -308,12 +335,11 @@ void flapdyn_bem_switches(double t, const double vel[6], const double c[3], doub
                           void *ctx) {
   const flapdyn_bem *b = ctx;
   if (c == NULL) c = zero3;
-  double th = phase(b, t), sn = sin(th), cs = cos(th);
-  double ag = M_PI / 2 - fabs(b->ins.Psi_a * cs), ct[2], st[2];
-  tilts(c, ct, st);
+  double sn, cs, ca, sa, sph[2], cph[2], ct[2], st[2];
+  phase_trig(b, phase(b, t), c, &sn, &cs, &ca, &sa, sph, cph, ct, st);
   flapdyn_bem_lanes z;
   double et_[2][3], nn_[2][3];
-  lanes_at(b, sn, cs, cos(ag), sin(ag), vel, c, ct, st, NULL, NULL, &z, et_, nn_);
+  lanes_at(b, sn, cs, ca, sa, vel, c, ct, st, sph, cph, &z, et_, nn_);
   flapdyn_bem_strips_switches(&z, g);
 }
 

@@ -8,6 +8,7 @@
 
 #include "flapdyn_rot3.h"
 #include "flapdyn_rotutil.h"
+#include "flapdyn_vmath.h"
 
 void flapdyn_rot6_init(flapdyn_rot6 *m) {
   memset(m, 0, sizeof *m);
@@ -125,8 +126,9 @@ int flapdyn_rot6_rhs(double t, const double *x, double *dx, void *ctx) {
     F[0] = L6[0], F[1] = L6[1], F[2] = L6[2];
     M[0] = L6[3], M[1] = L6[4], M[2] = L6[5];
   }
-  double sp = sin(x[9]), cp = cos(x[9]), st = sin(x[10]), ct = cos(x[10]), ss = sin(x[11]),
-         cs = cos(x[11]);
+  double ang[4] = {x[9], x[10], x[11], 0}, sv[4], cv[4];
+  flapdyn_vmath_sincos4(ang, sv, cv);
+  double sp = sv[0], cp = cv[0], st = sv[1], ct = cv[1], ss = sv[2], cs = cv[2];
   /* translation: v' = F/m + g_b - w x v */
   double gb[3] = {m->g * st, -m->g * ct * sp, -m->g * ct * cp};
   dx[3] = F[0] / m->mass + gb[0] - (w[1] * v[2] - w[2] * v[1]);
