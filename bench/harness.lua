@@ -282,7 +282,7 @@ do
     end,
     -- ordered real Schur form of the 12x12 Hamiltonian with Schur vectors
     -- ~25 (2n)^3, plus the n x n solve and K = -R^-1 B'P: ~44000 flop.
-    flops = 66 * 12 ^ 3 + 800, flops_note = "66 (2n)^3 + 800 = 115000 flop/solve (ordered QZ on the 12x12 Hamiltonian pencil, Golub & Van Loan)",
+    flops = 25 * 12 ^ 3 + 3 * 8000 + 800, flops_note = "25 (2n)^3 + 3 x 8000 + 800 = 68000 flop/solve, the fast path most items take (real Schur form with vectors of the 12x12 Hamiltonian, Golub & Van Loan; 3 Newton steps, each a 6x6 Schur form + dtrsyl, ~8000); the extended pencil's QZ, for the items it rejects, is 66 (2n)^3",
     impls = {
       {name = "flapdyn", cmd = FD .. " " .. B("w3_lqr.lua") .. " " .. q(tmp .. "/w3_weights.csv") .. " " .. S},
       {name = "flapdyn, 1 thread", fd = true, cmd = FD .. " " .. B("w3_lqr.lua") .. " " .. q(tmp .. "/w3_weights.csv") .. " " .. S .. " batch 1"},
