@@ -1,7 +1,16 @@
 /* flapdyn_par.c -- the engine's one parallel-for (see flapdyn_par.h). */
+#if defined(__linux__) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* sched_getcpu, CPU_SET, pthread_attr_setaffinity_np */
+#endif
 #include "flapdyn_par.h"
 
 #include <pthread.h>
+#if defined(__linux__)
+#include <sched.h>
+#define PAR_PLACE 1
+#else
+#define PAR_PLACE 0
+#endif
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
@@ -30,6 +39,10 @@ typedef struct par_run {
   int status;         /* FLAPDYN_OK, or of the lowest failing chunk (EINTR last) */
   size_t bad_lo;
   flapdyn_err err;
+#if PAR_PLACE
+  int placed;      /* workers start on given CPUs, then get `mask` back */
+  cpu_set_t mask;  /* the caller's affinity */
+#endif
 } par_run;
 
 /* Keep a failure if it is the first, or comes from a lower chunk, or
@@ -83,9 +96,40 @@ static void par_work(par_run *r, int is_main) {
 }
 
 static void *par_thread(void *v) {
+#if PAR_PLACE
+  par_run *r = v;
+  if (r->placed) pthread_setaffinity_np(pthread_self(), sizeof r->mask, &r->mask);
+#endif
   par_work(v, 0);
   return NULL;
 }
+
+/* Where worker t (1..nth-1) starts.  Linux tends to start a new thread on
+   its creator's CPU and to move it only at the next load balance, a few ms
+   later: on the 2-core development machine a loop of 2 x 3 ms took 4.6 ms
+   in 6 of 10 tries (and simulate_batch's 1000 runs, W2, 6.8 ms instead of
+   4.0 in 7 of 10 fresh processes).  So the workers are created on the
+   other CPUs of the caller's affinity set in turn (never on the caller's
+   own), and each gets the whole set back as soon as it runs (a running
+   thread stays where it is; test_par.c checks that none stays pinned).
+   Returns 0 (no placement: attr untouched) when the set has one CPU or is
+   unknown. */
+#if PAR_PLACE
+static int par_place(par_run *r, int t, pthread_attr_t *at) {
+  if (!r->placed) return 0;
+  int me = sched_getcpu(), ncpu = CPU_COUNT(&r->mask), k = 0, want = (t - 1) % (ncpu - 1);
+  for (int c = 0; c < CPU_SETSIZE; c++) {
+    if (!CPU_ISSET(c, &r->mask) || c == me) continue;
+    if (k++ == want) {
+      cpu_set_t one;
+      CPU_ZERO(&one);
+      CPU_SET(c, &one);
+      return pthread_attr_setaffinity_np(at, sizeof one, &one) == 0;
+    }
+  }
+  return 0;
+}
+#endif
 
 int flapdyn_par_for(const flapdyn_par_spec *s, int *threads_used, flapdyn_err *err) {
   if (threads_used) *threads_used = 0;
@@ -119,8 +163,25 @@ int flapdyn_par_for(const flapdyn_par_spec *s, int *threads_used, flapdyn_err *e
   flapdyn_err_clear(&r->err);
 
   int started = 0;
-  for (int t = 1; t < nth; t++)
-    if (pthread_create(&tid[started], NULL, par_thread, r) == 0) started++;
+#if PAR_PLACE
+  r->placed = nth > 1 && sched_getaffinity(0, sizeof r->mask, &r->mask) == 0 &&
+              CPU_COUNT(&r->mask) > 1 && sched_getcpu() >= 0;
+#endif
+  for (int t = 1; t < nth; t++) {
+    pthread_attr_t at, *pa = NULL;
+#if PAR_PLACE
+    if (pthread_attr_init(&at) == 0) {
+      if (par_place(r, t, &at)) pa = &at;
+      else pthread_attr_destroy(&at);
+    }
+#else
+    (void)at;
+#endif
+    int rc = pthread_create(&tid[started], pa, par_thread, r);
+    if (rc != 0 && pa) rc = pthread_create(&tid[started], NULL, par_thread, r);
+    if (pa) pthread_attr_destroy(pa);
+    if (rc == 0) started++;
+  }
   par_work(r, 1); /* the calling thread works too and reports progress */
   for (int t = 0; t < started; t++) pthread_join(tid[t], NULL);
 

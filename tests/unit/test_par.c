@@ -5,6 +5,9 @@
    only when nothing else failed, per-thread state set up and released once
    per thread; a single call returns at an interrupt well before it ends and
    an abandoned job is released by the thread, a finished one is not). */
+#if defined(__linux__) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* sched_getaffinity, CPU_EQUAL */
+#endif
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -16,6 +19,10 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#endif
 
 #include "flapdyn_par.h"
 
@@ -225,11 +232,57 @@ static void test_call(void **state) {
   assert_int_equal(atomic_load(&released), 2);
 }
 
+#if defined(__linux__)
+/* Workers start on another CPU than the caller's (flapdyn_par.c,
+   par_place) but must run with the caller's whole affinity set: a worker
+   left pinned to one CPU could not move away from a busy core. */
+typedef struct aff {
+  cpu_set_t want;
+  atomic_int bad, seen;
+} aff;
+
+static int aff_body(size_t lo, size_t hi, void *local, flapdyn_err *err, void *v) {
+  (void)lo, (void)hi, (void)local, (void)err;
+  aff *a = v;
+  cpu_set_t got;
+  if (pthread_getaffinity_np(pthread_self(), sizeof got, &got) != 0 || !CPU_EQUAL(&got, &a->want))
+    atomic_fetch_add(&a->bad, 1);
+  atomic_fetch_add(&a->seen, 1);
+  struct timespec ts = {0, 200000}; /* let every thread take chunks */
+  nanosleep(&ts, NULL);
+  return FLAPDYN_OK;
+}
+
+static void test_affinity_restored(void **state) {
+  (void)state;
+  aff a;
+  atomic_init(&a.bad, 0);
+  atomic_init(&a.seen, 0);
+  assert_int_equal(sched_getaffinity(0, sizeof a.want, &a.want), 0);
+  for (int nth = 2; nth <= 5; nth += 3) {
+    flapdyn_par_spec ps = {64, 1, nth, NULL, aff_body, NULL, &a, NULL};
+    flapdyn_err err;
+    int used = 0;
+    assert_int_equal(flapdyn_par_for(&ps, &used, &err), FLAPDYN_OK);
+    assert_int_equal(used, nth);
+  }
+  assert_int_equal(atomic_load(&a.seen), 128);
+  assert_int_equal(atomic_load(&a.bad), 0);
+  /* and the caller's own set is untouched */
+  cpu_set_t now;
+  assert_int_equal(sched_getaffinity(0, sizeof now, &now), 0);
+  assert_true(CPU_EQUAL(&now, &a.want));
+}
+#endif
+
 int main(void) {
   const struct CMUnitTest tests[] = {
     cmocka_unit_test(test_threads), cmocka_unit_test(test_every_item_once),
     cmocka_unit_test(test_first_error), cmocka_unit_test(test_interrupt),
     cmocka_unit_test(test_bad_spec), cmocka_unit_test(test_call),
+#if defined(__linux__)
+    cmocka_unit_test(test_affinity_restored),
+#endif
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
