@@ -828,7 +828,9 @@ static int care_pencil(size_t n, size_t m, const double *A, const double *B, con
   if (!pw) return flapdyn_fail(err, FLAPDYN_ENOMEM, "no memory for a Riccati equation of order %zu", n);
   double *Hx = pw, *Jx = Hx + N3 * N3, *qf = Jx + N3 * N3, *qtau = qf + N3 * N3;
 #define S0(i) (t0 ? t0[i] : 1.0)
-  /* P = beta P^ with beta = 4^round(log4 sqrt(||Q|| / ||G||)): the pencil of
+  /* P = beta P^ with beta = 4^round(log4 (||Q|| / ||G||)^(1/4)) (Frobenius
+     norms of the state-scaled Q and G; the fourth root, not the square root
+     that would equalise them, is what the corpus was validated with): the pencil of
      (Q/beta, R/beta), whose solution is P/beta (the equation is homogeneous
      in (P, Q, R)), keeps U11 well-conditioned when R or Q is huge. */
   double beta = 1.0;
