@@ -153,10 +153,15 @@ FloquetResult.__index = FloquetResult
 FloquetResult.__name = "flapdyn.FloquetResult"
 M.FloquetResult = FloquetResult
 
+-- the integration options of floquet_wingbeat (and, with threads and
+-- stop_on_error, of floquet_batch)
+local FW_KEYS = {method = 1, rtol = 1, atol = 1, h = 1, hmax = 1, max_steps = 1}
+
 function M.floquet_wingbeat(ins, opts)
   if not is_insect(ins) then argerr("floquet_wingbeat", "insect", ins, "an Insect (flapdyn.insect)") end
   opts = opts or {}
   if type(opts) ~= "table" then argerr("floquet_wingbeat", "opts", opts, "a table {rtol =, atol =}") end
+  check_keys("floquet_wingbeat", opts, FW_KEYS)
   local p = insect_nums("floquet_wingbeat", ins, "insect")
   local o = response._ode_opts(opts) -- rk8pd (the shooting's nt = 2 has nothing to interpolate)
   o.rtol, o.atol = o.rtol or 1e-11, o.atol or 1e-14
@@ -168,8 +173,8 @@ function M.floquet_wingbeat(ins, opts)
   return setmetatable(r, FloquetResult)
 end
 
-local FB_KEYS = {threads = 1, stop_on_error = 1, method = 1, rtol = 1, atol = 1, h = 1, hmax = 1,
-  max_steps = 1}
+local FB_KEYS = {threads = 1, stop_on_error = 1}
+for k in pairs(FW_KEYS) do FB_KEYS[k] = 1 end
 
 -- the batch options shared by floquet_batch and simulate6_batch
 local function batch_threads(fname, spec)
@@ -299,7 +304,7 @@ flapdyn.simulate6_batch{body =, x0 = N x 12, t = 1, loads =, K =, threads = 0, .
   Fields: final (N x 12 Matrix), steps, x0, t, t0, loads, failed (soft
   failures as simulate_batch: NaN rows; stop_on_error = true raises).]=])
 doc(M.floquet_wingbeat, "flapdyn.floquet_wingbeat", [=[
-flapdyn.floquet_wingbeat(ins [, {rtol = 1e-11, atol = 1e-14}]) -> result
+flapdyn.floquet_wingbeat(ins [, {method = "rk8pd", rtol = 1e-11, atol = 1e-14, h, hmax, max_steps}]) -> result
   Periodic hover orbit of the wingbeat-resolved model (Newton shooting on
   z = (u, v, w, p, q, r, phi, theta)), its monodromy over one wingbeat
   (central differences), Floquet multipliers and exponents, and the

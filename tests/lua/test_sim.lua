@@ -628,6 +628,9 @@ test("floquet_batch: the per-insect analysis, independent of the threads; failur
   T.err("insects", function() fd.floquet_batch({}) end)
   T.err("insects[2]", function() fd.floquet_batch({ins, 3}) end)
   T.err("thread", function() fd.floquet_batch({ins}, {thread = 2}) end)
+  -- floquet_wingbeat's own options are checked too (they were ignored silently)
+  T.err("floquet_wingbeat: unknown field 'rtl', did you mean 'rtol'?", fd.floquet_wingbeat, ins, {rtl = 1e-9})
+  T.err("unknown field 'threads'", fd.floquet_wingbeat, ins, {threads = 2})
   T.err("threads", function() fd.floquet_batch({ins}, {threads = -1}) end)
   -- too few steps for one wingbeat: a soft failure, or an error with stop_on_error
   local q = fd.quiet
