@@ -212,9 +212,10 @@ function M.check_options(fname, t, known, what)
       for name in pairs(known) do list[#list + 1] = name end
       table.sort(list)
       local best = M.suggest(k, list)
-      uerror(("%s: unknown field %s%s (expected one of %s)"):format(fname,
+      uerror(("%s: unknown field %s%s (%s)"):format(fname,
         type(k) == "string" and ("'" .. k .. "'") or tostring(k),
-        best and (", did you mean '" .. best .. "'?") or "", table.concat(list, ", ")))
+        best and (", did you mean '" .. best .. "'?") or "",
+        #list > 0 and ("expected one of " .. table.concat(list, ", ")) or "this call takes no options"))
     end
   end
   return t

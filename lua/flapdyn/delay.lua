@@ -23,6 +23,7 @@ end
 function M.delay_margin(A0, A1, opts)
   opts = opts or {}
   if type(opts) ~= "table" then argerr("delay_margin", "opts", opts, "a table {tau_max =, N =}") end
+  base.check_options("delay_margin", opts, {tau_max = 1, N = 1}, "opts")
   local tmax = opts.tau_max or 0.1
   if not isnum(tmax) or tmax <= 0 then argerr("delay_margin", "tau_max", tmax, "a delay > 0 s") end
   return call("delay_margin", core._delay_margin, A0, A1, tmax, opts.N or 0)

@@ -14,6 +14,7 @@ function M.monodromy(A, n, T, opts)
   if not isnum(T) or T <= 0 then argerr("monodromy", "T", T, "a period > 0 s") end
   opts = opts or {}
   if type(opts) ~= "table" then argerr("monodromy", "opts", opts, "a table {rtol =, atol =, method =}") end
+  base.check_options("monodromy", opts, response._integ_keys, "opts")
   local wrapped = function(t)
     local M = A(t)
     local ok, m = pcall(matrix, M)

@@ -30,7 +30,11 @@ local function time_grid(fname, T, npts, t0)
   return ts
 end
 
-local ODE_KEYS = base.set {"method", "atol", "rtol", "h", "hmax", "max_steps", "n", "t0", "states"}
+-- the integration options (those ode_opts passes on): flapdyn.ode adds its
+-- grid's, monodromy and floquet_wingbeat take these alone
+local INTEG_KEYS = base.set {"method", "atol", "rtol", "h", "hmax", "max_steps"}
+local ODE_KEYS = base.set {"n", "t0", "states"}
+for k in pairs(INTEG_KEYS) do ODE_KEYS[k] = true end
 local function ode_opts(spec)
   return {method = spec.method, atol = spec.atol, rtol = spec.rtol, h = spec.h, hmax = spec.hmax,
     max_steps = spec.max_steps}
@@ -119,11 +123,20 @@ local function input_index(sys, input, fname)
 end
 M._state_vector, M._input_index = state_vector, input_index -- dtime.lua too
 
+-- the options of initial, step, impulse and lsim (continuous; discrete
+-- systems take the sample count from T)
+local RESP_KEYS = {initial = {n = 1}, step = {n = 1, x0 = 1}, impulse = {n = 1}, lsim = {method = 1}}
+local DRESP_KEYS = {initial = {}, step = {x0 = 1}, impulse = {}, lsim = {}}
+local function resp_opts(sys, fname, opts, what)
+  opts = opts or {}
+  if type(opts) ~= "table" then argerr(fname, "opts", opts, what) end
+  return base.check_options(fname, opts, (sys.dt and DRESP_KEYS or RESP_KEYS)[fname], "opts")
+end
+
 function methods.initial(sys, x0, T, opts)
   checksys(sys, "initial")
+  opts = resp_opts(sys, "initial", opts, "a table {n = }")
   if sys.dt then return require("flapdyn")._dinitial(sys, x0, T) end -- discrete: lua/flapdyn/dtime.lua
-  opts = opts or {}
-  if type(opts) ~= "table" then argerr("initial", "opts", opts, "a table {n = , x0 = }") end
   local ts = lti_times(sys, "initial", T, opts.n)
   local X = call("initial", core._lsim, sys._A, nil, state_vector(sys, x0, "initial"), ts)
   return lti_traj(sys, ts, X, nil, "initial (expm)")
@@ -137,9 +150,8 @@ end
 
 function methods.step(sys, input, T, opts)
   checksys(sys, "step")
+  opts = resp_opts(sys, "step", opts, "a table {n = , x0 = }")
   if sys.dt then return require("flapdyn")._dstep(sys, input, T, opts) end -- discrete: lua/flapdyn/dtime.lua
-  opts = opts or {}
-  if type(opts) ~= "table" then argerr("step", "opts", opts, "a table {n = , x0 = }") end
   local j = input_index(sys, input, "step")
   local ts = lti_times(sys, "step", T, opts.n)
   local U = unit_input(sys, j, #ts)
@@ -149,9 +161,8 @@ end
 
 function methods.impulse(sys, input, T, opts)
   checksys(sys, "impulse")
+  opts = resp_opts(sys, "impulse", opts, "a table {n = }")
   if sys.dt then return require("flapdyn")._dimpulse(sys, input, T) end -- discrete: lua/flapdyn/dtime.lua
-  opts = opts or {}
-  if type(opts) ~= "table" then argerr("impulse", "opts", opts, "a table {n = , x0 = }") end
   local j = input_index(sys, input, "impulse")
   local ts = lti_times(sys, "impulse", T, opts.n)
   local x0 = {}
@@ -162,9 +173,8 @@ end
 
 function methods.lsim(sys, u, t, x0, opts)
   checksys(sys, "lsim")
+  opts = resp_opts(sys, "lsim", opts, "a table {method = 'foh'|'zoh'}")
   if sys.dt then return require("flapdyn")._dlsim(sys, u, t, x0) end -- discrete: lua/flapdyn/dtime.lua
-  opts = opts or {}
-  if type(opts) ~= "table" then argerr("lsim", "opts", opts, "a table {method = 'foh'|'zoh'}") end
   if type(t) ~= "table" or #t < 2 then argerr("lsim", "t", t, "a list of at least 2 sample times (s)") end
   local method = opts.method or "foh"
   if method ~= "foh" and method ~= "zoh" then argerr("lsim", "method", method, "'foh' or 'zoh'") end
@@ -231,6 +241,6 @@ sys:horizon() -> T (s)
   at most 5 doubling times of a growing one, at least 3 periods of the
   slowest oscillation (if < 60 s); 10 s if all modes are marginal.]=])
 
-M._ode_opts, M._time_grid = ode_opts, time_grid
+M._ode_opts, M._time_grid, M._integ_keys = ode_opts, time_grid, INTEG_KEYS
 
 return M

@@ -155,7 +155,7 @@ M.FloquetResult = FloquetResult
 
 -- the integration options of floquet_wingbeat (and, with threads and
 -- stop_on_error, of floquet_batch)
-local FW_KEYS = {method = 1, rtol = 1, atol = 1, h = 1, hmax = 1, max_steps = 1}
+local FW_KEYS = response._integ_keys
 
 function M.floquet_wingbeat(ins, opts)
   if not is_insect(ins) then argerr("floquet_wingbeat", "insect", ins, "an Insect (flapdyn.insect)") end

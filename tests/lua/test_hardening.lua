@@ -202,3 +202,35 @@ test("usage errors caught by pcall are at the caller's line, never at a library 
     T.ok(e:find("^tests/lua/test_hardening%.lua:" .. line .. ": "), "call " .. i .. ": " .. e)
   end
 end)
+
+-- ------------------------------------------------ 9. option tables
+test("option tables of the response, delay and Floquet calls reject unknown keys", function()
+  -- each of these ignored a misspelt option before (found by probing every
+  -- documented option table with a bogus key)
+  local s = f.ss {A = {{-1}}, B = {{1}}, C = {{1}}}
+  local d = s:c2d(0.1)
+  local A0, A1 = {{0, 1}, {-1, -1}}, {{0, 0}, {-0.5, 0}}
+  local ins = f.insect("paper"):trim()
+  local cases = {
+    {"initial: unknown field 'm' (expected one of n)", function() s:initial({1}, 1, {m = 5}) end},
+    {"step: unknown field 'x1', did you mean 'x0'?", function() s:step(1, 1, {x1 = {1}}) end},
+    {"impulse: unknown field 'nn'", function() s:impulse(1, 1, {nn = 5}) end},
+    {"lsim: unknown field 'methd', did you mean 'method'?", function() s:lsim({{0}, {0}}, {0, 1}, nil, {methd = "zoh"}) end},
+    {"initial: unknown field 'n' (this call takes no options)", function() d:initial({1}, 5, {n = 5}) end},
+    {"step: unknown field 'n' (expected one of x0)", function() d:step(1, 5, {n = 5}) end},
+    {"impulse: unknown field 'n' (this call takes no options)", function() d:impulse(1, 5, {n = 5}) end},
+    {"delay_margin: unknown field 'tau' (expected one of N, tau_max)", function() f.delay_margin(A0, A1, {tau = 1}) end},
+    {"monodromy: unknown field 'rtl', did you mean 'rtol'?", function() f.monodromy(function() return {{-1}} end, 1, 1, {rtl = 1e-9}) end},
+    {"floquet_wingbeat: unknown field 'threads'", function() f.floquet_wingbeat(ins, {threads = 2}) end},
+  }
+  for i, c in ipairs(cases) do
+    local ok, e = pcall(c[2])
+    T.ok(not ok, "case " .. i)
+    T.ok(tostring(e):find(c[1], 1, true), "case " .. i .. ": " .. tostring(e))
+  end
+  -- and the documented options still work
+  T.eq(#s:initial({1}, 1, {n = 5}).t, 5)
+  T.eq(#s:step(1, 1, {n = 4, x0 = {0}}).t, 4)
+  T.ok(s:lsim({{0}, {0}}, {0, 1}, nil, {method = "zoh"}) ~= nil)
+  T.ok(d:step(1, 5, {x0 = {0}}) ~= nil)
+end)
