@@ -15,6 +15,7 @@ M.methods = methods
 function M.delay_roots(A0, A1, tau, opts)
   opts = opts or {}
   if type(opts) ~= "table" then argerr("delay_roots", "opts", opts, "a table {N =, count =}") end
+  base.check_options("delay_roots", opts, {N = 1, count = 1}, "opts")
   if not isnum(tau) or tau < 0 then argerr("delay_roots", "tau", tau, "a delay >= 0 s") end
   return base.record(call("delay_roots", core._delay_roots, A0, A1, tau, opts.N or 0, opts.count or 10),
     "DelayRoots")

@@ -540,6 +540,7 @@ function StateSpace.export(sys, opts)
   if getmetatable(sys) ~= StateSpace then error("export: self is not a StateSpace (use sys:export{...})", 2) end
   opts = opts or {}
   if type(opts) ~= "table" then error(("export: argument is a %s, expected a table {format=, file=}"):format(type(opts)), 2) end
+  base.check_options("export", opts, {format = true, file = true}, "opts")
   local fmt = opts.format or "csv"
   local n, m = sys.n, sys.m
   local A, B = sys._A, sys._B

@@ -149,6 +149,7 @@ function Tmeth.csv(self, path, opts)
   checktraj(self, "csv")
   if type(path) == "table" and opts == nil then path, opts = nil, path end
   if opts ~= nil and type(opts) ~= "table" then argerr("csv", "opts", opts, "a table {deg = true}") end
+  if opts ~= nil then base.check_options("csv", opts, {deg = true}, "opts") end
   local text = csv_text(self, opts)
   if path == nil then return text end
   return atomic_write("csv", path, text)

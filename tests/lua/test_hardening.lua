@@ -204,7 +204,7 @@ test("usage errors caught by pcall are at the caller's line, never at a library 
 end)
 
 -- ------------------------------------------------ 9. option tables
-test("option tables of the response, delay and Floquet calls reject unknown keys", function()
+test("option tables of the response, delay, Floquet, export and csv calls reject unknown keys", function()
   -- each of these ignored a misspelt option before (found by probing every
   -- documented option table with a bogus key)
   local s = f.ss {A = {{-1}}, B = {{1}}, C = {{1}}}
@@ -222,6 +222,9 @@ test("option tables of the response, delay and Floquet calls reject unknown keys
     {"delay_margin: unknown field 'tau' (expected one of N, tau_max)", function() f.delay_margin(A0, A1, {tau = 1}) end},
     {"monodromy: unknown field 'rtl', did you mean 'rtol'?", function() f.monodromy(function() return {{-1}} end, 1, 1, {rtl = 1e-9}) end},
     {"floquet_wingbeat: unknown field 'threads'", function() f.floquet_wingbeat(ins, {threads = 2}) end},
+    {"delay_roots: unknown field 'cnt'", function() f.delay_roots(A0, A1, 0.1, {cnt = 3}) end},
+    {"export: unknown field 'fmt' (expected one of file, format)", function() s:export {fmt = "json"} end},
+    {"csv: unknown field 'degrees' (expected one of deg)", function() s:initial({1}, 1, {n = 3}):csv {degrees = true} end},
   }
   for i, c in ipairs(cases) do
     local ok, e = pcall(c[2])
