@@ -951,12 +951,6 @@ static lapack_logical sel_stable(const double *re, const double *im) {
   return *re < 0;
 }
 
-static double fro_d(size_t k, const double *x) {
-  double s = 0;
-  for (size_t i = 0; i < k; i++) s += x[i] * x[i];
-  return sqrt(s);
-}
-
 /* Diagonal scaling d (powers of 2) that balances the off-diagonal part of
    the nonnegative N x N matrix M (column-major, overwritten by
    D^-1 M D): the iteration of LAPACK's dgebal (Parlett & Reinsch 1969) in
@@ -1062,7 +1056,7 @@ static int care_fast(size_t n, size_t m, const double *A, const double *B, const
   int ok = 0;
   flapdyn_err e2;
   /* 1. the balanced Hamiltonian, column-major */
-  double sg = fro_d(nn, G), sq = fro_d(nn, Q);
+  double sg = fro(nn, G), sq = fro(nn, Q);
   double b = sg > 0 && sq > 0 ? ldexp(1.0, (int)lround(0.5 * (log2(sq) - log2(sg)))) : 1.0;
 #define HC(i, j) H[(size_t)(j) * N2 + (i)]
   for (size_t i = 0; i < n; i++)
@@ -1099,13 +1093,13 @@ static int care_fast(size_t n, size_t m, const double *A, const double *B, const
   if (info != 0) goto out;
   info = LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, 'T', (lapack_int)n, (lapack_int)n, U11, (lapack_int)n, ipiv,
                              Z, (lapack_int)n);
-  double cond = sqrt(1 + fro_d(nn, Z) * fro_d(nn, Z));
+  double cond = sqrt(1 + fro(nn, Z) * fro(nn, Z));
   if (info != 0 || flapdyn_lapack_rejected(NULL, NULL) || !(cond <= CARE_FAST_COND)) goto out;
   /* Z = X' (column-major) = X: P = b T^-1 X T^-1, symmetrised */
   for (size_t i = 0; i < n; i++)
     for (size_t j = 0; j < n; j++) Pf[i * n + j] = 0.5 * b * (Z[j * n + i] + Z[i * n + j]) / (t[i] * t[j]);
   /* 3. Newton steps */
-  double nRB = fro_d(m * n, RB), den = 0, fl = 0, res = 0, ek = 0, ydst = 0;
+  double nRB = fro(m * n, RB), den = 0, fl = 0, res = 0, ek = 0, ydst = 0;
   int steps = 0;
   for (;; steps++) {
     res = care_res_ld(n, m, A, B, Lr, Q, Pf, wl, Rr, &den);
@@ -1142,10 +1136,10 @@ static int care_fast(size_t n, size_t m, const double *A, const double *B, const
   for (size_t i = 0; i < nn; i++) Eye[i] = 0;
   for (size_t i = 0; i < n; i++) Eye[i * n + i] = 1;
   if (lyap_apply(n, Ts, Us, Eye, HL, 1, W, Fw, &e2)) goto out;
-  double nH = fro_d(nn, HL), kappa = 2 * nH * fro_d(nn, Ac);
+  double nH = fro(nn, HL), kappa = 2 * nH * fro(nn, Ac);
   if (!(kappa <= CARE_FAST_KAPPA)) goto out;
   /* 6. the K error bound against the yardstick */
-  double ndP = fro_d(nn, dP), fe = 0;
+  double ndP = fro(nn, dP), fe = 0;
   for (size_t k = 0; k < m; k++)
     for (size_t j = 0; j < n; j++) {
       double sk = 0;
@@ -1588,8 +1582,8 @@ static double place_worst(size_t n, const double *sr, const double *si, const do
 
 /* Right (vr) and left (vl) eigenvectors and eigenvalues wr + i wi of
    A + B K (dgeev, row-major), and the 2-norm condition number of the
-   unit-column complex eigenvector matrix in *cond (V, sv: scratch).
-   Non-zero on a LAPACK failure. */
+   unit-column complex eigenvector matrix in *cond if cond is not NULL (V,
+   sv: scratch).  Non-zero on a LAPACK failure. */
 static int place_eigvec(size_t n, size_t m, const double *A, const double *B, const double *K,
                         double *Acl, double *wr, double *wi, double *vl, double *vr, zc *V,
                         double *sv, double *cond) {
@@ -1598,6 +1592,7 @@ static int place_eigvec(size_t n, size_t m, const double *A, const double *B, co
   lapack_int info = LAPACKE_dgeev(LAPACK_ROW_MAJOR, 'V', 'V', (lapack_int)n, Acl, (lapack_int)n, wr, wi,
                                   vl, (lapack_int)n, vr, (lapack_int)n);
   if (info != 0 || flapdyn_lapack_rejected(NULL, NULL)) return 1;
+  if (cond == NULL) return 0;
   for (size_t k = 0; k < n; k++) {
     /* a pair (k, k+1): columns re, im of the eigenvalue with wi > 0 */
     size_t kc = wi[k] < 0 ? k - 1 : k;
@@ -1641,9 +1636,9 @@ static void place_refine(size_t n, size_t m, const double *A, const double *B, c
   double *rhs = G + n * mn, *wr = rhs + lr, *wi = wr + n, *br = wi + n, *bi = br + n;
   double *uB = bi + n, *sv = uB + 2 * m; /* uB: u^H B / (u^H v), m complex */
   zc *ub = (zc *)(void *)uB;
-  double c0 = *cond, cb;
+  double c0 = *cond;
   memcpy(Kb, K, sizeof(double) * mn);
-  if (place_eigvec(n, m, A, B, Kb, Acl, wr, wi, vl, vr, V, sv, &cb)) goto out;
+  if (place_eigvec(n, m, A, B, Kb, Acl, wr, wi, vl, vr, V, sv, NULL)) goto out;
   for (int it = 0; it < 3 && *worst > 1e-14; it++) {
     place_worst(n, sr, si, wr, wi, match, used);
     size_t row = 0;
